@@ -1,0 +1,1 @@
+"""Experiments: figures, evaluation runs and the main demo job."""

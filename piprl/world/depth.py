@@ -1,0 +1,70 @@
+"""A planar depth sensor: rays cast on the occupancy grid across the camera's horizontal field of view."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from piprl.world.floorplan import FloorPlan
+from piprl.world.robot import Pose
+
+
+@dataclass(frozen=True)
+class DepthSensorConfig:
+    """The depth sensor's geometry.
+
+    Defaults follow the paper's LoCoBot agent as ANS uses it: a 90° horizontal field of view and a
+    3.2 m range (ANS's 64-cell vision range); one ray per degree (91 rays, left edge first).
+
+    Attributes:
+        fov_deg: horizontal field of view, centred on the heading.
+        num_rays: rays across the field of view, evenly spaced, edges included.
+        max_range_m: readings beyond this are reported as ``max_range_m``.
+        step_fraction: ray-marching step as a fraction of the grid cell.
+    """
+
+    fov_deg: float = 90.0
+    num_rays: int = 91
+    max_range_m: float = 3.2
+    step_fraction: float = 0.25
+
+    def __post_init__(self) -> None:
+        if not 0 < self.fov_deg < 360 or self.num_rays < 1 or self.max_range_m <= 0:
+            raise ValueError(f"invalid depth sensor configuration {self}")
+
+    @cached_property
+    def ray_offsets_deg(self) -> np.ndarray:
+        """``(num_rays,)`` ray directions relative to the heading, from +fov/2 (left) to -fov/2 (right)."""
+        if self.num_rays == 1:
+            return np.zeros(1)
+        return np.linspace(self.fov_deg / 2, -self.fov_deg / 2, self.num_rays)
+
+
+class DepthSensor:
+    """Casts rays on a floor plan's obstacle cells (walls, furniture and unknown cells all block).
+
+    ``scan(pose)`` returns ``(num_rays,)`` distances in metres from the robot's centre to the first
+    obstacle cell along each ray, ``max_range_m`` where none is within range. Marching samples every
+    ``step_fraction`` of a cell, so readings are within a cell of the true distance.
+    """
+
+    def __init__(self, plan: FloorPlan, config: DepthSensorConfig = DepthSensorConfig()):
+        self.plan, self.config = plan, config
+        step = plan.resolution_m * config.step_fraction
+        self._ranges = np.arange(step, config.max_range_m + step / 2, step)  # (K,)
+        self._blocked = np.pad(~plan.free, 1, constant_values=True)  # off-grid blocks too
+
+    def scan(self, pose: Pose) -> np.ndarray:
+        ang = np.radians(pose.heading_deg + self.config.ray_offsets_deg)  # (N,)
+        xs = pose.x_m + np.cos(ang)[:, None] * self._ranges[None, :]  # (N, K)
+        ys = pose.y_m + np.sin(ang)[:, None] * self._ranges[None, :]
+        row, col = self.plan.world_to_cell(xs, ys)
+        h, w = self.plan.shape
+        hit = self._blocked[np.clip(row + 1, 0, h + 1), np.clip(col + 1, 0, w + 1)]
+        first = np.where(hit.any(axis=1), hit.argmax(axis=1), -1)
+        out = np.full(len(ang), self.config.max_range_m)
+        found = first >= 0
+        out[found] = self._ranges[first[found]]
+        return np.minimum(out, self.config.max_range_m)

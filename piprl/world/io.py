@@ -1,0 +1,256 @@
+"""Read and write floor plans: WAN/Gibson top-down grids, ROS map_server maps, JSON wall polygons."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+from PIL import Image, UnidentifiedImageError
+from skimage.draw import polygon as raster_polygon
+
+from piprl.world.floorplan import CellClass, FloorPlan, classify_obstacles
+
+GIBSON_RESOLUTION_M = 0.05
+_ROS_FREE, _ROS_OCCUPIED, _ROS_UNKNOWN = 254, 0, 205
+
+
+class MapFormatError(ValueError):
+    """A map file that cannot be read as the format it claims; the message names the file and the fault."""
+
+    def __init__(self, path: str | Path, message: str, line: int | None = None):
+        where = f"{path}:{line}" if line is not None else str(path)
+        super().__init__(f"{where}: {message}")
+        self.path, self.line = str(path), line
+
+
+# ---------------------------------------------------------------------------------- WAN / Gibson
+def load_gibson_grid(path: str | Path, name: str | None = None) -> FloorPlan:
+    """Load a WAN/Gibson top-down grid (``.out`` or ``.out.gz``): comma-separated integers, one row a line.
+
+    Cells: 0 outside / not navigable, 1 navigable, 2 border; 5 cm cells, ``x = col * 0.05``,
+    ``y = -row * 0.05``. Non-navigable cells are split into walls and furniture by
+    :func:`~piprl.world.floorplan.classify_obstacles`.
+    """
+    path = Path(path)
+    try:
+        raw = gzip.open(path).read() if path.suffix == ".gz" else path.read_bytes()
+    except (OSError, EOFError) as e:
+        raise MapFormatError(path, f"cannot read the file ({e})") from e
+    try:
+        text = raw.decode("ascii")
+    except UnicodeDecodeError as e:
+        raise MapFormatError(path, "not a text grid of comma-separated integers") from e
+    rows = []
+    for i, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        fields = line.strip().rstrip(",").split(",")
+        try:
+            rows.append(np.array([int(f) for f in fields], dtype=np.int16))
+        except ValueError:
+            bad = next(f for f in fields if not f.strip().lstrip("-").isdigit())
+            raise MapFormatError(path, f"{bad!r} is not an integer cell value", line=i) from None
+        if len(rows[-1]) != len(rows[0]):
+            raise MapFormatError(path, f"row has {len(rows[-1])} cells, the first row has {len(rows[0])}",
+                                 line=i)
+    if not rows:
+        raise MapFormatError(path, "the grid is empty")
+    grid = np.stack(rows)
+    unknown = sorted(set(np.unique(grid).tolist()) - {0, 1, 2})
+    if unknown:
+        r, c = np.argwhere(~np.isin(grid, [0, 1, 2]))[0]
+        raise MapFormatError(path, f"unknown cell value {grid[r, c]} at column {c + 1} (values allowed: "
+                             f"0 outside, 1 navigable, 2 border)", line=int(r) + 1)
+    cells = classify_obstacles(grid == 0)
+    cells[grid == 1] = CellClass.NAVIGABLE
+    cells[grid == 2] = CellClass.BORDER
+    return FloorPlan(cells, GIBSON_RESOLUTION_M, (0.0, 0.0), name or path.name.split(".")[0])
+
+
+# ------------------------------------------------------------------------------- ROS map_server
+def load_ros_map(yaml_path: str | Path, name: str | None = None) -> FloorPlan:
+    """Load a ROS ``map_server`` map: a YAML file and the PGM/PNG image it names.
+
+    Keys: ``image``, ``resolution`` (m/cell, > 0), ``origin`` ``[x, y, yaw]`` (world pose of the image's
+    lower-left corner; yaw must be 0), ``negate`` (0/1), ``occupied_thresh`` and ``free_thresh``
+    (0 ≤ free < occupied ≤ 1), optional ``mode`` (``trinary`` or ``scale``; both are read trinary).
+    A pixel's occupancy is ``p = (255 - v) / 255`` (or ``v / 255`` with ``negate: 1``): ``p >
+    occupied_thresh`` occupied, ``p < free_thresh`` free, otherwise unknown. Free cells become
+    navigable; occupied cells become walls or furniture as in :func:`classify_obstacles`.
+    """
+    yaml_path = Path(yaml_path)
+    try:
+        meta = yaml.safe_load(yaml_path.read_text())
+    except OSError as e:
+        raise MapFormatError(yaml_path, f"cannot read the file ({e})") from e
+    except yaml.YAMLError as e:
+        raise MapFormatError(yaml_path, f"not valid YAML ({e})") from e
+    if not isinstance(meta, dict):
+        raise MapFormatError(yaml_path, "expected a YAML mapping with keys image, resolution, origin, ...")
+    required = ("image", "resolution", "origin", "occupied_thresh", "free_thresh")
+    missing = [k for k in required if k not in meta]
+    if missing:
+        raise MapFormatError(yaml_path, f"missing key(s): {', '.join(missing)}")
+
+    def number(key: str) -> float:
+        v = meta[key]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise MapFormatError(yaml_path, f"{key} must be a finite number, got {v!r}")
+        return float(v)
+
+    resolution = number("resolution")
+    if resolution <= 0:
+        raise MapFormatError(yaml_path, f"resolution must be > 0, got {resolution}")
+    occ, free_t = number("occupied_thresh"), number("free_thresh")
+    if not 0 <= free_t < occ <= 1:
+        raise MapFormatError(yaml_path, f"need 0 <= free_thresh < occupied_thresh <= 1, got {free_t}, {occ}")
+    origin = meta["origin"]
+    if (not isinstance(origin, list) or len(origin) != 3
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in origin)):
+        raise MapFormatError(yaml_path, f"origin must be a list [x, y, yaw] of numbers, got {origin!r}")
+    if abs(origin[2]) > 1e-9:
+        raise MapFormatError(yaml_path, f"rotated maps are not supported (origin yaw {origin[2]})")
+    negate = meta.get("negate", 0)
+    if negate not in (0, 1):
+        raise MapFormatError(yaml_path, f"negate must be 0 or 1, got {negate!r}")
+    mode = meta.get("mode", "trinary")
+    if mode not in ("trinary", "scale"):
+        raise MapFormatError(yaml_path, f"mode {mode!r} is not supported (use trinary or scale)")
+    if not isinstance(meta["image"], str):
+        raise MapFormatError(yaml_path, f"image must be a file name, got {meta['image']!r}")
+    image_path = (yaml_path.parent / meta["image"]).resolve()
+    try:
+        with Image.open(image_path) as im:
+            pixels = np.asarray(im.convert("L"), dtype=float)
+    except FileNotFoundError:
+        raise MapFormatError(yaml_path, f"image {meta['image']!r} not found at {image_path}") from None
+    except (UnidentifiedImageError, OSError) as e:
+        raise MapFormatError(image_path, f"unreadable image ({e})") from e
+
+    p = pixels / 255.0 if negate else (255.0 - pixels) / 255.0
+    occupied, free = p > occ, p < free_t
+    cells = classify_obstacles(occupied)
+    cells[free] = CellClass.NAVIGABLE
+    cells[~occupied & ~free] = CellClass.UNKNOWN
+    h = cells.shape[0]
+    origin_m = (origin[0] + resolution / 2, origin[1] + (h - 0.5) * resolution)
+    return FloorPlan(cells, resolution, origin_m, name or yaml_path.stem)
+
+
+def save_ros_map(plan: FloorPlan, yaml_path: str | Path) -> Path:
+    """Write ``plan`` as a ROS ``map_server`` map: ``<stem>.yaml`` and ``<stem>.pgm`` side by side.
+
+    Free cells (navigable and border) are written free, walls and furniture occupied, unknown cells
+    unknown (trinary, negate 0). Returns the YAML path.
+    """
+    yaml_path = Path(yaml_path)
+    yaml_path.parent.mkdir(parents=True, exist_ok=True)
+    pixels = np.full(plan.shape, _ROS_OCCUPIED, dtype=np.uint8)
+    pixels[plan.free] = _ROS_FREE
+    pixels[plan.cells == CellClass.UNKNOWN] = _ROS_UNKNOWN
+    image_path = yaml_path.with_suffix(".pgm")
+    Image.fromarray(pixels, mode="L").save(image_path)
+    h = plan.shape[0]
+    r = plan.resolution_m
+    meta = {
+        "image": image_path.name,
+        "mode": "trinary",
+        "resolution": r,
+        "origin": [plan.origin_m[0] - r / 2, plan.origin_m[1] - (h - 0.5) * r, 0.0],
+        "negate": 0,
+        "occupied_thresh": 0.65,
+        "free_thresh": 0.196,
+    }
+    yaml_path.write_text(yaml.safe_dump(meta, sort_keys=False))
+    return yaml_path
+
+
+# ------------------------------------------------------------------------------ JSON wall polygons
+def load_wall_json(path: str | Path, name: str | None = None) -> FloorPlan:
+    """Rasterise a JSON plan of obstacle polygons in metres.
+
+    Format::
+
+        {"resolution_m": 0.05,                      # optional, default 0.05
+         "bounds_m": [x_min, y_min, x_max, y_max],  # optional, default: the polygons' bounding box
+         "walls": [[[x, y], [x, y], [x, y], ...], ...],
+         "furniture": [[[x, y], ...], ...]}         # optional
+
+    Each polygon is a closed region (at least 3 vertices, metres, world frame); cells whose centre lies
+    inside a wall polygon become walls, inside a furniture polygon furniture, everything else within the
+    bounds navigable.
+    """
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except OSError as e:
+        raise MapFormatError(path, f"cannot read the file ({e})") from e
+    except json.JSONDecodeError as e:
+        raise MapFormatError(path, f"not valid JSON: {e.msg} at column {e.colno}", line=e.lineno) from e
+    if not isinstance(doc, dict) or "walls" not in doc:
+        raise MapFormatError(path, "expected a JSON object with a 'walls' list of polygons")
+    unknown_keys = set(doc) - {"resolution_m", "bounds_m", "walls", "furniture", "name"}
+    if unknown_keys:
+        raise MapFormatError(path, f"unknown key(s): {', '.join(sorted(unknown_keys))}")
+    res = doc.get("resolution_m", GIBSON_RESOLUTION_M)
+    if isinstance(res, bool) or not isinstance(res, int | float) or not res > 0 or not math.isfinite(res):
+        raise MapFormatError(path, f"resolution_m must be a number > 0, got {res!r}")
+
+    def polygons(key: str) -> list[np.ndarray]:
+        value = doc.get(key, [])
+        if not isinstance(value, list):
+            raise MapFormatError(path, f"'{key}' must be a list of polygons")
+        out = []
+        for i, poly in enumerate(value):
+            try:
+                arr = np.asarray(poly, dtype=float)
+            except (TypeError, ValueError):
+                arr = np.empty(0)
+            if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 3 or not np.isfinite(arr).all():
+                raise MapFormatError(path, f"{key}[{i}] must be a list of at least 3 [x, y] number pairs")
+            out.append(arr)
+        return out
+
+    walls, furniture = polygons("walls"), polygons("furniture")
+    if not walls and not furniture:
+        raise MapFormatError(path, "the plan has no polygons")
+    if "bounds_m" in doc:
+        b = doc["bounds_m"]
+        if (not isinstance(b, list) or len(b) != 4 or not all(isinstance(v, int | float) for v in b)
+                or not (b[0] < b[2] and b[1] < b[3])):
+            raise MapFormatError(path, f"bounds_m must be [x_min, y_min, x_max, y_max], got {b!r}")
+        x_min, y_min, x_max, y_max = map(float, b)
+    else:
+        allv = np.concatenate(walls + furniture)
+        (x_min, y_min), (x_max, y_max) = allv.min(0), allv.max(0)
+    w = round((x_max - x_min) / res) + 1
+    h = round((y_max - y_min) / res) + 1
+    origin = (x_min, y_max)
+    cells = np.full((h, w), CellClass.NAVIGABLE, dtype=np.int8)
+    for kind, polys in ((CellClass.FURNITURE, furniture), (CellClass.WALL, walls)):
+        for poly in polys:
+            cols = (poly[:, 0] - origin[0]) / res
+            rows = (origin[1] - poly[:, 1]) / res
+            rr, cc = raster_polygon(rows, cols, shape=(h, w))
+            cells[rr, cc] = kind
+    return FloorPlan(cells, float(res), origin, name or doc.get("name") or path.stem)
+
+
+def load_floorplan(path: str | Path, name: str | None = None) -> FloorPlan:
+    """Load a floor-plan file of any supported format, chosen by suffix.
+
+    ``.out``/``.out.gz`` (WAN/Gibson grid), ``.yaml``/``.yml`` (ROS map_server), ``.json`` (wall polygons).
+    """
+    p = Path(path)
+    suffixes = "".join(p.suffixes[-2:]) if p.suffix == ".gz" else p.suffix
+    if suffixes in (".out", ".out.gz"):
+        return load_gibson_grid(p, name)
+    if p.suffix in (".yaml", ".yml"):
+        return load_ros_map(p, name)
+    if p.suffix == ".json":
+        return load_wall_json(p, name)
+    raise MapFormatError(p, "unknown floor-plan format; expected .out, .out.gz, .yaml/.yml (ROS) or .json")

@@ -1,0 +1,33 @@
+"""Small real floor plans shared by the tests."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from piprl.world import CellClass, FloorPlan
+
+
+def box_room(width_cells: int = 81, height_cells: int = 61, wall_cells: int = 2) -> FloorPlan:
+    """A rectangular room of 5 cm cells with walls on every side; cell (0, 0) centred at the origin."""
+    cells = np.full((height_cells, width_cells), CellClass.NAVIGABLE, dtype=np.int8)
+    cells[:wall_cells], cells[-wall_cells:] = CellClass.WALL, CellClass.WALL
+    cells[:, :wall_cells], cells[:, -wall_cells:] = CellClass.WALL, CellClass.WALL
+    return FloorPlan(cells, 0.05, (0.0, 0.0), "box")
+
+
+@pytest.fixture
+def box() -> FloorPlan:
+    return box_room()
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(0)
+
+
+@pytest.fixture(scope="session")
+def bowlus() -> FloorPlan:
+    from piprl.world import load_bundled
+
+    return load_bundled("Bowlus")
