@@ -3,14 +3,20 @@ PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup test lint bench demo
+.PHONY: setup llvm test lint bench
 
-setup:
+setup: llvm
 	command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (set PYTHON=...)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	@echo "piprl is installed in $(VENV); run 'make test', or '$(BIN)/piprl --help'"
+
+# Dr.Jit (Sionna RT's CPU backend) needs libLLVM 19; Debian's 14-16 crash it
+llvm:
+	@if ls /usr/lib/*/libLLVM.so.19* >/dev/null 2>&1; then echo "libLLVM 19 found"; \
+	elif [ "$$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq libllvm19 >/dev/null; \
+	else echo "Sionna RT needs libLLVM 19: run 'sudo apt-get install -y libllvm19'"; exit 1; fi
 
 test: lint
 	$(BIN)/python -m pytest -q

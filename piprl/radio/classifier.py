@@ -1,0 +1,137 @@
+"""WAN's link-state classifier: an MLP 15 → 10 → 6 → 4 on the estimated paths, trained in PyTorch."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from importlib import resources
+from itertools import pairwise
+from pathlib import Path
+
+import numpy as np
+
+from piprl.radio.measurement import PathEstimate
+
+CLASS_NAMES = ("outage", "LOS", "1-NLOS", "2+-NLOS")
+LAYER_SIZES = (15, 10, 6, 4)
+_DEFAULT = "link_state_classifier.pt"
+
+
+def classifier_inputs(aoa_deg: np.ndarray, aod_deg: np.ndarray, snr_db: np.ndarray) -> np.ndarray:
+    """``(N, 15)`` float32 inputs from ``(N, 5)`` estimates (NaN = undetected), WAN's normalisation.
+
+    AoA/180 and AoD/180, and each SNR over the strongest detected SNR (floored at 1 dB so that the ratio
+    keeps its sign and scale when every path is weak); undetected paths read 0.
+    """
+    aoa, aod, snr = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (aoa_deg, aod_deg, snr_db))
+    peak = np.maximum(np.nanmax(np.where(np.isfinite(snr), snr, -np.inf), axis=1, keepdims=True), 1.0)
+    x = np.concatenate([aoa / 180.0, aod / 180.0, snr / peak], axis=1)
+    return np.nan_to_num(x, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
+
+
+def make_model():
+    """The PyTorch module: Linear-ReLU layers of :data:`LAYER_SIZES`, logits out (softmax in the loss)."""
+    import torch.nn as nn
+
+    layers: list[nn.Module] = []
+    for i, (a, b) in enumerate(pairwise(LAYER_SIZES)):
+        layers.append(nn.Linear(a, b))
+        if i < len(LAYER_SIZES) - 2:
+            layers.append(nn.ReLU())
+    return nn.Sequential(*layers)
+
+
+@dataclass(frozen=True)
+class LinkStateClassifier:
+    """A trained classifier, evaluated in NumPy so the environment step needs no PyTorch call.
+
+    Attributes:
+        weights: per layer, ``(out, in)`` weight and ``(out,)`` bias arrays.
+        info: how it was trained and how it scored (data, seeds, accuracy).
+    """
+
+    weights: tuple[tuple[np.ndarray, np.ndarray], ...]
+    info: dict
+
+    def probabilities(self, x: np.ndarray) -> np.ndarray:
+        """``(N, 4)`` class probabilities for ``(N, 15)`` inputs."""
+        h = np.asarray(x, dtype=np.float64)
+        for i, (w, b) in enumerate(self.weights):
+            h = h @ w.T + b
+            if i < len(self.weights) - 1:
+                h = np.maximum(h, 0.0)
+        h = np.exp(h - h.max(axis=1, keepdims=True))
+        return h / h.sum(axis=1, keepdims=True)
+
+    def predict(self, estimate: PathEstimate) -> int:
+        """The link-state estimate (0 outage, 1 LOS, 2 1-NLOS, 3 2+-NLOS) for one path estimate."""
+        if estimate.num_detected == 0:
+            return 0  # nothing heard: outage by definition, whatever the weights say
+        x = classifier_inputs(estimate.aoa_deg, estimate.aod_deg, estimate.snr_db)
+        return int(np.argmax(self.probabilities(x)[0]))
+
+    @classmethod
+    def from_model(cls, model, info: dict) -> LinkStateClassifier:
+        linear = [m for m in model if hasattr(m, "weight")]
+        return cls(tuple((m.weight.detach().double().numpy(), m.bias.detach().double().numpy())
+                         for m in linear), info)
+
+    def save(self, path: str | Path) -> None:
+        """A PyTorch checkpoint (tensors and a JSON string only, loadable with ``weights_only=True``)."""
+        import torch
+
+        state = {f"layer{i}.{n}": torch.from_numpy(a.copy()) for i, (w, b) in enumerate(self.weights)
+                 for n, a in (("weight", w), ("bias", b))}
+        torch.save({"state": state, "info": json.dumps(self.info)}, path)
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> LinkStateClassifier:
+        """Load a checkpoint; without ``path``, the weights shipped with piprl."""
+        import torch
+
+        if path is None:
+            with resources.as_file(resources.files("piprl.radio") / "data" / _DEFAULT) as p:
+                return cls.load(p)
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        n = len(LAYER_SIZES) - 1
+        weights = tuple((ckpt["state"][f"layer{i}.weight"].numpy(), ckpt["state"][f"layer{i}.bias"].numpy())
+                        for i in range(n))
+        return cls(weights, json.loads(ckpt["info"]))
+
+
+def default_weights_path() -> Path:
+    """Where the shipped weights live in the source tree (``piprl/radio/data``)."""
+    return Path(__file__).parent / "data" / _DEFAULT
+
+
+def train(x: np.ndarray, y: np.ndarray, epochs: int = 60, lr: float = 3e-3, batch: int = 256,
+          seed: int = 0, class_balanced: bool = True):
+    """Train the MLP with Adam on cross-entropy; returns the PyTorch model.
+
+    ``class_balanced`` weights the loss by inverse class frequency, since LOS dominates the data.
+    """
+    import torch
+
+    torch.manual_seed(seed)
+    model = make_model()
+    xt, yt = torch.from_numpy(np.asarray(x, np.float32)), torch.from_numpy(np.asarray(y, np.int64))
+    counts = torch.bincount(yt, minlength=len(CLASS_NAMES)).clamp(min=1).float()
+    weight = (counts.sum() / counts) / len(CLASS_NAMES) if class_balanced else None
+    loss_fn = torch.nn.CrossEntropyLoss(weight=weight)
+    opt = torch.optim.Adam(model.parameters(), lr=lr)
+    gen = torch.Generator().manual_seed(seed)
+    for _ in range(epochs):
+        order = torch.randperm(len(xt), generator=gen)
+        for i in range(0, len(xt), batch):
+            idx = order[i:i + batch]
+            opt.zero_grad()
+            loss_fn(model(xt[idx]), yt[idx]).backward()
+            opt.step()
+    return model
+
+
+def confusion(y_true: np.ndarray, y_pred: np.ndarray, n: int = len(CLASS_NAMES)) -> np.ndarray:
+    """``(n, n)`` counts, rows true class, columns predicted."""
+    m = np.zeros((n, n), dtype=int)
+    np.add.at(m, (np.asarray(y_true), np.asarray(y_pred)), 1)
+    return m

@@ -1,0 +1,83 @@
+"""The radio configuration: carrier, link budget, scene geometry and ray-tracing settings."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+
+BOLTZMANN_NOISE_DBM_PER_HZ = -174.0
+SPEED_OF_LIGHT_M_S = 299_792_458.0
+
+
+@dataclass(frozen=True)
+class RadioConfig:
+    """Everything that determines a radio map; its hash names the cache file.
+
+    Link budget (DESIGN.md, WAN): 28 GHz, 400 MHz, 23 dBm transmit power, 7 dB noise figure, thermal
+    noise -174 dBm/Hz. Geometry: transmitter and receiver 1.5 m above the floor (WAN), walls 3 m high as
+    closed prisms that reach ``wall_overhang_m`` past floor and ceiling.
+
+    Attributes:
+        frequency_hz: carrier frequency.
+        bandwidth_hz: measurement bandwidth (also the delay resolution, 1 / bandwidth).
+        tx_power_dbm: transmit power.
+        noise_figure_db: receiver noise figure.
+        tx_height_m, rx_height_m: antenna heights above the floor.
+        ceiling_height_m: floor-to-ceiling height; walls are extruded over it.
+        wall_overhang_m: how far wall prisms reach past the floor and the ceiling.
+        wall_material, furniture_material: ITU-R P.2040 material names (Sionna ``ITURadioMaterial``).
+        wall_thickness_m: slab thickness given to the ITU materials.
+        furniture: extrude furniture footprints as full-height obstacles too.
+        floor_and_ceiling: add a concrete floor and a ceiling-board ceiling (ground and ceiling bounces).
+        polygon_tolerance_m: simplification tolerance of the extruded polygons.
+        max_depth: most interactions per path.
+        diffraction: first-order edge diffraction on wedges.
+        samples_per_src: rays shot per transmitter.
+        rx_spacing_cells: receivers on every n-th cell (3 × 5 cm = WAN's 0.15 m grid).
+        rx_offset_cells: ``(row, col)`` of the first lattice cell; ``(2, 1)`` puts the lattice on WAN's
+            receiver positions for the Gibson maps (x = 0.05 + 0.15 i, y = -0.10 - 0.15 j).
+        rx_chunk: receivers per solver call.
+        max_paths: paths kept per receiver, strongest first.
+        outage_snr_db: a receiver is in outage when no path reaches this beamformed SNR (the estimator's
+            detection limit is -9 to -11 dB).
+    """
+
+    frequency_hz: float = 28e9
+    bandwidth_hz: float = 400e6
+    tx_power_dbm: float = 23.0
+    noise_figure_db: float = 7.0
+    tx_height_m: float = 1.5
+    rx_height_m: float = 1.5
+    ceiling_height_m: float = 3.0
+    wall_overhang_m: float = 0.5
+    wall_material: str = "plasterboard"
+    furniture_material: str = "wood"
+    wall_thickness_m: float = 0.1
+    furniture: bool = True
+    floor_and_ceiling: bool = False
+    polygon_tolerance_m: float = 0.05
+    max_depth: int = 3
+    diffraction: bool = True
+    samples_per_src: int = 3_000
+    rx_spacing_cells: int = 3
+    rx_offset_cells: tuple[int, int] = (2, 1)
+    rx_chunk: int = 1000
+    max_paths: int = 25
+    outage_snr_db: float = -10.0
+
+    @property
+    def wavelength_m(self) -> float:
+        return SPEED_OF_LIGHT_M_S / self.frequency_hz
+
+    @property
+    def noise_power_dbm(self) -> float:
+        """Thermal noise over the bandwidth plus the noise figure (about -81 dBm)."""
+        return BOLTZMANN_NOISE_DBM_PER_HZ + 10 * math.log10(self.bandwidth_hz) + self.noise_figure_db
+
+    def digest(self) -> str:
+        """A short content hash of every field."""
+        text = json.dumps(dataclasses.asdict(self), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -1,0 +1,103 @@
+"""Sionna RT ray tracing on small real plans: Friis, image-source reflection, link states, the cache."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+import shapely
+
+from piprl.radio.cache import load_or_build, radio_map_path
+from piprl.radio.config import RadioConfig
+from piprl.radio.radiomap import LinkState
+from piprl.radio.tracer import SPECULAR, receiver_grid, trace
+from piprl.world import CellClass, FloorPlan
+from tests.conftest import box_room
+
+CONFIG = RadioConfig()
+
+
+def two_rooms() -> FloorPlan:
+    """8 m × 4 m, a partition at x = 3.975-4.075 m with a 0.9 m door at y = -2.425 … -1.525 m."""
+    plan = box_room(161, 81)
+    cells = plan.cells.copy()
+    cells[:, 80:82] = CellClass.WALL
+    cells[31:49, 80:82] = CellClass.NAVIGABLE
+    return FloorPlan(cells, 0.05, (0.0, 0.0), "two-rooms")
+
+
+def test_los_matches_friis():
+    plan = box_room(401, 401)  # 20 m × 20 m: walls far away
+    tx = (10.0, -10.0)
+    rx = np.array([[12.0, -10.0], [14.0, -10.0], [10.0, -4.0], [5.0, -13.0]])
+    paths = trace(plan, tx, rx, CONFIG)
+    dist = np.hypot(rx[:, 0] - tx[0], rx[:, 1] - tx[1])
+    friis_db = 20 * np.log10(CONFIG.wavelength_m / (4 * np.pi * dist))
+    los = paths.num_interactions == 0
+    assert los.sum(axis=1).tolist() == [1, 1, 1, 1]
+    gain_db = paths.power_dbm[los] - CONFIG.tx_power_dbm
+    assert np.abs(gain_db - friis_db).max() < 0.5
+    bearing = np.degrees(np.arctan2(tx[1] - rx[:, 1], tx[0] - rx[:, 0]))
+    assert np.abs((paths.aoa_deg[los] - bearing + 180) % 360 - 180).max() < 0.1
+    assert np.abs((paths.aod_deg[los] - bearing) % 360 - 180).max() < 0.1
+    assert paths.delay_s[los] == pytest.approx(dist / 299_792_458.0, rel=1e-4)
+
+
+def test_reflection_follows_the_image_source():
+    plan = box_room(401, 401)  # inner face of the left wall at x = 0.075 m
+    tx, rx = (1.0, -10.0), np.array([[1.5, -12.0]])
+    paths = trace(plan, tx, rx, CONFIG)
+    single = (paths.num_interactions[0] == 1) & (paths.interactions[0, :, 0] == SPECULAR)
+    image = (2 * 0.075 - tx[0], tx[1])
+    expected = np.degrees(np.arctan2(image[1] - rx[0, 1], image[0] - rx[0, 0]))
+    err = np.abs((paths.aoa_deg[0, single] - expected + 180) % 360 - 180)
+    assert err.min() < 1.0
+    # it is the strongest single reflection: the other walls are 8 m or more away
+    assert err[0] < 1.0
+
+
+def test_two_rooms_los_and_first_order_nlos():
+    plan = two_rooms()
+    tx = (1.5, -1.0)
+    rx = receiver_grid(plan, CONFIG)
+    from piprl.radio.cache import build_radio_map
+
+    radio_map = build_radio_map(plan, tx, CONFIG)
+    state = radio_map.link_state
+    def partition(door_margin_m: float):
+        return shapely.union_all([shapely.box(3.975, 0.0, 4.075, -1.525 + door_margin_m),
+                                  shapely.box(3.975, -2.425 - door_margin_m, 4.075, -4.1)])
+
+    rays = shapely.linestrings([[tx, p] for p in rx])
+    # judge only receivers whose sight line clears, or is blocked by, the door jambs by 5 cm or more
+    hidden = shapely.intersects(rays, partition(0.05))
+    seen = ~shapely.intersects(rays, partition(-0.05))
+    left = rx[:, 0] < 3.9
+    right_hidden = (rx[:, 0] > 4.2) & hidden
+    assert right_hidden.sum() > 300
+    assert (state[left] == LinkState.LOS).all()
+    assert (state[(rx[:, 0] > 4.2) & seen & ~hidden] == LinkState.LOS).all()
+    assert not (state[right_hidden] == LinkState.LOS).any()
+    assert (state[right_hidden] == LinkState.NLOS1).mean() > 0.9
+
+
+def test_corrupt_and_stale_cache_files_are_rebuilt(tmp_path, caplog):
+    plan = box_room(61, 41)
+    first = load_or_build(plan, (1.0, -1.0), CONFIG, cache_dir=tmp_path)
+    path = radio_map_path(plan, (1.0, -1.0), CONFIG, tmp_path)
+    assert path.exists()
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])  # truncated write
+    with caplog.at_level(logging.WARNING):
+        again = load_or_build(plan, (1.0, -1.0), CONFIG, cache_dir=tmp_path)
+    assert "corrupt radio map" in caplog.text
+    np.testing.assert_array_equal(again.paths.num_interactions, first.paths.num_interactions)
+    np.testing.assert_allclose(again.paths.power_dbm, first.paths.power_dbm, rtol=1e-5)
+    # a file left by another transmitter under this name is stale, never trusted
+    other = radio_map_path(plan, (2.0, -1.0), CONFIG, tmp_path)
+    load_or_build(plan, (2.0, -1.0), CONFIG, cache_dir=tmp_path)
+    other.replace(path)
+    caplog.clear()
+    with caplog.at_level(logging.WARNING):
+        rebuilt = load_or_build(plan, (1.0, -1.0), CONFIG, cache_dir=tmp_path)
+    assert "stale radio map" in caplog.text and rebuilt.tx_xy_m == (1.0, -1.0)
