@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from PIL import Image
 
 from piprl.cli import main
@@ -28,3 +29,47 @@ def test_unknown_map_is_one_clear_line(capsys):
     assert main(["maps", "show", "Bowlas"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("piprl: error: no bundled map 'Bowlas'; did you mean 'Bowlus'?")
+
+
+def test_program_check_and_explain(tmp_path, capsys):
+    from importlib import resources
+
+    data = resources.files("piprl.programs") / "data"
+    assert main(["program", "check", str(data / "meta.rlang"), str(data / "snr_prior.rlang")]) == 0
+    assert "meta.rlang: ok" in capsys.readouterr().out
+    bad = tmp_path / "bad.rlang"
+    bad.write_text("Policy main:\n    Execute mvoe_forward\n")
+    assert main(["program", "check", str(bad)]) == 1
+    out = capsys.readouterr().out
+    assert f"{bad}:2:13: error: unknown name 'mvoe_forward'" in out and "^" in out
+    state = tmp_path / "state.json"
+    state.write_text('{"snr": 12.0, "last_snr": 11.0, "movement_angle": 30.0}')
+    assert main(["program", "explain", str(data / "snr_prior.rlang"), "--state", str(state), "--name",
+                 "snr_prior"]) == 0
+    out = capsys.readouterr().out
+    assert "allowed angles: [20.0, 30.0, 40.0]" in out and "if snr_rose → True" in out
+
+
+def test_tasks_list(capsys):
+    assert main(["tasks", "list", "P"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("P Woonsocket: start (")
+    assert len(out) == 12 and out[2].split()[0] == "P1" and out[-1].split()[0] == "P10"
+
+
+def test_radio_build_and_show_on_a_small_plan(tmp_path, capsys):
+    import json
+
+    plan = tmp_path / "room.json"
+    plan.write_text(json.dumps({"bounds_m": [0, 0, 4, 3], "walls": [[[0, 0], [4, 0], [4, 0.1], [0, 0.1]],
+                                                                   [[0, 2.9], [4, 2.9], [4, 3], [0, 3]]]}))
+    cache = tmp_path / "cache"
+    assert main(["radio", "build", str(plan), "--tx", "1.0,1.5", "--cache-dir", str(cache)]) == 0
+    out = capsys.readouterr().out
+    assert "LOS" in out and "cached at" in out and list((cache / "radio").glob("*.npz"))
+    png = tmp_path / "radio.png"
+    assert main(["radio", "show", str(plan), "--tx", "1.0,1.5", "--cache-dir", str(cache), "--out", str(png)]) == 0
+    assert png.exists() and png.stat().st_size > 10_000
+    with pytest.raises(SystemExit) as e:  # argparse's usage error, not a traceback
+        main(["radio", "build", str(plan), "--tx", "1.0"])
+    assert e.value.code == 2 and "expected X,Y in metres" in capsys.readouterr().err

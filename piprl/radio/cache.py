@@ -29,11 +29,11 @@ def default_cache_dir() -> Path:
 
 
 def radio_map_key(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioConfig) -> str:
-    """Content hash of everything a radio map depends on: the grid, its frame, the transmitter, the config."""
+    """Content hash of everything the traced paths depend on: grid, frame, transmitter, tracing settings."""
     h = hashlib.sha256()
     h.update(np.ascontiguousarray(plan.cells).tobytes())
     h.update(json.dumps([plan.shape, plan.resolution_m, plan.origin_m, [round(float(v), 3) for v in tx_xy_m],
-                         dataclasses.asdict(config), FORMAT_VERSION]).encode())
+                         config.trace_fields(), FORMAT_VERSION]).encode())
     return h.hexdigest()
 
 
@@ -87,16 +87,16 @@ def read_radio_map(path: Path, key: str, config: RadioConfig) -> RadioMap:
 
 
 def build_radio_map(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioConfig = RadioConfig(),
-                    progress: Callable[[int], None] | None = None) -> RadioMap:
-    """Trace a radio map (no cache)."""
+                    progress: Callable[[int], None] | None = None, scene=None) -> RadioMap:
+    """Trace a radio map (no cache); ``scene`` reuses a Sionna scene of this plan and config."""
     rx = receiver_grid(plan, config)
     return RadioMap(plan.name, (float(tx_xy_m[0]), float(tx_xy_m[1])), config,
-                    trace(plan, tx_xy_m, rx, config, progress=progress))
+                    trace(plan, tx_xy_m, rx, config, progress=progress, scene=scene))
 
 
 def load_or_build(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioConfig = RadioConfig(),
                   cache_dir: Path | None = None, progress: Callable[[int], None] | None = None,
-                  rebuild: bool = False) -> RadioMap:
+                  rebuild: bool = False, scene=None) -> RadioMap:
     """The radio map from the cache, or traced and cached when missing, corrupt or stale."""
     key = radio_map_key(plan, tx_xy_m, config)
     path = radio_map_path(plan, tx_xy_m, config, cache_dir)
@@ -105,6 +105,6 @@ def load_or_build(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioCo
             return read_radio_map(path, key, config)
         except ValueError as e:
             log.warning("%s; rebuilding it", e)
-    radio_map = build_radio_map(plan, tx_xy_m, config, progress)
+    radio_map = build_radio_map(plan, tx_xy_m, config, progress, scene)
     save_radio_map(radio_map, path, key)
     return radio_map

@@ -81,3 +81,10 @@ class RadioConfig:
         """A short content hash of every field."""
         text = json.dumps(dataclasses.asdict(self), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def trace_fields(self) -> dict:
+        """The fields that change ray-traced paths (noise and detection settings do not)."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if k not in _NOT_TRACED}
+
+
+_NOT_TRACED = frozenset({"bandwidth_hz", "noise_figure_db", "outage_snr_db"})

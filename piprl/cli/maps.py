@@ -1,10 +1,8 @@
-"""The ``piprl`` command line: one subcommand group per part of the data flow."""
+"""``piprl maps``: list and draw the bundled floor plans."""
 
 from __future__ import annotations
 
 import argparse
-import sys
-from collections.abc import Callable, Sequence
 from pathlib import Path
 
 
@@ -41,10 +39,7 @@ def _maps_show(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="piprl", description=__doc__)
-    groups = parser.add_subparsers(dest="group", required=True, metavar="COMMAND")
-
+def register(groups) -> None:
     maps = groups.add_parser("maps", help="bundled floor plans").add_subparsers(dest="cmd", required=True)
     maps.add_parser("list", help="label, name, split, free area and extent of every bundled map"
                     ).set_defaults(func=_maps_list)
@@ -52,20 +47,4 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("name", help="bundled map label or name (A, Bowlus) or a floor-plan file")
     show.add_argument("--out", help="PNG to write (default NAME.png)")
     show.set_defaults(func=_maps_show)
-    return parser
 
-
-def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    func: Callable[[argparse.Namespace], int] = args.func
-    try:
-        return func(args)
-    except (KeyError, ValueError, FileNotFoundError) as e:
-        # user errors (unknown map, malformed file) end with one clear line, not a traceback
-        msg = e.args[0] if isinstance(e, KeyError) and e.args else str(e)
-        print(f"piprl: error: {msg}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

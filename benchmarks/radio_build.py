@@ -1,0 +1,50 @@
+"""Seconds to trace one radio map, per setting, on the largest bundled map (Bowlus, about 5,000 receivers).
+
+Each setting trades fidelity for time; the first trace in a process also pays Dr.Jit's kernel compilation, so
+a warm-up trace runs first and the figures are steady-state medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import time
+
+from piprl.radio.config import RadioConfig
+from piprl.radio.scene import sionna_scene
+from piprl.radio.tracer import receiver_grid, trace
+from piprl.world import load_bundled
+
+SETTINGS = {
+    "default (3k rays, depth 3, diffraction)": {},
+    "walls only, no diffraction": {"diffraction": False},
+    "depth 2": {"max_depth": 2},
+    "10k rays": {"samples_per_src": 10_000},
+}
+
+
+def run(repeats: int, which: list[str]) -> None:
+    plan = load_bundled("Bowlus")
+    tx = (7.3, -9.3)
+    for name in which:
+        config = dataclasses.replace(RadioConfig(), **SETTINGS[name])
+        scene = sionna_scene(plan, config)
+        rx = receiver_grid(plan, config)
+        trace(plan, tx, rx[:50], config, scene=scene)  # warm-up: kernel compilation
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            paths = trace(plan, tx, rx, config, scene=scene)
+            times.append(time.perf_counter() - t0)
+        per_rx = (paths.power_dbm == paths.power_dbm).sum(1).mean()
+        print(f"{name:<42} median {statistics.median(times):6.1f} s over {repeats} (min {min(times):.1f}), "
+              f"{len(rx)} receivers, {per_rx:.1f} paths kept per receiver")
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--all", action="store_true", help="every setting (default: only the default one)")
+    args = ap.parse_args()
+    run(args.repeats, list(SETTINGS) if args.all else [next(iter(SETTINGS))])

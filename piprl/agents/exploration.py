@@ -1,0 +1,39 @@
+"""Frontier exploration on the SLAM map: the nearest reachable boundary between explored and unexplored floor."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from piprl.navigation.planner import dilate, distance_field
+from piprl.navigation.simulator import WinSimulator
+
+
+def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.random.Generator | None = None
+                      ) -> tuple[float, float] | None:
+    """The closest frontier cell (by path length over the planning map) at least ``min_distance_m`` away.
+
+    A frontier cell is explored, not an obstacle, and next to an unexplored cell. Returns None when the
+    map has no reachable frontier left. Ties are broken by ``rng`` when given.
+    """
+    explored = sim.slam.explored
+    obstacles = sim.obstacles()
+    free = explored & ~obstacles
+    frontier = free & ndimage.binary_dilation(~explored) & ~dilate(obstacles, 0.15, sim.plan.resolution_m)
+    if not frontier.any():
+        return None
+    pose = sim.pose_estimate
+    rc = sim.plan.world_to_cell(pose.x_m, pose.y_m)
+    blocked = dilate(obstacles, sim.config.planner.radius_m, sim.plan.resolution_m)
+    blocked[rc] = False
+    dist = distance_field(blocked, (int(rc[0]), int(rc[1])), sim.plan.resolution_m)
+    candidates = frontier & np.isfinite(dist) & (dist >= min_distance_m)
+    if not candidates.any():
+        candidates = frontier & np.isfinite(dist)
+        if not candidates.any():
+            return None
+    d = np.where(candidates, dist, np.inf)
+    best = np.flatnonzero(d.ravel() <= d.min() + 1e-9)
+    i = int(best[rng.integers(len(best))]) if rng is not None else int(best[0])
+    x, y = sim.plan.cell_to_world(*np.unravel_index(i, d.shape))
+    return float(x), float(y)

@@ -1,0 +1,38 @@
+"""The ``piprl`` command line: one subcommand group per part of the data flow."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from piprl.cli import experiments, maps, program, radio, tasks
+
+    parser = argparse.ArgumentParser(prog="piprl", description=__doc__)
+    groups = parser.add_subparsers(dest="group", required=True, metavar="COMMAND")
+    for module in (maps, radio, tasks, program, experiments):
+        module.register(groups)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from piprl.programs.errors import ProgramError
+
+    args = build_parser().parse_args(argv)
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except ProgramError as e:
+        print(e, file=sys.stderr)
+        return 1
+    except (KeyError, ValueError, FileNotFoundError) as e:
+        # user errors (unknown map, malformed file) end with one clear line, not a traceback
+        msg = e.args[0] if isinstance(e, KeyError) and e.args else str(e)
+        print(f"piprl: error: {msg}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

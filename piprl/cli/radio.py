@@ -1,0 +1,155 @@
+"""``piprl radio``: build and draw radio maps, train and report the link-state classifier."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def _xy(text: str) -> tuple[float, float]:
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y in metres, got {text!r}") from None
+    return x, y
+
+
+def _plan(name: str):
+    from piprl.world import load_bundled, load_floorplan
+
+    return load_floorplan(name) if Path(name).exists() else load_bundled(name)
+
+
+def _task_jobs(maps: str) -> dict[str, list[tuple[float, float]]]:
+    from piprl.navigation.tasks import load_tasks
+    from piprl.world import parse_map_range
+
+    tasks = load_tasks()
+    return {e.scene: [(t.x_m, t.y_m) for t in tasks[e.label].targets] for e in parse_map_range(maps)}
+
+
+def _build(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from piprl.radio.batch import build_many
+    from piprl.radio.cache import load_or_build, radio_map_path
+    from piprl.radio.config import RadioConfig
+    from piprl.radio.tracer import receiver_grid
+
+    config = RadioConfig()
+    cache = Path(args.cache_dir) if args.cache_dir else None
+    if args.all_tasks:
+        results = build_many(_task_jobs(args.maps), config, cache, processes=args.jobs)
+        built = [r for r in results if not r.cached]
+        if built:
+            secs = sorted(r.seconds for r in built)
+            print(f"built {len(built)} radio maps (median {secs[len(secs) // 2]:.1f} s each), "
+                  f"{len(results) - len(built)} were cached")
+        else:
+            print(f"all {len(results)} radio maps were cached")
+        return 0
+    if not args.map or args.tx is None:
+        raise ValueError("give MAP and --tx X,Y, or --all-tasks")
+    plan = _plan(args.map)
+    with tqdm(total=len(receiver_grid(plan, config)), unit="rx", desc=plan.name) as bar:
+        rm = load_or_build(plan, args.tx, config, cache, progress=bar.update, rebuild=args.rebuild)
+    counts = [int((rm.link_state == c).sum()) for c in range(4)]
+    print(f"{plan.name} tx ({args.tx[0]:.2f}, {args.tx[1]:.2f}): {len(rm.link_state)} receivers; "
+          f"outage {counts[0]}, LOS {counts[1]}, 1-NLOS {counts[2]}, 2+-NLOS {counts[3]}")
+    print(f"cached at {radio_map_path(plan, args.tx, config, cache)}")
+    return 0
+
+
+def _show(args: argparse.Namespace) -> int:
+    from piprl.experiments.figures import save_radio_figure
+    from piprl.radio.cache import load_or_build
+    from piprl.radio.config import RadioConfig
+
+    plan = _plan(args.map)
+    rm = load_or_build(plan, args.tx, RadioConfig(), Path(args.cache_dir) if args.cache_dir else None)
+    out = save_radio_figure(plan, rm, args.out or f"{plan.name}_radio.png")
+    print(f"wrote {out}")
+    return 0
+
+
+def _classifier(args: argparse.Namespace) -> int:
+    from piprl.radio.cache import load_or_build
+    from piprl.radio.classifier import CLASS_NAMES, LinkStateClassifier, default_weights_path
+    from piprl.radio.config import RadioConfig
+    from piprl.radio.training import evaluate, fit, sample_estimates
+    from piprl.world import load_bundled
+
+    config = RadioConfig()
+    cache = Path(args.cache_dir) if args.cache_dir else None
+
+    def radio_maps(maps: str):
+        return [load_or_build(load_bundled(scene), tx, config, cache)
+                for scene, txs in _task_jobs(maps).items() for tx in txs]
+
+    test = sample_estimates(radio_maps(args.test_maps), args.per_map, seed=args.seed + 1, desc="test estimates")
+    if args.train:
+        train = sample_estimates(radio_maps(args.train_maps), args.per_map, seed=args.seed, desc="train estimates")
+        info = {"command": f"piprl radio classifier --train --train-maps {args.train_maps} --test-maps "
+                           f"{args.test_maps} --per-map {args.per_map} --seed {args.seed}",
+                "radio_config": config.digest(), "seed": args.seed}
+        clf = fit(train, test, args.seed, info)
+        out = Path(args.out) if args.out else default_weights_path()
+        out.parent.mkdir(parents=True, exist_ok=True)
+        clf.save(out)
+        print(f"wrote {out}")
+    else:
+        clf = LinkStateClassifier.load(args.weights)
+    report = evaluate(clf, test)
+    print(f"link-state classifier on maps {args.test_maps}: accuracy {report['accuracy']:.3f} "
+          f"over {report['samples']} estimates (WAN: 0.896 on 20 unseen maps)")
+    print("confusion (rows true, columns predicted):")
+    print(f"{'':>9}" + "".join(f"{n:>9}" for n in CLASS_NAMES) + f"{'recall':>9}")
+    for name, row in zip(CLASS_NAMES, report["confusion"], strict=True):
+        r = report["recall"][name]
+        print(f"{name:>9}" + "".join(f"{v:>9}" for v in row) + (f"{r:>9.2f}" if r is not None else f"{'-':>9}"))
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=1))
+    return 0
+
+
+def _compare_wan(args: argparse.Namespace) -> int:
+    from piprl.experiments.wan_reference import compare_with_wan
+
+    print(compare_with_wan(Path(args.csv), args.tx, Path(args.cache_dir) if args.cache_dir else None))
+    return 0
+
+
+def register(groups) -> None:
+    radio = groups.add_parser("radio", help="radio maps and the link-state classifier").add_subparsers(
+        dest="cmd", required=True)
+    b = radio.add_parser("build", help="ray-trace a radio map (cached on disk)")
+    b.add_argument("map", nargs="?", help="bundled map label or name, or a floor-plan file")
+    b.add_argument("--tx", type=_xy, help="transmitter X,Y in metres")
+    b.add_argument("--all-tasks", action="store_true", help="every target of the task file")
+    b.add_argument("--maps", default="all", help="with --all-tasks: which maps (A-O, P-U, all)")
+    b.add_argument("--jobs", type=int, default=2, help="parallel processes for --all-tasks")
+    b.add_argument("--rebuild", action="store_true", help="trace again even if cached")
+    b.set_defaults(func=_build)
+    s = radio.add_parser("show", help="draw power, link state and AoA of a radio map")
+    s.add_argument("map")
+    s.add_argument("--tx", type=_xy, required=True)
+    s.add_argument("--out", help="PNG to write (default MAP_radio.png)")
+    s.set_defaults(func=_show)
+    c = radio.add_parser("classifier", help="report (or --train) the link-state classifier")
+    c.add_argument("--report", action="store_true", help="print accuracy and confusion (the default)")
+    c.add_argument("--train", action="store_true", help="retrain and write the weights first")
+    c.add_argument("--train-maps", default="A-O")
+    c.add_argument("--test-maps", default="P-U")
+    c.add_argument("--per-map", type=int, default=500, help="estimates per radio map")
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--weights", help="weights to report on (default: the shipped ones)")
+    c.add_argument("--out", help="with --train: where to write (default: the package's weights)")
+    c.add_argument("--json", help="also write the report as JSON")
+    c.set_defaults(func=_classifier)
+    w = radio.add_parser("compare-wan", help="our Bowlus radio map against WAN's reference CSV")
+    w.add_argument("csv", help="WAN's Bowlus_Tx_3_beam_search.csv.gz")
+    w.add_argument("--tx", type=_xy, default=(7.3, -9.3), help="transmitter (WAN's Tx 3: 7.3,-9.3)")
+    w.set_defaults(func=_compare_wan)
+    for p in (b, s, c, w):
+        p.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")

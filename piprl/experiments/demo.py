@@ -1,0 +1,77 @@
+"""The main job: one agent finds one transmitter on a bundled test map, drawn as a picture."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from piprl.experiments.evaluate import Episode, make_agent, run_episode
+from piprl.experiments.figures import LINK_STATE_COLOURS, add_scale_bar, crop_to_free, draw_floorplan
+from piprl.navigation.envs import WinWaypointEnv
+from piprl.navigation.simulator import Mode, SimConfig
+from piprl.navigation.tasks import task_by_id
+from piprl.radio.classifier import CLASS_NAMES
+
+
+def best_agent() -> str:
+    """The best agent piprl can run on this machine: WAN until trained PiPRL weights ship."""
+    return "wan"
+
+
+def run_demo(task_id: str = "P5", agent: str | None = None, mode: Mode = "full", seed: int = 0,
+             out: str | Path = "demo.png", cache_dir: Path | None = None) -> tuple[Episode, Path]:
+    agent_name = agent or best_agent()
+    task = task_by_id(task_id)
+    env = WinWaypointEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode))
+    record: list[dict] = []
+    episode = run_episode(env, make_agent(agent_name), seed, record)
+    path = Path(out)
+    save_demo_figure(env, episode, record, agent_name, path)
+    return episode, path
+
+
+def save_demo_figure(env: WinWaypointEnv, ep: Episode, record: list[dict], agent: str, out: Path) -> None:
+    sim, task = env.sim, env.task
+    rm = sim.radio_map
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(15, 7), gridspec_kw={"width_ratios": [1.6, 1]})
+    draw_floorplan(ax, sim.plan, polygons=False)
+    crop_to_free(ax, sim.plan, margin_m=0.5)
+    xy = rm.paths.rx_xy_m
+    sc = ax.scatter(xy[:, 0], xy[:, 1], c=rm.strongest_snr_db, s=5, marker="s", cmap="magma", alpha=0.55,
+                    linewidths=0, vmin=np.nanpercentile(rm.strongest_snr_db, 2))
+    fig.colorbar(sc, ax=ax, shrink=0.7, label="strongest-path SNR, beamformed (dB)")
+    path = np.array([(p.x_m, p.y_m) for p in sim.path])
+    ax.plot(path[:, 0], path[:, 1], color="#1f77b4", lw=1.6, label="path taken")
+    states = np.array([r["link_state"] for r in record])
+    wps = np.array([r["waypoint"] for r in record])
+    if len(wps):
+        ax.scatter(wps[:, 0], wps[:, 1], c=states, cmap=LINK_STATE_COLOURS, vmin=-0.5, vmax=3.5, s=28,
+                   edgecolors="white", linewidths=0.6, zorder=4, label="waypoints (colour: link-state estimate)")
+    ax.plot(task.start.x_m, task.start.y_m, "o", color="#2ca02c", ms=11, mec="white", label="start")
+    ax.plot(*sim.target_xy, "*", color="#d62728", ms=18, mec="white", label="transmitter")
+    add_scale_bar(ax)
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
+    verdict = "found" if ep.success else "not found"
+    ax.set_title(f"{agent.upper()} on {task.scene} ({task.label}), target {task.id} "
+                 f"({CLASS_NAMES[task.target.link_state]} from the start): {verdict}, NPL {ep.npl:.2f}")
+    steps = [0] + [r["actions"] for r in record]
+    dists = [sim.distance_to_target_m(task.start.x_m, task.start.y_m)] + [
+        sim.distance_to_target_m(*r["from"]) for r in record[1:]] + [sim.distance_to_target_m(*path[-1])]
+    ax2.step(steps[1:], states, where="post", color="#444444", lw=1.5)
+    ax2.set_yticks(range(4), CLASS_NAMES)
+    ax2.set_ylim(-0.5, 3.5)
+    ax2.set_xlabel("low-level actions")
+    ax2.set_ylabel("link-state estimate")
+    twin = ax2.twinx()
+    twin.plot(steps[: len(dists)], dists[: len(steps)], color="#1f77b4", lw=1.2)
+    twin.set_ylabel("geodesic distance to the transmitter (m)", color="#1f77b4")
+    ax2.set_title(f"{ep.actions} actions, fewest possible {ep.fewest_actions}")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)

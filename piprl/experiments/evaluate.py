@@ -1,0 +1,136 @@
+"""Evaluation runs: every target of the chosen maps, repeated, in parallel; NPL tables as Markdown, CSV and JSON."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from piprl.navigation.envs import WinWaypointEnv
+from piprl.navigation.simulator import Mode, SimConfig
+from piprl.navigation.tasks import Task, load_tasks
+from piprl.radio.classifier import CLASS_NAMES
+from piprl.world.maps import parse_map_range
+
+
+def make_agent(name: str):
+    """An agent by name: ``wan`` or ``vslam``."""
+    from piprl.agents.baselines import VSlamAgent, WanAgent
+
+    agents: dict[str, Callable] = {"wan": WanAgent, "vslam": VSlamAgent}
+    if name not in agents:
+        raise KeyError(f"unknown agent {name!r}; choose one of {', '.join(agents)}")
+    return agents[name]()
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One evaluation episode; ``npl`` counts a failure with the horizon."""
+
+    task: str
+    map: str
+    link_state: int
+    seed: int
+    success: bool
+    actions: int
+    fewest_actions: int
+    npl: float
+    seconds: float
+
+
+def run_episode(env: WinWaypointEnv, agent, seed: int, record: list | None = None) -> Episode:
+    """Run one episode to success or the horizon; ``record`` collects (waypoint, reason, link state, pose)."""
+    t0 = time.perf_counter()
+    obs, info = env.reset(seed=seed)
+    agent.reset(env, np.random.default_rng(seed + 7919))
+    done = False
+    while not done:
+        waypoint, why = agent.act(env, obs)
+        pose = env.sim.pose_estimate
+        obs, _, terminated, truncated, info = env.step_to(waypoint)
+        if record is not None:
+            record.append({"waypoint": waypoint, "why": why, "link_state": int(obs[16]), "from": (pose.x_m, pose.y_m),
+                           "actions": info["actions"]})
+        done = terminated or truncated
+    t = env.task
+    return Episode(t.id, t.label, t.target.link_state, seed, bool(info["success"]), int(info["actions"]),
+                   int(info["fewest_actions"]), float(info["npl"]), time.perf_counter() - t0)
+
+
+def _run_task(agent_name: str, task: Task, seeds: list[int], mode: Mode, cache_dir: str | None) -> list[Episode]:
+    env = WinWaypointEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode))
+    agent = make_agent(agent_name)
+    return [run_episode(env, agent, s) for s in seeds]
+
+
+def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode = "full", seed: int = 0,
+             processes: int | None = None, cache_dir: Path | None = None) -> list[Episode]:
+    """Every target of ``maps`` × ``repeats`` episodes (seeds ``seed … seed + repeats - 1``), in parallel."""
+    all_tasks = load_tasks()
+    tasks = [t for e in parse_map_range(maps) for t in all_tasks[e.label].tasks()]
+    seeds = list(range(seed, seed + repeats))
+    workers = processes or min(len(tasks), os.cpu_count() or 1)
+    out: list[Episode] = []
+    with tqdm(total=len(tasks) * repeats, unit="episode", desc=f"{agent} on {maps}") as bar:
+        if workers == 1:
+            for t in tasks:
+                out += _run_task(agent, t, seeds, mode, str(cache_dir) if cache_dir else None)
+                bar.update(repeats)
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = [pool.submit(_run_task, agent, t, seeds, mode, str(cache_dir) if cache_dir else None)
+                           for t in tasks]
+                for f in as_completed(futures):
+                    out += f.result()
+                    bar.update(repeats)
+    return sorted(out, key=lambda e: (e.map, int(e.task[1:]), e.seed))
+
+
+def summarise(episodes: list[Episode]) -> list[dict]:
+    """Per map and link-state class: NPL mean ± std, success rate, episodes."""
+    rows = []
+    for m in sorted({e.map for e in episodes}):
+        for c in (1, 2, 3):
+            sel = [e for e in episodes if e.map == m and e.link_state == c]
+            if sel:
+                v = np.array([e.npl for e in sel])
+                rows.append({"map": m, "class": CLASS_NAMES[c], "npl_mean": round(float(v.mean()), 3),
+                             "npl_std": round(float(v.std()), 3),
+                             "success_rate": round(float(np.mean([e.success for e in sel])), 3), "episodes": len(sel)})
+    return rows
+
+
+def write_reports(episodes: list[Episode], out_dir: Path, config: dict) -> dict[str, Path]:
+    """``npl.md`` (the table), ``episodes.csv`` and ``npl.json`` (table, episodes, configuration, seeds)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = summarise(episodes)
+    maps = sorted({r["map"] for r in rows})
+    lines = [f"# NPL of {config['agent']} ({config['mode']} mode, {config['repeats']} repeats per target)", "",
+             "| map | " + " | ".join(f"{c} NPL" for c in CLASS_NAMES[1:]) + " | success |",
+             "|---|" + "---|" * 4]
+    for m in maps:
+        cells = []
+        for c in CLASS_NAMES[1:]:
+            r = next((r for r in rows if r["map"] == m and r["class"] == c), None)
+            cells.append(f"{r['npl_mean']:.2f} ± {r['npl_std']:.2f}" if r else "-")
+        sel = [e for e in episodes if e.map == m]
+        lines.append(f"| {m} | " + " | ".join(cells) + f" | {np.mean([e.success for e in sel]):.0%} |")
+    paths = {"md": out_dir / "npl.md", "csv": out_dir / "episodes.csv", "json": out_dir / "npl.json"}
+    paths["md"].write_text("\n".join(lines) + "\n")
+    with open(paths["csv"], "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=[fl.name for fl in dataclasses.fields(Episode)])
+        w.writeheader()
+        for e in episodes:
+            w.writerow(dataclasses.asdict(e))
+    paths["json"].write_text(json.dumps({"config": config, "summary": rows,
+                                         "episodes": [dataclasses.asdict(e) for e in episodes]}, indent=1))
+    return paths

@@ -1,0 +1,37 @@
+"""ProgramError: every problem in a program, with file, line, column, the line itself and a caret."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+
+class ProgramError(Exception):
+    """A program that cannot be parsed, grounded or evaluated.
+
+    Attributes:
+        message: what is wrong, without the location.
+        file: the program's file name (or ``<string>``).
+        line, column: 1-based position, or ``None`` when the problem has no single place.
+        source_line: the offending line of the program.
+    """
+
+    def __init__(self, message: str, file: str = "<string>", line: int | None = None,
+                 column: int | None = None, source_line: str | None = None):
+        self.message, self.file, self.line, self.column = message, file, line, column
+        self.source_line = source_line
+        super().__init__(self.render())
+
+    def render(self) -> str:
+        where = self.file if self.line is None else f"{self.file}:{self.line}:{self.column or 1}"
+        text = f"{where}: error: {self.message}"
+        if self.source_line is not None and self.line is not None:
+            caret = " " * max(0, (self.column or 1) - 1) + "^"
+            text += f"\n    {self.source_line.rstrip()}\n    {caret}"
+        return text
+
+
+def did_you_mean(name: str, known: Iterable[str]) -> str:
+    """``"; did you mean 'x'?"`` for the closest known name, or ``""``."""
+    close = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""

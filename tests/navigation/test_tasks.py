@@ -1,0 +1,38 @@
+"""The shipped task file: 3/3/4 targets of the right classes per map, reachable, far enough."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from piprl.navigation.tasks import CLASS_QUOTA, TaskGenerator, load_tasks, task_by_id
+from piprl.radio.radiomap import LinkState
+from piprl.world import BUNDLED_MAPS, load_bundled
+
+TASKS = load_tasks()
+
+
+def test_every_map_has_tasks():
+    assert sorted(TASKS) == [e.label for e in BUNDLED_MAPS]
+
+
+@pytest.mark.parametrize("label", sorted(TASKS))
+def test_targets_per_class_reachable_and_far(label):
+    m = TASKS[label]
+    classes = [t.link_state for t in m.targets]
+    assert classes == [LinkState.LOS] * 3 + [LinkState.NLOS1] * 3 + [LinkState.NLOS2] * 4
+    assert [t.id for t in m.targets] == [f"{label}{i}" for i in range(1, 11)]
+    plan = load_bundled(m.scene)
+    geo = plan.geodesic_distance_m(m.start.x_m, m.start.y_m)
+    rows, cols = plan.world_to_cell([t.x_m for t in m.targets], [t.y_m for t in m.targets])
+    d = geo[rows, cols]
+    assert np.isfinite(d).all()
+    assert (d >= TaskGenerator().min_geodesic_m - 0.05).all()
+    np.testing.assert_allclose(d, [t.geodesic_m for t in m.targets], atol=0.01)
+    assert sum(CLASS_QUOTA.values()) == 10
+
+
+def test_task_lookup():
+    assert task_by_id("p7").id == "P7" and task_by_id("P7").scene == "Woonsocket"
+    with pytest.raises(KeyError, match="no task 'P11'"):
+        task_by_id("P11")

@@ -1,0 +1,86 @@
+"""The paper's programs on hand-made states."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from piprl.programs.program import load_bundled_program
+from piprl.programs.runtime import allowed_actions, apply_effects, evaluate_policy
+from tests.programs.conftest import win_state
+
+META = load_bundled_program("meta.rlang")
+
+
+@pytest.mark.parametrize(("moved", "rose", "expected"), [
+    (30.0, True, [20, 30, 40]),
+    (30.0, False, [-160, -150, -140]),
+    (180.0, True, [-170, 170, 180]),
+    (-175.0, True, [-170, 180]),
+    (175.0, False, [-10, 0]),
+    (-170.0, False, [0, 10, 20]),
+])
+def test_snr_prior(moved, rose, expected):
+    st = win_state(movement_angle=moved, snr=30.0, last_snr=29.0 if rose else 31.0)
+    assert allowed_actions(META, "snr_prior", st).allowed.tolist() == expected
+
+
+def test_snr_prior_equal_snr_counts_as_not_rising():
+    st = win_state(snr=30.0, last_snr=30.0)
+    assert allowed_actions(META, "snr_prior", st).allowed.tolist() == [-160, -150, -140]
+
+
+@pytest.mark.parametrize(("link_state", "picks"), [(1, "option"), (2, "option"), (3, "external"), (0, "external")])
+def test_meta_program_switches_on_link_state(link_state, picks):
+    result = evaluate_policy(META, "main", win_state(link_state_estimate=link_state))
+    (outcome,) = result.outcomes
+    assert outcome.kind == picks
+    if picks == "option":
+        assert outcome.name == "visual_control"
+        expected = [1 + 2.5 * np.cos(np.pi / 4), 2 + 2.5 * np.sin(np.pi / 4)]
+        np.testing.assert_allclose(outcome.bindings["waypoint"], expected)
+    else:
+        assert outcome.name == "neural_policy" and outcome.restriction == "snr_prior"
+        assert outcome.effects == ("cost_correction", "link_state_prior")
+
+
+def test_reverse_aoa_does_nothing_at_the_goal():
+    result = evaluate_policy(META, "reverse_aoa", win_state(goal_reached=True))
+    assert result.no_action
+    with pytest.raises(Exception, match="no action"):
+        result.sample(np.random.default_rng(0))
+
+
+def test_random_move_is_normalised():
+    program = load_bundled_program("random_move.rlang")
+    result = evaluate_policy(program, "random_move", win_state())
+    assert [o.name for o in result.outcomes] == ["move_forward", "turn_left", "turn_right"]
+    assert [o.value for o in result.outcomes] == [0, 1, 2]
+    assert sum(o.probability for o in result.outcomes) == pytest.approx(1.0)
+    assert all(o.probability == pytest.approx(1 / 3) for o in result.outcomes)
+    draws = [result.sample(np.random.default_rng(i)).name for i in range(300)]
+    assert {d: draws.count(d) for d in set(draws)}.keys() == {"move_forward", "turn_left", "turn_right"}
+
+
+def test_cost_correction_weight():
+    probs = np.full(36, 0.01)
+    probs[21] = 0.65  # angle 40°
+    st = win_state(replaced=True, angle=40.0, cost=5.0, neural_policy=probs)
+    e = apply_effects(META, ["cost_correction"], st)
+    assert e.cost == pytest.approx(3 * 0.65 * 5.0)  # #allowed = |{20, 30, 40}| = 3
+    unchanged = apply_effects(META, ["cost_correction"], win_state(replaced=False, cost=5.0))
+    assert unchanged.cost == 5.0
+
+
+def test_link_state_prior():
+    rose = apply_effects(META, ["link_state_prior"], win_state(link_state_estimate=3, last_link_state_estimate=2))
+    assert rose.terminate == ("neural_policy",) and rose.reset
+    fell = apply_effects(META, ["link_state_prior"], win_state(link_state_estimate=2, last_link_state_estimate=3))
+    assert fell.terminate == () and not fell.reset
+
+
+def test_trace_explains_the_decision():
+    result = evaluate_policy(META, "main", win_state(link_state_estimate=3))
+    text = "\n".join(t.render() for t in result.trace)
+    assert "if 1 <= link_state_estimate <= 2 → False" in text and "link_state_estimate = 3" in text
+    assert "Execute neural_policy restricted by snr_prior" in text

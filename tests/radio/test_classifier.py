@@ -1,0 +1,59 @@
+"""The link-state classifier: inputs, training on real estimates, checkpoints, the shipped weights."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from piprl.radio.cache import build_radio_map
+from piprl.radio.classifier import LinkStateClassifier, classifier_inputs, confusion
+from piprl.radio.config import RadioConfig
+from piprl.radio.features import MISSING_SNR_DB, wireless_features
+from piprl.radio.measurement import PathEstimate
+from piprl.radio.training import evaluate, fit, sample_estimates
+from tests.radio.test_tracing import two_rooms
+
+
+def test_inputs_follow_wan_normalisation():
+    x = classifier_inputs(np.array([90.0, -45.0, np.nan, np.nan, np.nan]), np.array([180.0, 0.0, *[np.nan] * 3]),
+                          np.array([40.0, 20.0, *[np.nan] * 3]))
+    assert x.shape == (1, 15)
+    np.testing.assert_allclose(x[0, :2], [0.5, -0.25])
+    np.testing.assert_allclose(x[0, 10:12], [1.0, 0.5])
+    assert (x[0, [2, 3, 4, 7, 8, 9, 12, 13, 14]] == 0).all()
+
+
+def test_features_mark_missing_paths():
+    est = PathEstimate(np.array([10.0, -20.0, *[np.nan] * 3]), np.array([7.5, 15.0, *[np.nan] * 3]),
+                       np.array([30.0, 30.0, *[np.nan] * 3]))
+    f = wireless_features(est, 2)
+    assert f.shape == (17,) and f.dtype == np.float32
+    assert f[12] == MISSING_SNR_DB and f[2] == 0.0
+    assert f[15] == pytest.approx(30.0 + 10 * np.log10(2), abs=1e-4)
+    assert f[16] == 2.0
+
+
+def test_trains_on_real_estimates_and_round_trips(tmp_path):
+    rm = build_radio_map(two_rooms(), (1.5, -1.0), RadioConfig())
+    data = sample_estimates([rm], 600, seed=0)
+    train_data = type(data)(data.x[:400], data.y[:400])
+    test_data = type(data)(data.x[400:], data.y[400:])
+    clf = fit(train_data, test_data, seed=0, info={"note": "test"})
+    report = evaluate(clf, test_data)
+    majority = np.bincount(test_data.y).max() / len(test_data.y)
+    assert report["accuracy"] > majority + 0.05  # it learns more than the majority class
+    clf.save(tmp_path / "c.pt")
+    again = LinkStateClassifier.load(tmp_path / "c.pt")  # weights_only=True inside
+    np.testing.assert_allclose(again.probabilities(data.x), clf.probabilities(data.x))
+    assert again.info["note"] == "test" and "test" in again.info
+
+
+def test_outage_when_nothing_is_heard():
+    clf = LinkStateClassifier.load()
+    nothing = PathEstimate(*(np.full(5, np.nan) for _ in range(3)))
+    assert clf.predict(nothing) == 0
+
+
+def test_confusion_counts():
+    assert confusion([0, 1, 1, 3], [0, 1, 2, 3]).tolist() == [[1, 0, 0, 0], [0, 1, 1, 0], [0, 0, 0, 0],
+                                                               [0, 0, 0, 1]]
