@@ -31,3 +31,18 @@ def bowlus() -> FloorPlan:
     from piprl.world import load_bundled
 
     return load_bundled("Bowlus")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def radio_cache(tmp_path_factory):
+    """Tests trace their own radio maps into a fresh cache, whatever the machine has cached."""
+    import os
+
+    path = tmp_path_factory.mktemp("radio-cache")
+    old = os.environ.get("PIPRL_CACHE_DIR")
+    os.environ["PIPRL_CACHE_DIR"] = str(path)
+    yield path
+    if old is None:
+        os.environ.pop("PIPRL_CACHE_DIR", None)
+    else:
+        os.environ["PIPRL_CACHE_DIR"] = old

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -15,6 +16,7 @@ from piprl.navigation.simulator import Mode, SimConfig, WinSimulator
 from piprl.navigation.tasks import Task, task_by_id
 from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 from piprl.radio.features import NUM_FEATURES
+from piprl.world.floorplan import FloorPlan
 from piprl.world.robot import Action, wrap_deg
 
 # bounds of the 17 features: 5 AoA, 5 AoD (deg), 5 SNR and the total (dB, -250 = missing), link state
@@ -31,14 +33,10 @@ class _WinEnv(gym.Env):
     metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(self, task: str | Task = "P7", mode: Mode = "full", cache_dir: str | Path | None = None,
-                 config: SimConfig | None = None, classifier=None):
+                 config: SimConfig | None = None, classifier=None, plan: FloorPlan | None = None):
         self.task = task_by_id(task) if isinstance(task, str) else task
-        cfg = config or SimConfig()
-        if cfg.mode != mode:
-            from dataclasses import replace
-
-            cfg = replace(cfg, mode=mode)
-        self.sim = WinSimulator(self.task, cfg, Path(cache_dir) if cache_dir else None, classifier)
+        cfg = replace(config or SimConfig(), mode=mode)
+        self.sim = WinSimulator(self.task, cfg, Path(cache_dir) if cache_dir else None, classifier, plan)
 
     def _episode_info(self) -> dict[str, Any]:
         sim = self.sim
@@ -64,8 +62,9 @@ class WinWaypointEnv(_WinEnv):
     """
 
     def __init__(self, task: str | Task = "P7", mode: Mode = "full", waypoint_m: float = 2.5,
-                 cache_dir: str | Path | None = None, config: SimConfig | None = None, classifier=None):
-        super().__init__(task, mode, cache_dir, config, classifier)
+                 cache_dir: str | Path | None = None, config: SimConfig | None = None, classifier=None,
+                 plan: FloorPlan | None = None):
+        super().__init__(task, mode, cache_dir, config, classifier, plan)
         self.waypoint_m = waypoint_m
         self.action_space = spaces.Discrete(len(WAYPOINT_ANGLES_DEG))
         self.observation_space = WIRELESS_SPACE
@@ -108,12 +107,14 @@ class WinWaypointEnv(_WinEnv):
         p, last = self.sim.pose_estimate, self._last["pose"]
         moved = math.degrees(math.atan2(p.y_m - last.y_m, p.x_m - last.x_m)) if (p.x_m, p.y_m) != (last.x_m, last.y_m) \
             else p.heading_deg
+        feats = feats.copy()  # every info owns its arrays (Gymnasium's rule)
         return {"S": feats, "pose_estimate": p.as_array(), "last_pose_estimate": last.as_array(),
-                "aoa": feats[0:5], "aod": feats[5:10], "path_snr": feats[10:15], "snr": float(feats[15]),
+                "aoa": feats[0:5].copy(), "aod": feats[5:10].copy(), "path_snr": feats[10:15].copy(),
+                "snr": float(feats[15]),
                 "last_snr": float(before[15]) if before is not feats else float(feats[15]),
                 "link_state_estimate": int(feats[16]), "last_link_state_estimate": int(self._last["state"]),
                 "movement_angle": float(wrap_deg(moved)), "goal_reached": self.sim.success,
-                "waypoint_reached": True, "Pi": WAYPOINT_ANGLES_DEG, "angle": angle,
+                "waypoint_reached": True, "Pi": WAYPOINT_ANGLES_DEG.copy(), "angle": angle,
                 "cost": cost, "replaced": False}
 
 
@@ -128,8 +129,8 @@ class WinLowLevelEnv(_WinEnv):
     """
 
     def __init__(self, task: str | Task = "P7", mode: Mode = "full", cache_dir: str | Path | None = None,
-                 config: SimConfig | None = None, classifier=None):
-        super().__init__(task, mode, cache_dir, config, classifier)
+                 config: SimConfig | None = None, classifier=None, plan: FloorPlan | None = None):
+        super().__init__(task, mode, cache_dir, config, classifier, plan)
         x0, x1, y0, y1 = self.sim.plan.extent_m
         self.action_space = spaces.Discrete(3)
         self.observation_space = spaces.Dict({

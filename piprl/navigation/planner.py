@@ -83,17 +83,19 @@ class Planner:
         res, h, w = self.plan.resolution_m, *self.plan.shape
         m = int(self.config.margin_m / res)
         (gr, gc), (rr, rc) = self.plan.world_to_cell(*goal_xy), self.plan.world_to_cell(*robot_xy)
-        r0, r1 = max(0, min(gr, rr) - m), min(h, max(gr, rr) + m + 1)
-        c0, c1 = max(0, min(gc, rc) - m), min(w, max(gc, rc) + m + 1)
-        box = obstacle[r0:r1, c0:c1]
-        key = (hash(box.tobytes()), goal_xy, r0, r1, c0, c1)
-        if key != self._key:
-            blocked = dilate(box, self.config.radius_m, res)
-            g = nearest_free(blocked, (gr - r0, gc - c0))
-            self.goal_rc = (g[0] + r0, g[1] + c0)
-            self._field = np.full(self.plan.shape, np.inf)
-            self._field[r0:r1, c0:c1] = distance_field(blocked, g, res)
-            self._key = key
+        box = (max(0, min(gr, rr) - m), min(h, max(gr, rr) + m + 1), max(0, min(gc, rc) - m),
+               min(w, max(gc, rc) + m + 1))
+        for r0, r1, c0, c1 in (box, (0, h, 0, w)):  # the whole map when the box has no way through
+            key = (hash(obstacle[r0:r1, c0:c1].tobytes()), goal_xy, r0, r1, c0, c1)
+            if key != self._key:
+                blocked = dilate(obstacle[r0:r1, c0:c1], self.config.radius_m, res)
+                g = nearest_free(blocked, (gr - r0, gc - c0))
+                self.goal_rc = (g[0] + r0, g[1] + c0)
+                self._field = np.full(self.plan.shape, np.inf)
+                self._field[r0:r1, c0:c1] = distance_field(blocked, g, res)
+                self._key = key
+            if 0 <= rr < h and 0 <= rc < w and np.isfinite(self._field[rr, rc]):
+                break
         return self._field
 
     def short_term_goal(self, field: np.ndarray, pose: Pose) -> tuple[int, int] | None:

@@ -20,6 +20,7 @@ from piprl.radio.features import wireless_features
 from piprl.radio.measurement import BeamSweep, PathEstimate
 from piprl.radio.radiomap import beamformed_snr_db
 from piprl.world.depth import DepthSensor, DepthSensorConfig
+from piprl.world.floorplan import FloorPlan
 from piprl.world.maps import load_bundled
 from piprl.world.robot import Action, Pose, Robot, RobotConfig, StepResult, wrap_deg
 
@@ -63,9 +64,9 @@ class WinSimulator:
     """The state of one episode on one task; environments and agents drive it."""
 
     def __init__(self, task: Task, config: SimConfig = SimConfig(), cache_dir: Path | None = None,
-                 classifier: LinkStateClassifier | None = None):
+                 classifier: LinkStateClassifier | None = None, plan: FloorPlan | None = None):
         self.task, self.config = task, config
-        self.plan = load_bundled(task.scene)
+        self.plan = plan if plan is not None else load_bundled(task.scene)
         self.target_xy = (task.target.x_m, task.target.y_m)
         self.radio_map = load_or_build(self.plan, self.target_xy, config.radio, cache_dir)
         self.sweep = BeamSweep(radio=config.radio)

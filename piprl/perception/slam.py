@@ -24,8 +24,10 @@ class SlamConfig:
         search_xy_m, step_xy_m: translation window and step of the correlative scan matcher.
         search_deg, step_deg: rotation window and step.
         sigma_m: spread of the likelihood field the scan is scored on.
+        odometry_sigma_m, odometry_sigma_deg: spread of the prior that keeps the estimate near odometry.
         window_m: the likelihood field is computed within this distance of the robot.
         min_points: scans with fewer range returns are not matched.
+        min_gain: a correction must raise the mean per-point log-likelihood by this much.
     """
 
     hit_logodds: float = 0.85
@@ -37,8 +39,11 @@ class SlamConfig:
     search_deg: float = 3.0
     step_deg: float = 1.0
     sigma_m: float = 0.05
+    odometry_sigma_m: float = 0.02
+    odometry_sigma_deg: float = 1.0
     window_m: float = 4.0
     min_points: int = 15
+    min_gain: float = 0.03
 
 
 class Slam:
@@ -47,7 +52,8 @@ class Slam:
     The map shares the floor plan's frame and size (the robot knows its start pose, as ANS assumes); the
     floor plan's cells are never read. Each :meth:`update` composes the odometry reading with the last
     estimate, refines it by correlative scan matching (a grid search over a small pose window maximising
-    the scan's likelihood on the current map), then ray-casts the scan into the map.
+    the scan's robust log-likelihood on the current map plus a Gaussian prior around the odometry), then
+    ray-casts the scan into the map.
     """
 
     def __init__(self, plan: FloorPlan, start: Pose, depth: DepthSensorConfig = DepthSensorConfig(),
@@ -118,7 +124,8 @@ class Slam:
         if not occ.any():
             return predicted
         dist = ndimage.distance_transform_edt(~occ) * res
-        field = np.exp(-0.5 * (dist / cfg.sigma_m) ** 2)
+        # robust per-point log-likelihood: a point far from any mapped obstacle (new geometry) costs little
+        field = np.log(0.1 + np.exp(-0.5 * (dist / cfg.sigma_m) ** 2))
         rel = np.radians(self.depth.ray_offsets_deg[hit])
         rng = np.asarray(scan_m)[hit]
         cand = self._candidates
@@ -128,12 +135,15 @@ class Slam:
         rows, cols = self.frame.world_to_cell(bx, by)
         rows, cols = rows - rs.start, cols - cs.start
         ok = (rows >= 0) & (rows < field.shape[0]) & (cols >= 0) & (cols < field.shape[1])
-        score = np.where(ok, field[np.clip(rows, 0, field.shape[0] - 1), np.clip(cols, 0, field.shape[1] - 1)],
-                         0.0).sum(axis=1)
-        best = int(np.argmax(score))
-        centre = len(cand) // 2  # the candidate with no correction
-        if score[best] <= score[centre] * 1.02:  # keep odometry unless the map clearly prefers a change
-            return predicted
+        fit = np.where(ok, field[np.clip(rows, 0, field.shape[0] - 1), np.clip(cols, 0, field.shape[1] - 1)],
+                       np.log(0.1)).sum(axis=1)
+        # the odometry reading is evidence too: a Gaussian prior on the correction
+        prior = -0.5 * ((cand[:, 0] ** 2 + cand[:, 1] ** 2) / cfg.odometry_sigma_m**2
+                        + cand[:, 2] ** 2 / cfg.odometry_sigma_deg**2)
+        best = int(np.argmax(fit + prior))
+        centre = len(cand) // 2  # no correction
+        if (fit[best] - fit[centre]) / len(rng) < cfg.min_gain:
+            return predicted  # the map does not clearly prefer another pose (aliasing, sparse geometry)
         dx, dy, dth = cand[best]
         return Pose(predicted.x_m + dx, predicted.y_m + dy, predicted.heading_deg + dth)
 

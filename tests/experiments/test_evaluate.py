@@ -1,0 +1,30 @@
+"""Evaluation reports: per map and class NPL, success, and every episode with its seed."""
+
+from __future__ import annotations
+
+import json
+
+from piprl.experiments.evaluate import Episode, summarise, write_reports
+
+
+def episodes():
+    return [Episode("P1", "P", 1, 0, True, 30, 30, 1.0, 1.0), Episode("P1", "P", 1, 1, True, 36, 30, 1.2, 1.0),
+            Episode("P7", "P", 3, 0, False, 1000, 50, 20.0, 9.0), Episode("Q4", "Q", 2, 0, True, 60, 40, 1.5, 2.0)]
+
+
+def test_summary_per_map_and_class():
+    rows = summarise(episodes())
+    p_los = next(r for r in rows if r["map"] == "P" and r["class"] == "LOS")
+    assert p_los["npl_mean"] == 1.1 and p_los["npl_std"] == 0.1 and p_los["success_rate"] == 1.0
+    p_far = next(r for r in rows if r["map"] == "P" and r["class"] == "2+-NLOS")
+    assert p_far["success_rate"] == 0.0 and p_far["npl_mean"] == 20.0
+    assert {(r["map"], r["class"]) for r in rows} == {("P", "LOS"), ("P", "2+-NLOS"), ("Q", "1-NLOS")}
+
+
+def test_reports(tmp_path):
+    paths = write_reports(episodes(), tmp_path, {"agent": "wan", "mode": "full", "repeats": 2, "seeds": [0, 1]})
+    md = paths["md"].read_text()
+    assert "| P | 1.10 ± 0.10 | - | 20.00 ± 0.00 | 67% |" in md
+    doc = json.loads(paths["json"].read_text())
+    assert doc["config"]["seeds"] == [0, 1] and len(doc["episodes"]) == 4
+    assert paths["csv"].read_text().splitlines()[0].startswith("task,map,link_state,seed,success")

@@ -1,0 +1,81 @@
+"""The WIN environments: Gymnasium's checker, determinism, the Option, NPL on an ideal run."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import piprl  # noqa: F401  (registers the environments)
+from piprl.agents.baselines import WanAgent
+from piprl.experiments.evaluate import run_episode
+from piprl.navigation.envs import WinLowLevelEnv, WinWaypointEnv
+from piprl.navigation.tasks import Target, Task
+from piprl.world import CellClass, FloorPlan, Pose
+from tests.conftest import box_room
+
+SMALL_TASK = "U1"  # Hometown, the smallest bundled map
+
+
+@pytest.mark.parametrize("mode", ["full", "fast"])
+@pytest.mark.parametrize("env_id", ["piprl/WinWaypoint-v0", "piprl/WinLowLevel-v0"])
+def test_check_env(env_id, mode):
+    env = gym.make(env_id, task=SMALL_TASK, mode=mode)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("mode", ["full", "fast"])
+def test_same_seed_same_episode(mode):
+    env = WinWaypointEnv(SMALL_TASK, mode=mode)
+
+    def episode(seed):
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        for a in [3, 20, 35, 10]:
+            obs, r, term, trunc, info = env.step(a)
+            out += [obs, np.array([r]), np.array(info["pose"])]
+            if term or trunc:
+                break
+        return np.concatenate([np.ravel(o) for o in out])
+
+    np.testing.assert_array_equal(episode(5), episode(5))
+    if mode == "full":
+        assert not np.array_equal(episode(5), episode(6))
+
+
+def corridor_task(plan: FloorPlan, start: Pose, target_xy) -> Task:
+    return Task("Z", plan.name, start, Target("Z1", *target_xy, 1, 0.0))
+
+
+def test_ideal_los_corridor_has_npl_one():
+    plan = box_room(221, 41)  # an 11 m × 2 m corridor
+    plan = FloorPlan(plan.cells, 0.05, (0.0, 0.0), "corridor")
+    env = WinWaypointEnv(corridor_task(plan, Pose(1.0, -1.0, 0.0), (9.5, -1.0)), mode="fast", plan=plan)
+    ep = run_episode(env, WanAgent(), seed=0)
+    assert ep.success and ep.fewest_actions == 32
+    assert ep.npl == pytest.approx(1.0)
+
+
+def test_option_reaches_a_waypoint_around_a_corner():
+    cells = box_room(121, 121).cells.copy()  # 6 m × 6 m with a wall from the left, gap on the right
+    cells[58:62, :95] = CellClass.WALL
+    plan = FloorPlan(cells, 0.05, (0.0, 0.0), "corner")
+    for mode in ("fast", "full"):
+        env = WinLowLevelEnv(corridor_task(plan, Pose(1.5, -1.5, 0.0), (1.5, -4.5)), mode=mode, plan=plan)
+        env.reset(seed=0)
+        result = env.sim.drive_to((1.5, -4.5), max_steps=300)
+        p = env.sim.robot.pose
+        assert result.reason in ("arrived", "success"), (mode, result.reason)
+        assert np.hypot(p.x_m - 1.5, p.y_m + 4.5) < 0.6
+        assert min(q.x_m for q in env.sim.path[len(env.sim.path) // 3:]) < 4.5  # it went round the wall's end
+        assert max(q.x_m for q in env.sim.path) > 4.6
+
+
+def test_option_reports_unreachable():
+    cells = box_room(121, 121).cells.copy()
+    cells[58:62, :] = CellClass.WALL  # the far half is sealed off
+    plan = FloorPlan(cells, 0.05, (0.0, 0.0), "sealed")
+    env = WinLowLevelEnv(corridor_task(plan, Pose(1.5, -1.5, 0.0), (4.5, -1.5)), mode="fast", plan=plan)
+    env.reset(seed=0)
+    assert env.sim.drive_to((1.5, -4.5), max_steps=200).reason == "unreachable"

@@ -1,0 +1,45 @@
+"""SLAM on small real plans: the map it builds, and the correction scan matching makes."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from piprl.perception.slam import Slam, pose_error
+from piprl.world import Action, DepthSensor, Pose, Robot, RobotConfig
+from tests.conftest import box_room
+
+
+def test_a_full_turn_maps_the_room(rng):
+    plan = box_room(81, 61)  # 4 m × 3 m: every wall within the 3.2 m range from the middle
+    robot = Robot(plan, Pose(2.0, -1.5, 0.0), rng, RobotConfig.noiseless())
+    depth = DepthSensor(plan)
+    slam = Slam(plan, robot.pose)
+    slam.integrate(robot.pose, depth.scan(robot.pose))
+    for _ in range(36):
+        r = robot.step(Action.LEFT)
+        slam.update(r.odometry, depth.scan(robot.pose))
+    walls = plan.mask("wall")
+    inner_edge = walls & np.roll(plan.free, 1, 0) | walls & np.roll(plan.free, -1, 0) | \
+        walls & np.roll(plan.free, 1, 1) | walls & np.roll(plan.free, -1, 1)
+    # 91 rays leave gaps of a cell or two at grazing angles; the robot-radius dilation closes them
+    near_mapped = ndimage.binary_dilation(slam.obstacle_map(), iterations=2)
+    assert near_mapped[inner_edge].mean() > 0.95
+    assert not slam.obstacle_map()[plan.clearance_m > 0.3].any()  # the open floor is not
+    assert slam.explored[plan.free].mean() > 0.9
+    assert pose_error(slam.pose, robot.pose)[0] < 0.05
+    channels = slam.as_channels()
+    assert channels.shape == (2, 61, 81) and channels.dtype == np.float32
+
+
+def test_scan_matching_removes_an_odometry_offset():
+    plan = box_room(81, 61)
+    depth = DepthSensor(plan)
+    true = Pose(2.0, -1.5, 0.0)
+    slam = Slam(plan, true)
+    for h in range(0, 360, 30):
+        slam.integrate(Pose(2.0, -1.5, h), depth.scan(Pose(2.0, -1.5, h)))
+    seen = Pose(2.0, -1.5, 30.0)
+    corrected = slam.match(Pose(2.05, -1.475, 32.0), depth.scan(seen))
+    assert pose_error(corrected, seen)[0] < pose_error(Pose(2.05, -1.475, 32.0), seen)[0]
+    assert pose_error(corrected, seen)[1] < 2.0
