@@ -47,7 +47,7 @@ def register(groups) -> None:
     e.add_argument("--out", help="report folder (default runs/eval_AGENT_MODE_MAPS)")
     e.set_defaults(func=_evaluate)
     d = groups.add_parser("demo", help="the main job: find a transmitter on a test map and draw it")
-    d.add_argument("--task", default="P5", help="task id, A1 … U10 (default P5)")
+    d.add_argument("--task", default="R4", help="task id, A1 … U10 (default R4, first-order NLOS on Dunmor)")
     d.add_argument("--agent", default=None, help="default: the best available")
     d.add_argument("--mode", choices=["full", "fast"], default="full")
     d.add_argument("--seed", type=int, default=0)

@@ -23,7 +23,7 @@ def best_agent() -> str:
     return "wan"
 
 
-def run_demo(task_id: str = "P5", agent: str | None = None, mode: Mode = "full", seed: int = 0,
+def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode = "full", seed: int = 0,
              out: str | Path = "demo.png", cache_dir: Path | None = None) -> tuple[Episode, Path]:
     agent_name = agent or best_agent()
     task = task_by_id(task_id)

@@ -1,0 +1,89 @@
+"""PPO pieces: GAE against its closed form, the guidance function, the network."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from piprl.agents.guidance import corrected_cost, guide
+from piprl.agents.ppo import PPOConfig, RecurrentActorCritic, act, compute_gae
+
+
+def test_gae_matches_closed_form_and_cuts_at_episode_starts():
+    rng = np.random.default_rng(0)
+    r, v = rng.normal(size=6), rng.normal(size=6)
+    dones = np.array([1, 0, 0, 1, 0, 0], dtype=float)  # episodes start at steps 0 and 3
+    gamma, lam, nv = 0.9, 0.8, 0.5
+    adv, ret = compute_gae(r, v, dones, nv, False, gamma, lam)
+    # closed form: A_t = sum_k (γλ)^k δ_{t+k}, within the episode
+    nxt = np.array([v[1], v[2], 0.0, v[4], v[5], nv])
+    mask = np.array([1, 1, 0, 1, 1, 1.0])
+    delta = r + gamma * nxt * mask - v
+    expected = np.zeros(6)
+    for t in range(6):
+        end = 3 if t < 3 else 6
+        expected[t] = sum((gamma * lam) ** (k - t) * delta[k] for k in range(t, end))
+    np.testing.assert_allclose(adv, expected)
+    np.testing.assert_allclose(ret, adv + v)
+
+
+def test_guidance_keeps_allowed_and_replaces_uniformly():
+    probs = np.full(36, 1 / 36)
+    allowed = np.zeros(36, dtype=bool)
+    allowed[[19, 20, 21]] = True
+    rng = np.random.default_rng(1)
+    assert guide(20, probs, allowed, rng).action == 20 and not guide(20, probs, allowed, rng).replaced
+    draws = [guide(0, probs, allowed, rng) for _ in range(3000)]
+    assert all(allowed[d.action] and d.replaced and d.num_allowed == 3 for d in draws)
+    counts = np.bincount([d.action for d in draws], minlength=36)[[19, 20, 21]]
+    assert counts.min() > 900  # uniform: about 1000 each
+
+
+def test_weight_formula():
+    probs = np.full(36, 0.01)
+    probs[21] = 0.65
+    allowed = np.zeros(36, dtype=bool)
+    allowed[21] = True
+    g = guide(3, probs, allowed, np.random.default_rng(0))
+    assert g.action == 21 and g.weight == pytest.approx(1 * 0.65)
+    assert corrected_cost(4.0, g) == pytest.approx(4.0 * 0.65)
+    kept = guide(21, probs, allowed, np.random.default_rng(0))
+    assert corrected_cost(4.0, kept) == 4.0
+
+
+def test_everything_allowed_consumes_no_randomness():
+    probs = np.random.default_rng(2).dirichlet(np.ones(36))
+    a, b = np.random.default_rng(5), np.random.default_rng(5)
+    for s in range(36):
+        guide(s, probs, np.ones(36, dtype=bool), a)
+    assert a.random() == b.random()
+
+
+def test_network_shapes_and_memory_reset():
+    torch.manual_seed(0)
+    net = RecurrentActorCritic(17, 36, PPOConfig().hidden)
+    obs = torch.randn(5, 3, 17)
+    starts = torch.zeros(5, 3)
+    logits, values, state = net(obs, starts, net.initial_state(3))
+    assert logits.shape == (5, 3, 36) and values.shape == (5, 3) and state.shape == (1, 3, 64)
+    # a start flag makes the output independent of what came before
+    starts[2] = 1
+    l1, _, _ = net(obs, starts, net.initial_state(3))
+    l2, _, _ = net(obs[2:], torch.ones(3, 3) * torch.tensor([[1.0], [0.0], [0.0]]), torch.randn(1, 3, 64))
+    torch.testing.assert_close(l1[2:], l2)
+    a, logp, v, probs, _ = act(net, np.zeros(17), True, net.initial_state(1), 0.1, np.random.default_rng(0))
+    assert 0 <= a < 36 and probs.sum() == pytest.approx(1.0) and np.isfinite(logp) and np.isfinite(v)
+
+
+@pytest.mark.slow
+def test_ppo_learns_cartpole():
+    """Unguided recurrent PPO reaches a mean return of 475 on CartPole-v1 within 100k steps (seed 0)."""
+    import gymnasium as gym
+
+    from piprl.agents.ppo import train_on_gym
+
+    torch.set_num_threads(1)
+    eps = train_on_gym(gym.make("CartPole-v1"), PPOConfig(epsilon=0.0, reward_scale=0.05), 100_000, seed=0)
+    means = [np.mean([r for _, r in eps[max(0, i - 19):i + 1]]) for i in range(len(eps))]
+    assert max(means) >= 475
