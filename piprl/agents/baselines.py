@@ -108,6 +108,9 @@ class VSlamAgent:
             tgt = est.compose(dx, dy, 0.0)
             self.seen_at = (tgt.x_m, tgt.y_m)
         if self.seen_at is not None:
-            return self.seen_at, "approach"
+            p = sim.pose_estimate
+            if math.hypot(p.x_m - self.seen_at[0], p.y_m - self.seen_at[1]) > sim.config.arrive_m:
+                return self.seen_at, "approach"
+            self.seen_at = None  # at the estimated spot but not at the target: explore and look again
         wp = frontier_waypoint(sim, rng=self.rng)
         return (wp or env.waypoint(float(self.rng.choice(np.arange(-170, 181, 10))))), "explore"

@@ -161,6 +161,10 @@ class WinSimulator:
                 return OptionResult("horizon", tuple(taken))
             pose = self.pose_estimate
             if math.hypot(pose.x_m - waypoint_xy[0], pose.y_m - waypoint_xy[1]) <= self.config.arrive_m:
+                if not taken:  # already there: time still passes, so an agent repeating itself cannot stall
+                    turn = Action.LEFT
+                    self.step(turn)
+                    taken.append(turn)
                 return OptionResult("arrived", tuple(taken))
             if len(taken) >= steps:
                 return OptionResult("budget", tuple(taken))

@@ -90,6 +90,10 @@ class BeamSweep:
     arrays: ArrayConfig = field(default_factory=ArrayConfig)
     config: MeasurementConfig = field(default_factory=MeasurementConfig)
 
+    @cached_property
+    def _scan_conj(self) -> np.ndarray:
+        return np.ascontiguousarray(self.arrays.rx_scan_matrix.conj().transpose(1, 0, 2))  # (3, S, 8)
+
     @property
     def _processing_gain_db(self) -> float:
         return 10 * np.log10(self.config.nfft)
@@ -122,13 +126,13 @@ class BeamSweep:
         taps = np.arange(cfg.nfft)
         P = np.sinc(taps[:, None] - d[None, :]) * amp[None, :]  # (nfft, L)
         gram = (R @ R.conj().T) * (T @ T.conj().T)  # (L, L)
-        energy = np.einsum("nl,lm,nm->n", P, gram, P.conj()).real.clip(0)
+        energy = ((P @ gram) * P.conj()).sum(axis=1).real.clip(0)
         noisy = rng.noncentral_chisquare(2 * n_e * n_b, 2 * energy) / 2
         peak = int(np.argmax(noisy))
 
         lo = int(np.clip(peak - cfg.window_taps, 0, cfg.nfft - 2 * cfg.window_taps - 1))
         Pw = P[lo:lo + 2 * cfg.window_taps + 1]  # (11, L)
-        signal = np.einsum("nl,le,lb->neb", Pw, R, T)
+        signal = (Pw[:, :, None] * R[None]).transpose(0, 2, 1) @ T  # (11, 24, 48)
         noise = rng.standard_normal((*signal.shape, 2)) @ np.array([1.0, 1.0j]) / np.sqrt(2)
         return signal + noise
 
@@ -144,7 +148,8 @@ class BeamSweep:
         U, s2 = eigvec[:, ::-1][:, :k], eigval[::-1][:k].clip(0)  # (24, K), squared singular values
         right = U.conj().T @ Y  # (K, 528): s_k times the right singular vectors
         u = U.T.reshape(k, -1, arr.rx_elements)  # (K, 3, 8)
-        spectrum = (np.abs(np.einsum("spe,kpe->ksp", arr.rx_scan_matrix.conj(), u)) ** 2).sum(2)  # (K, S)
+        # per panel: (3, S, 8) @ (3, 8, K) -> (3, S, K); non-coherent sum over panels
+        spectrum = (np.abs(self._scan_conj @ u.transpose(1, 2, 0)) ** 2).sum(0).T  # (K, S)
         aoa_body = arr.aoa_scan_deg[np.argmax(spectrum, axis=1)]
         beam = np.argmax((np.abs(right.reshape(k, n_t, n_b)) ** 2).sum(1), axis=1)
         noise_edge = (np.sqrt(n_e) + np.sqrt(n_t * n_b)) ** 2
