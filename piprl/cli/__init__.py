@@ -1,4 +1,4 @@
-"""The ``piprl`` command line: one subcommand group per part of the data flow."""
+"""The piprl command line: one subcommand group per part of the data flow."""
 
 from __future__ import annotations
 
