@@ -42,7 +42,8 @@ def exercise(text: str) -> None:
             pass
 
 
-FAST = settings(max_examples=150, deadline=2000, suppress_health_check=[HealthCheck.too_slow])
+# derandomize: CI runs the same 300 examples every time; run with --hypothesis-seed=random to explore more
+FAST = settings(max_examples=300, deadline=2000, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 
 
 @FAST
