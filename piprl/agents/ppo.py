@@ -186,17 +186,22 @@ def collect(env, model: RecurrentActorCritic, cfg: PPOConfig, steps: int, carry:
     return ro
 
 
-def update(model: RecurrentActorCritic, optimizer: torch.optim.Optimizer, cfg: PPOConfig, ro: Rollout,
-           next_value: float, next_start: bool, state0: torch.Tensor, seq_len: int = 16) -> dict[str, float]:
-    """PPO epochs over one rollout; minibatches are whole sequences of ``seq_len`` steps."""
-    T = len(ro.rewards)
-    values = np.array(ro.values)
-    starts = np.array(ro.starts)
-    k = cfg.reward_scale
+def targets(cfg: PPOConfig, ro: Rollout, next_value: float, next_start: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``(advantages, returns)``: advantages from the corrected rewards (-ĉ), value targets from the true ones."""
+    values, starts, k = np.array(ro.values), np.array(ro.starts), cfg.reward_scale
     _, returns = compute_gae(k * np.array(ro.rewards), values, starts, next_value, next_start, cfg.gamma,
                              cfg.gae_lambda)
     adv, _ = compute_gae(k * np.array(ro.policy_rewards), values, starts, next_value, next_start, cfg.gamma,
                          cfg.gae_lambda)
+    return adv, returns
+
+
+def update(model: RecurrentActorCritic, optimizer: torch.optim.Optimizer, cfg: PPOConfig, ro: Rollout,
+           next_value: float, next_start: bool, state0: torch.Tensor, seq_len: int = 16) -> dict[str, float]:
+    """PPO epochs over one rollout; minibatches are whole sequences of ``seq_len`` steps."""
+    T = len(ro.rewards)
+    values, starts = np.array(ro.values), np.array(ro.starts)
+    adv, returns = targets(cfg, ro, next_value, next_start)
     obs = torch.as_tensor(np.array(ro.obs), dtype=torch.float32)
     # recompute the GRU state at each sequence start with the rollout's own parameters
     with torch.no_grad():

@@ -87,3 +87,45 @@ def test_ppo_learns_cartpole():
     eps = train_on_gym(gym.make("CartPole-v1"), PPOConfig(epsilon=0.0, reward_scale=0.05), 100_000, seed=0)
     means = [np.mean([r for _, r in eps[max(0, i - 19):i + 1]]) for i in range(len(eps))]
     assert max(means) >= 475
+
+
+def _cartpole_rollout(guide_fn, seed=3, steps=200):
+    import gymnasium as gym
+
+    from piprl.agents.ppo import collect
+
+    torch.manual_seed(seed)
+    env = gym.make("CartPole-v1")
+    model = RecurrentActorCritic(4, 2, 16)
+    obs, info = env.reset(seed=seed)
+    carry = {"obs": obs, "start": True, "state": model.initial_state(1), "info": info}
+    return collect(env, model, PPOConfig(), steps, carry, np.random.default_rng(seed), guide_fn=guide_fn)
+
+
+def test_everything_allowed_is_bit_for_bit_unguided():
+    def allow_all(a, probs, info, rng):
+        g = guide(a, probs, np.ones(len(probs), dtype=bool), rng)
+        return g.action, g.weight
+
+    plain, guided = _cartpole_rollout(None), _cartpole_rollout(allow_all)
+    assert plain.actions == guided.actions and plain.logprobs == guided.logprobs
+    assert plain.rewards == guided.rewards == guided.policy_rewards and plain.values == guided.values
+
+
+def test_value_target_ignores_the_weights():
+    import dataclasses
+
+    from piprl.agents.ppo import targets
+
+    def only_left(a, probs, info, rng):
+        g = guide(a, probs, np.array([True, False]), rng)
+        return g.action, g.weight
+
+    ro = _cartpole_rollout(only_left)
+    assert all(a == 0 for a in ro.actions) and ro.policy_rewards != ro.rewards  # weights were applied
+    unweighted = dataclasses.replace(ro, policy_rewards=list(ro.rewards))
+    cfg = PPOConfig()
+    adv_w, ret_w = targets(cfg, ro, 0.0, False)
+    adv_u, ret_u = targets(cfg, unweighted, 0.0, False)
+    np.testing.assert_array_equal(ret_w, ret_u)  # the value target does not see the weights
+    assert not np.allclose(adv_w, adv_u)  # the policy's advantage does
