@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from piprl.agents.exploration import frontier_waypoint
+from piprl.agents.exploration import explore_waypoint
 from piprl.navigation.envs import WinWaypointEnv
 
 
@@ -54,11 +54,7 @@ class WanAgent:
                 return (p.x_m + cfg.lookahead_m * math.cos(aoa), p.y_m + cfg.lookahead_m * math.sin(aoa)), "reverse AoA"
             self.exploring, self.history = cfg.explore_after_loop, []
         self.exploring = max(0, self.exploring - 1)
-        wp = frontier_waypoint(sim, rng=self.rng)
-        return (wp or self._random_waypoint(env)), "explore"
-
-    def _random_waypoint(self, env: WinWaypointEnv) -> tuple[float, float]:
-        return env.waypoint(float(self.rng.choice(np.arange(-170, 181, 10))))
+        return explore_waypoint(env, self.rng), "explore"
 
 
 @dataclass(frozen=True)
@@ -112,5 +108,4 @@ class VSlamAgent:
             if math.hypot(p.x_m - self.seen_at[0], p.y_m - self.seen_at[1]) > sim.config.arrive_m:
                 return self.seen_at, "approach"
             self.seen_at = None  # at the estimated spot but not at the target: explore and look again
-        wp = frontier_waypoint(sim, rng=self.rng)
-        return (wp or env.waypoint(float(self.rng.choice(np.arange(-170, 181, 10))))), "explore"
+        return explore_waypoint(env, self.rng), "explore"

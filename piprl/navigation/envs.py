@@ -111,7 +111,7 @@ class WinWaypointEnv(_WinEnv):
         return {"S": feats, "pose_estimate": p.as_array(), "last_pose_estimate": last.as_array(),
                 "aoa": feats[0:5].copy(), "aod": feats[5:10].copy(), "path_snr": feats[10:15].copy(),
                 "snr": float(feats[15]),
-                "last_snr": float(before[15]) if before is not feats else float(feats[15]),
+                "last_snr": float(before[15]),
                 "link_state_estimate": int(feats[16]), "last_link_state_estimate": int(self._last["state"]),
                 "movement_angle": float(wrap_deg(moved)), "goal_reached": self.sim.success,
                 "waypoint_reached": True, "Pi": WAYPOINT_ANGLES_DEG.copy(), "angle": angle,
@@ -143,7 +143,7 @@ class WinLowLevelEnv(_WinEnv):
     def _obs(self) -> dict[str, np.ndarray]:
         feats, _, self._state = self.sim.sense()
         return {"pose_estimate": self.sim.pose_estimate.as_array().astype(np.float32),
-                "depth": self.sim.depth.scan(self.sim.robot.pose).astype(np.float32), "wireless": _features(feats)}
+                "depth": self.sim.scan.astype(np.float32), "wireless": _features(feats)}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

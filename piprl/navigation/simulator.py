@@ -10,7 +10,7 @@ from typing import Literal
 import numpy as np
 
 from piprl.navigation.npl import fewest_actions
-from piprl.navigation.planner import Planner, PlannerConfig
+from piprl.navigation.planner import Planner, PlannerConfig, nearest_free
 from piprl.navigation.tasks import Task
 from piprl.perception.slam import Slam, SlamConfig
 from piprl.radio.cache import load_or_build
@@ -81,8 +81,6 @@ class WinSimulator:
         ok = self.plan.traversable()
         if ok[r, c]:
             return self.target_xy
-        from piprl.navigation.planner import nearest_free
-
         rr, cc = nearest_free(~ok, (int(r), int(c)))
         x, y = self.plan.cell_to_world(rr, cc)
         return float(x), float(y)
@@ -99,11 +97,10 @@ class WinSimulator:
         # fast mode keeps a SLAM map too (for exploration), but dead-reckons noiseless odometry: exact poses
         slam_cfg = cfg.slam if noisy else replace(cfg.slam, scan_matching=False)
         self.slam = Slam(self.plan, self.task.start, cfg.depth, slam_cfg)
-        self.slam.integrate(self.task.start, self.depth.scan(self.robot.pose))
+        self.scan = self.depth.scan(self.robot.pose)  # the latest depth scan, shared by SLAM and observers
+        self.slam.integrate(self.task.start, self.scan)
         self.actions = 0
         self.path: list[Pose] = [self.robot.pose]
-        self.estimates: list[Pose] = [self.task.start]
-        self.collided = 0
 
     @property
     def pose_estimate(self) -> Pose:
@@ -126,8 +123,6 @@ class WinSimulator:
         d = self.target_distance[r, c]
         if np.isfinite(d):
             return float(d)
-        from piprl.navigation.planner import nearest_free
-
         rr, cc = nearest_free(~np.isfinite(self.target_distance), (r, c))
         x, y = self.plan.cell_to_world(rr, cc)
         return float(self.target_distance[rr, cc] + math.hypot(float(x) - x_m, float(y) - y_m))
@@ -136,12 +131,11 @@ class WinSimulator:
         """One low-level action: move, sense depth, update SLAM, mark a collision if blocked."""
         result = self.robot.step(action)
         self.actions += 1
-        self.slam.update(result.odometry, self.depth.scan(self.robot.pose))
+        self.scan = self.depth.scan(self.robot.pose)
+        self.slam.update(result.odometry, self.scan)
         if action == Action.FORWARD and result.moved_m < self.config.planner.blocked_move_m:
-            self.collided += 1
             self.planner.mark_collision(self.collisions, self.pose_estimate)
         self.path.append(self.robot.pose)
-        self.estimates.append(self.pose_estimate)
         return result
 
     # ------------------------------------------------------------------------------ planning
