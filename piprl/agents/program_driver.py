@@ -54,13 +54,17 @@ class ProgramDriver:
             return Decision("neural policy", state, angle_index=g.action, guided=g, effects=outcome.effects)
         raise ValueError(f"the meta-program chose {outcome.kind} {outcome.name!r}, which the PiPRL agent cannot run")
 
-    def judge(self, decision: Decision, cost: float) -> EffectResult:
-        """Apply the decision's Effects to the cost it incurred, in the state it was made in.
+    def judge(self, decision: Decision, cost: float, link_state_after: int) -> EffectResult:
+        """Apply the decision's Effects to the transition it caused.
 
-        The link-state prior thus compares this decision's link-state estimate with the previous one's, and
-        the cost correction counts the allowed set the guidance drew from.
+        The Effects see the state the decision was made in, so the cost correction counts the allowed set the
+        guidance drew from and reads π there; the link-state pair is the transition's own (the estimate before
+        the step as ``last_link_state_estimate``, ``link_state_after`` as ``link_state_estimate``), so the
+        link-state prior judges what this decision did.
         """
         g = decision.guided
         angle = float(WAYPOINT_ANGLES_DEG[decision.angle_index]) if decision.angle_index is not None else None
-        return apply_effects(self.program, decision.effects, {**decision.state, "cost": cost, "angle": angle,
-                                                              "replaced": bool(g and g.replaced)})
+        before = decision.state["link_state_estimate"]
+        return apply_effects(self.program, decision.effects, {
+            **decision.state, "cost": cost, "angle": angle, "replaced": bool(g and g.replaced),
+            "last_link_state_estimate": before, "link_state_estimate": int(link_state_after)})

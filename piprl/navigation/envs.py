@@ -96,13 +96,14 @@ class WinWaypointEnv(_WinEnv):
         self._feats = feats
         info = {**self._episode_info(), "low_level_actions": [a.code for a in result.actions],
                 "option_end": result.reason, "waypoint_xy_m": waypoint_xy, "cost_m": cost,
-                "program_state": self.program_state(feats, before, angle=angle, cost=cost)}
+                "program_state": self.program_state(feats, before, angle=angle, cost=cost,
+                                                     blocked=result.reason == "unreachable")}
         terminated = self.sim.success
         truncated = not terminated and self.sim.actions >= self.sim.config.horizon
         return _features(feats), -cost, terminated, truncated, info
 
     def program_state(self, feats: np.ndarray, before: np.ndarray, angle: float | None = None,
-                      cost: float | None = None) -> dict[str, Any]:
+                      cost: float | None = None, blocked: bool = False) -> dict[str, Any]:
         """The vocabulary values (``piprl program vocabulary``) at this decision."""
         p, last = self.sim.pose_estimate, self._last["pose"]
         moved = math.degrees(math.atan2(p.y_m - last.y_m, p.x_m - last.x_m)) if (p.x_m, p.y_m) != (last.x_m, last.y_m) \
@@ -114,7 +115,7 @@ class WinWaypointEnv(_WinEnv):
                 "last_snr": float(before[15]),
                 "link_state_estimate": int(feats[16]), "last_link_state_estimate": int(self._last["state"]),
                 "movement_angle": float(wrap_deg(moved)), "goal_reached": self.sim.success,
-                "waypoint_reached": True, "Pi": WAYPOINT_ANGLES_DEG.copy(), "angle": angle,
+                "waypoint_reached": True, "option_blocked": blocked, "Pi": WAYPOINT_ANGLES_DEG.copy(), "angle": angle,
                 "cost": cost, "replaced": False}
 
 

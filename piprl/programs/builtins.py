@@ -26,6 +26,12 @@ def _range(*args):
     return start + step * np.arange(max(0, int(n)), dtype=float)
 
 
+def _link_rank(state):
+    # outage (0) has no usable path at all, so it ranks after second-order NLOS
+    s = np.asarray(state, dtype=float)
+    return np.where(s == 0, 4.0, s)
+
+
 def _scalar(f: Callable) -> Callable:
     return lambda *a: f(*(np.asarray(v, dtype=float) for v in a))
 
@@ -46,6 +52,7 @@ BUILTINS: dict[str, Callable] = {
     "len": lambda v: float(np.size(v)),
     "norm": lambda v: float(np.linalg.norm(np.asarray(v, dtype=float))),
     "range": _range,
+    "link_rank": _link_rank,
 }
 
 BUILTIN_HELP = {
@@ -55,4 +62,5 @@ BUILTIN_HELP = {
     "rad": "degrees to radians", "wrap": "wrap degrees to (-180, 180]", "min": "smallest element",
     "max": "largest element", "sum": "sum of elements", "len": "number of elements",
     "norm": "Euclidean length", "range": "range(start, stop, step): a vector, as Python's",
+    "link_rank": "link state ordered by severity: LOS 1, 1-NLOS 2, 2+-NLOS 3, outage 4",
 }

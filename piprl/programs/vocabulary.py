@@ -70,6 +70,7 @@ WIN_VOCABULARY = Vocabulary((
     Term("movement_angle", "direction of the last move between pose estimates, deg in (-180, 180]"),
     Term("goal_reached", "the target is within the success radius"),
     Term("waypoint_reached", "the current waypoint is reached"),
+    Term("option_blocked", "the last decision's Option found no way towards its waypoint (ended unreachable)"),
     Term("Pi", "the action set: waypoint angles -170, -160, …, 180 deg"),
     Term("angle", "the angle being judged: each candidate in an ActionRestriction, the executed one in an Effect"),
     Term("cost", "the cost of the last decision (geodesic distance from the waypoint to the target, m)"),

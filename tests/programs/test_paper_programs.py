@@ -7,6 +7,7 @@ import pytest
 
 from piprl.programs.program import load_bundled_program
 from piprl.programs.runtime import allowed_actions, apply_effects, evaluate_policy
+from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 from tests.programs.conftest import win_state
 
 META = load_bundled_program("meta.rlang")
@@ -28,6 +29,11 @@ def test_snr_prior(moved, rose, expected):
 def test_snr_prior_equal_snr_counts_as_not_rising():
     st = win_state(snr=30.0, last_snr=30.0)
     assert allowed_actions(META, "snr_prior", st).allowed.tolist() == [-160, -150, -140]
+
+
+def test_snr_prior_allows_everything_without_a_movement():
+    st = win_state(pose_estimate=np.array([1.0, 2.0, 30.0]), last_pose_estimate=np.array([1.0, 2.05, 30.0]))
+    assert allowed_actions(META, "snr_prior", st).allowed.tolist() == WAYPOINT_ANGLES_DEG.tolist()
 
 
 @pytest.mark.parametrize(("link_state", "picks"), [(1, "option"), (2, "option"), (3, "external"), (0, "external")])
@@ -77,10 +83,20 @@ def test_link_state_prior():
     assert rose.terminate == ("neural_policy",) and rose.reset
     fell = apply_effects(META, ["link_state_prior"], win_state(link_state_estimate=2, last_link_state_estimate=3))
     assert fell.terminate == () and not fell.reset
+    # outage is the worst link: reaching any path from outage is no rise, losing every path is one
+    found = apply_effects(META, ["link_state_prior"], win_state(link_state_estimate=3, last_link_state_estimate=0))
+    lost = apply_effects(META, ["link_state_prior"], win_state(link_state_estimate=0, last_link_state_estimate=3))
+    assert found.terminate == () and lost.terminate == ("neural_policy",)
+
+
+def test_blocked_reverse_aoa_hands_over_to_the_neural_policy():
+    (outcome,) = evaluate_policy(META, "main", win_state(link_state_estimate=2, option_blocked=True)).outcomes
+    assert outcome.kind == "external" and outcome.name == "neural_policy"
 
 
 def test_trace_explains_the_decision():
     result = evaluate_policy(META, "main", win_state(link_state_estimate=3))
     text = "\n".join(t.render() for t in result.trace)
-    assert "if 1 <= link_state_estimate <= 2 → False" in text and "link_state_estimate = 3" in text
+    assert "if 1 <= link_state_estimate <= 2 and not option_blocked → False" in text
+    assert "link_state_estimate = 3" in text
     assert "Execute neural_policy restricted by snr_prior" in text
