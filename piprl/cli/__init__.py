@@ -8,11 +8,11 @@ from collections.abc import Callable, Sequence
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from piprl.cli import experiments, maps, program, radio, tasks
+    from piprl.cli import experiments, maps, program, radio, tasks, train
 
     parser = argparse.ArgumentParser(prog="piprl", description=__doc__)
     groups = parser.add_subparsers(dest="group", required=True, metavar="COMMAND")
-    for module in (maps, radio, tasks, program, experiments):
+    for module in (maps, radio, tasks, program, train, experiments):
         module.register(groups)
     return parser
 
@@ -27,7 +27,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ProgramError as e:
         print(e, file=sys.stderr)
         return 1
-    except (KeyError, ValueError, FileNotFoundError) as e:
+    except (KeyError, ValueError, FileNotFoundError, FileExistsError) as e:
         # user errors (unknown map, malformed file) end with one clear line, not a traceback
         msg = e.args[0] if isinstance(e, KeyError) and e.args else str(e)
         print(f"piprl: error: {msg}", file=sys.stderr)

@@ -1,0 +1,58 @@
+"""``piprl train``: the training protocol for PiPRL, its ablations and NPRL, resumable."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+
+# option -> (TrainConfig or LearnerConfig field); None means "not given", so --resume can keep the stored value
+_OPTIONS = {"agent": "agent", "ablate": "ablate", "maps": "tasks", "max_episodes": "max_episodes",
+            "rotation_tasks": "rotation_tasks", "rotation_max_episodes": "rotation_max_episodes", "mode": "mode",
+            "horizon": "horizon", "seed": "seed"}
+
+
+def _train(args: argparse.Namespace) -> int:
+    import torch
+
+    from piprl.experiments.train import TrainConfig, Trainer, config_with, load_checkpoint
+
+    torch.set_num_threads(1)
+    given = {field: getattr(args, opt) for opt, field in _OPTIONS.items() if getattr(args, opt) is not None}
+    if args.resume:
+        from pathlib import Path
+
+        base = TrainConfig.from_dict(load_checkpoint(Path(args.out) / "checkpoint.pt")["train_config"])
+    else:
+        base = TrainConfig()
+    config = config_with(base, **given)
+    command = "piprl train " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if sys.argv[1:2] == ["train"] else ""
+    trainer = Trainer(config, args.out, command=command, resume=args.resume)
+    start = trainer.stage_index
+    records = trainer.run(progress=not args.quiet, max_stages=args.max_tasks)
+    print(f"{'stage':>6} {'task':>5} {'kind':>8} {'episodes':>8} {'solved':>6} {'seconds':>8}")
+    for i, r in enumerate(records[start:], start):
+        print(f"{i:>6} {r.task:>5} {r.kind:>8} {r.episodes:>8} {r.solved!s:>6} {r.seconds:>8.1f}")
+    done = trainer.stage_index == len(trainer.stages)
+    print(f"{trainer.stage_index}/{len(trainer.stages)} stages done; "
+          + (f"policy in {trainer.out / 'policy.pt'}" if done else f"continue with: piprl train --out {args.out} "
+             "--resume"))
+    return 0
+
+
+def register(groups) -> None:
+    t = groups.add_parser("train", help="train PiPRL (or an ablation, or NPRL) over the training tasks")
+    t.add_argument("--agent", choices=["piprl", "nprl"], help="default piprl")
+    t.add_argument("--ablate", choices=["snr", "link-state"], help="PiPRL without one of its programs")
+    t.add_argument("--maps", help="maps and task ids in training order (default A-O)")
+    t.add_argument("--out", required=True, help="run folder: checkpoint, policy, training.json, tensorboard/")
+    t.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    t.add_argument("--max-episodes", type=int, help="most episodes per task (default 1000)")
+    t.add_argument("--rotation-tasks", type=int, help="NPRL: earlier tasks revisited after each task (default 2)")
+    t.add_argument("--rotation-max-episodes", type=int, help="NPRL: most episodes per revisit (default 100)")
+    t.add_argument("--mode", choices=["fast", "full"], help="environment fidelity (default fast)")
+    t.add_argument("--horizon", type=int, help="most low-level actions per episode (default 1000)")
+    t.add_argument("--seed", type=int, help="network and learner seed (default 0)")
+    t.add_argument("--max-tasks", type=int, help="stop after this many stages (resume later)")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=_train)

@@ -1,0 +1,273 @@
+"""The training protocol: tasks in sequence (NPRL with rotation), the success criterion, checkpoints and resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import warnings
+from collections import deque
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from piprl.agents.learner import EpisodeLog, Learner, LearnerConfig
+from piprl.navigation.envs import WinWaypointEnv
+from piprl.navigation.simulator import Mode, SimConfig
+from piprl.navigation.tasks import load_tasks
+from piprl.world.maps import parse_map_range
+
+CHECKPOINT_FORMAT = "piprl-train/1"
+POLICY_FORMAT = "piprl-policy/1"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """The protocol (paper, Sec. 5; DESIGN.md "training").
+
+    Attributes:
+        learner: the agent and its PPO.
+        tasks: map labels and task ids in training order: ``"A-O"`` (A1…A10, B1…, O10), ``"A,B3"``, ``"U1,U2"``.
+        max_episodes: most episodes per task (paper: 1000).
+        window, min_successes: a task ends once at least ``min_successes`` of the last ``window`` episodes
+            succeeded (paper: more than 6 of the last 10; the window is a running deque, so seven successes in
+            a row end a task after seven episodes).
+        rotation_tasks: NPRL only: after each task, retrain on this many random earlier tasks.
+        rotation_max_episodes: most episodes of one rotation task (same success criterion).
+        mode: environment fidelity for training (``fast``: noiseless motion, true map and paths).
+        horizon: most low-level actions per episode (1000, as in evaluation).
+        checkpoint_every: also checkpoint every this many episodes within a task.
+    """
+
+    learner: LearnerConfig = field(default_factory=LearnerConfig)
+    tasks: str = "A-O"
+    max_episodes: int = 1000
+    window: int = 10
+    min_successes: int = 7
+    rotation_tasks: int = 2
+    rotation_max_episodes: int = 100
+    mode: Mode = "fast"
+    horizon: int = 1000
+    checkpoint_every: int = 10
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TrainConfig:
+        return cls(**{**d, "learner": LearnerConfig.from_dict(d["learner"])})
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One entry of the training sequence: a task, or a rotation revisit of an earlier one (NPRL)."""
+
+    task: str
+    kind: str  # "task" or "rotation"
+
+
+@dataclass
+class StageRecord:
+    """What one stage used: episodes, successes, wall-clock, environment actions and policy decisions."""
+
+    task: str
+    kind: str
+    episodes: int = 0
+    successes: int = 0
+    solved: bool = False
+    seconds: float = 0.0
+    actions: int = 0
+    neural_decisions: int = 0
+    symbolic_decisions: int = 0
+    link_state_terminations: int = 0
+    window: list = field(default_factory=list)
+
+
+def select_tasks(spec: str) -> list[str]:
+    """Task ids in order from map labels/ranges and task ids, comma-separated (``"A-O"``, ``"A,B3,U1"``)."""
+    all_tasks = load_tasks()
+    out: list[str] = []
+    for part in (p.strip() for p in spec.split(",")):
+        if not part:
+            continue
+        if len(part) >= 2 and part[0].isalpha() and part[1:].isdigit():
+            label = part[0].upper()
+            ids = [t.id for t in all_tasks[label].tasks()] if label in all_tasks else []
+            if part.upper() not in [i.upper() for i in ids]:
+                raise KeyError(f"no task {part!r} (task ids look like 'A1' … 'U10')")
+            out.append(next(i for i in ids if i.upper() == part.upper()))
+        else:
+            out += [t.id for e in parse_map_range(part) for t in all_tasks[e.label].tasks()]
+    if not out:
+        raise ValueError(f"no tasks in {spec!r}")
+    return list(dict.fromkeys(out))
+
+
+def plan_stages(cfg: TrainConfig) -> list[Stage]:
+    """The whole sequence, fixed by the configuration: tasks in order, NPRL's rotation after each one."""
+    tasks = select_tasks(cfg.tasks)
+    rng = np.random.default_rng([cfg.learner.seed, 1])  # its own stream: the plan never depends on training
+    stages: list[Stage] = []
+    for i, t in enumerate(tasks):
+        stages.append(Stage(t, "task"))
+        if cfg.learner.agent == "nprl" and i > 0 and cfg.rotation_tasks > 0:
+            k = min(cfg.rotation_tasks, i)
+            stages += [Stage(tasks[j], "rotation") for j in sorted(rng.choice(i, size=k, replace=False))]
+    return stages
+
+
+def _atomic_save(obj, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(obj, tmp)
+    if path.exists():
+        os.replace(path, path.with_name(path.stem + ".prev" + path.suffix))
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: Path) -> dict:
+    """A training checkpoint; an unreadable one falls back to the previous one with a warning."""
+    errors = []
+    for p in (path, path.with_name(path.stem + ".prev" + path.suffix)):
+        if not p.exists():
+            continue
+        try:
+            ck = torch.load(p, weights_only=True)
+            if ck.get("format") != CHECKPOINT_FORMAT:
+                raise ValueError(f"format {ck.get('format')!r} is not {CHECKPOINT_FORMAT!r}")
+            if p != path:
+                warnings.warn(f"{path} is unreadable ({errors[-1]}); resuming from {p}", stacklevel=2)
+            return ck
+        except Exception as e:  # any unreadable file: try the previous one
+            errors.append(f"{type(e).__name__}: {e}")
+    raise FileNotFoundError(f"no readable checkpoint at {path}" + (f" ({'; '.join(errors)})" if errors else ""))
+
+
+class Trainer:
+    """Runs a :class:`TrainConfig` into ``out_dir``: ``checkpoint.pt``, ``training.json``, ``policy.pt``,
+    ``policy.json`` and TensorBoard scalars under ``tensorboard/``."""
+
+    def __init__(self, config: TrainConfig, out_dir: str | Path, command: str = "", resume: bool = False):
+        self.out = Path(out_dir)
+        self.checkpoint_path = self.out / "checkpoint.pt"
+        if resume:
+            ck = load_checkpoint(self.checkpoint_path)
+            stored = TrainConfig.from_dict(ck["train_config"])
+            if stored != config:
+                diff = [k for k in asdict(config) if asdict(config)[k] != asdict(stored)[k]]
+                raise ValueError(f"{self.out} holds a run with a different configuration ({', '.join(diff)}); "
+                                 "resume it with the same options, or train into another --out")
+            self.learner = Learner.from_state_dict(ck["learner"])
+            self.stage_index, self.episode = int(ck["stage"]), int(ck["episode"])
+            self.records = [StageRecord(**r) for r in ck["records"]]
+            self.command = ck["command"]
+        else:
+            if self.checkpoint_path.exists():
+                raise FileExistsError(f"{self.out} already holds a training run; pass --resume to continue it, "
+                                      "or choose another --out")
+            self.learner = Learner(config.learner)
+            self.stage_index, self.episode, self.records, self.command = 0, 0, [], command
+        self.config = config
+        self.stages = plan_stages(config)
+
+    def run(self, progress: bool = True, max_stages: int | None = None) -> list[StageRecord]:
+        """Train through the remaining stages (or ``max_stages`` of them); returns every stage's record."""
+        from torch.utils.tensorboard import SummaryWriter
+
+        self.out.mkdir(parents=True, exist_ok=True)
+        writer = SummaryWriter(str(self.out / "tensorboard"), purge_step=self.episode or None)
+        end = len(self.stages) if max_stages is None else min(len(self.stages), self.stage_index + max_stages)
+        bar = tqdm(total=len(self.stages), initial=self.stage_index, unit="task", disable=not progress,
+                   desc=f"train {self.config.learner.agent}")
+        try:
+            while self.stage_index < end:
+                self._run_stage(self.stages[self.stage_index], writer, bar)
+                self.stage_index += 1
+                self._save()
+                bar.update(1)
+        finally:
+            bar.close()
+            writer.close()
+        if self.stage_index == len(self.stages):
+            self._write_policy()
+        return self.records
+
+    def _run_stage(self, stage: Stage, writer, bar) -> None:
+        cfg = self.config
+        if len(self.records) <= self.stage_index:  # else a checkpoint stopped inside this stage
+            self.records.append(StageRecord(stage.task, stage.kind))
+        rec = self.records[self.stage_index]
+        cap = cfg.max_episodes if stage.kind == "task" else cfg.rotation_max_episodes
+        env = WinWaypointEnv(stage.task, mode=cfg.mode, config=SimConfig(mode=cfg.mode, horizon=cfg.horizon))
+        window = deque(rec.window, maxlen=cfg.window)
+        while rec.episodes < cap and sum(window) < cfg.min_successes:
+            t0 = time.perf_counter()
+            seed = int(np.random.SeedSequence([cfg.learner.seed, self.episode]).generate_state(1)[0])
+            updates = self.learner.updates
+            log = self.learner.run_episode(env, seed)
+            rec.seconds += time.perf_counter() - t0
+            window.append(bool(log.success))
+            self._count(rec, log, window)
+            self._log(writer, log, updates != self.learner.updates)
+            self.episode += 1
+            bar.set_postfix_str(f"{stage.task}{'*' if stage.kind == 'rotation' else ''} ep {rec.episodes} "
+                                f"win {sum(window)}/{len(window)}")
+            if rec.episodes % cfg.checkpoint_every == 0:
+                self._save()
+        rec.solved = sum(window) >= cfg.min_successes
+        writer.add_scalar("task/episodes", rec.episodes, self.stage_index)
+        writer.add_scalar("task/seconds", rec.seconds, self.stage_index)
+        writer.add_scalar("task/solved", float(rec.solved), self.stage_index)
+
+    @staticmethod
+    def _count(rec: StageRecord, log: EpisodeLog, window: deque) -> None:
+        rec.episodes += 1
+        rec.successes += int(log.success)
+        rec.actions += log.actions
+        rec.neural_decisions += log.neural_decisions
+        rec.symbolic_decisions += log.symbolic_decisions
+        rec.link_state_terminations += int(log.ended_by == "link-state prior")
+        rec.window = [bool(w) for w in window]
+
+    def _log(self, writer, log: EpisodeLog, updated: bool) -> None:
+        e = self.episode
+        writer.add_scalar("episode/success", float(log.success), e)
+        writer.add_scalar("episode/actions", log.actions, e)
+        writer.add_scalar("episode/policy_return_m", log.policy_return_m, e)
+        writer.add_scalar("episode/neural_decisions", log.neural_decisions, e)
+        writer.add_scalar("episode/symbolic_decisions", log.symbolic_decisions, e)
+        if log.success:
+            writer.add_scalar("episode/npl", log.npl, e)
+        if log.neural_decisions:
+            writer.add_scalar("guidance/replaced_fraction", log.replaced / log.neural_decisions, e)
+        if log.weights:  # the importance weights #allowed·π(Ω′) can reach 36
+            writer.add_scalar("guidance/weight_mean", float(np.mean(log.weights)), e)
+            writer.add_scalar("guidance/weight_max", float(np.max(log.weights)), e)
+        if updated:
+            for k, v in self.learner.last_stats.items():
+                writer.add_scalar(f"loss/{k}", v, self.learner.updates)
+
+    def _save(self) -> None:
+        self.out.mkdir(parents=True, exist_ok=True)
+        _atomic_save({"format": CHECKPOINT_FORMAT, "train_config": self.config.to_dict(),
+                      "learner": self.learner.state_dict(), "stage": self.stage_index, "episode": self.episode,
+                      "records": [asdict(r) for r in self.records], "command": self.command},
+                     self.checkpoint_path)
+        (self.out / "training.json").write_text(json.dumps(
+            {"command": self.command, "config": self.config.to_dict(), "stages_done": self.stage_index,
+             "stages": len(self.stages), "records": [asdict(r) for r in self.records]}, indent=1))
+
+    def _write_policy(self) -> None:
+        """The trained policy alone, for evaluation, with the command and configuration beside it."""
+        meta = {"format": POLICY_FORMAT, "command": self.command, "config": self.config.to_dict(),
+                "episodes": self.episode, "tasks": len(self.stages)}
+        _atomic_save({**meta, "model": self.learner.model.state_dict()}, self.out / "policy.pt")
+        (self.out / "policy.json").write_text(json.dumps(meta, indent=1))
+
+
+def config_with(base: TrainConfig, **changes) -> TrainConfig:
+    """``base`` with top-level or learner fields changed (``agent=``, ``seed=``, ``max_episodes=`` …)."""
+    learner_fields = {k: changes.pop(k) for k in list(changes) if k in LearnerConfig.__dataclass_fields__}
+    return replace(base, learner=replace(base.learner, **learner_fields), **changes)
