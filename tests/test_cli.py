@@ -43,7 +43,8 @@ def test_program_check_and_explain(tmp_path, capsys):
     out = capsys.readouterr().out
     assert f"{bad}:2:13: error: unknown name 'mvoe_forward'" in out and "^" in out
     state = tmp_path / "state.json"
-    state.write_text('{"snr": 12.0, "last_snr": 11.0, "movement_angle": 30.0}')
+    state.write_text('{"snr": 12.0, "last_snr": 11.0, "movement_angle": 30.0, "pose_estimate": [1.0, 1.0, 30.0], '
+                     '"last_pose_estimate": [0.0, 0.4, 30.0]}')
     assert main(["program", "explain", str(data / "snr_prior.rlang"), "--state", str(state), "--name",
                  "snr_prior"]) == 0
     out = capsys.readouterr().out
@@ -73,3 +74,22 @@ def test_radio_build_and_show_on_a_small_plan(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:  # argparse's usage error, not a traceback
         main(["radio", "build", str(plan), "--tx", "1.0"])
     assert e.value.code == 2 and "expected X,Y in metres" in capsys.readouterr().err
+
+
+def test_train_resume_and_refusal(tmp_path, capsys):
+    args = ["train", "--agent", "nprl", "--maps", "U1", "--max-episodes", "2", "--horizon", "40", "--out",
+            str(tmp_path), "--quiet"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "U1" in out and "1/1 stages done" in out and (tmp_path / "policy.pt").exists()
+    assert main(args) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert main(["train", "--out", str(tmp_path), "--resume", "--quiet"]) == 0  # options come from the checkpoint
+    assert "1/1 stages done" in capsys.readouterr().out
+    assert main(["train", "--out", str(tmp_path), "--resume", "--max-episodes", "5", "--quiet"]) == 2
+    assert "different configuration (max_episodes)" in capsys.readouterr().err
+
+
+def test_evaluate_refuses_a_checkpoint_for_a_baseline(capsys):
+    assert main(["evaluate", "--agent", "wan", "--checkpoint", "x.pt", "--maps", "U", "--repeats", "1"]) == 2
+    assert "--checkpoint is for trained agents" in capsys.readouterr().err

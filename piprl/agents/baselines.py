@@ -40,7 +40,7 @@ class WanAgent:
     def reset(self, env: WinWaypointEnv, rng: np.random.Generator) -> None:
         self.rng, self.history, self.exploring = rng, [], 0
 
-    def act(self, env: WinWaypointEnv, obs: np.ndarray) -> tuple[tuple[float, float], str]:
+    def act(self, env: WinWaypointEnv, obs: np.ndarray, info: dict | None = None) -> tuple[tuple[float, float], str]:
         """The next waypoint and why."""
         sim, cfg = env.sim, self.config
         p = sim.pose_estimate
@@ -95,7 +95,7 @@ class VSlamAgent:
             return False
         return bool(self.rng.random() >= cfg.miss_probability)
 
-    def act(self, env: WinWaypointEnv, obs: np.ndarray) -> tuple[tuple[float, float], str]:
+    def act(self, env: WinWaypointEnv, obs: np.ndarray, info: dict | None = None) -> tuple[tuple[float, float], str]:
         sim = env.sim
         if self.seen_at is None and self.sees_target(env):
             # the detector gives the target relative to the robot; the robot places it with its pose estimate

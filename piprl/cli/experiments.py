@@ -10,11 +10,11 @@ def _evaluate(args: argparse.Namespace) -> int:
     from piprl.experiments.evaluate import evaluate, write_reports
 
     episodes = evaluate(args.agent, args.maps, args.repeats, args.mode, args.seed, args.jobs,
-                        Path(args.cache_dir) if args.cache_dir else None)
-    config = {"agent": args.agent, "maps": args.maps, "repeats": args.repeats, "mode": args.mode,
-              "seeds": list(range(args.seed, args.seed + args.repeats)), "command": "piprl evaluate " + " ".join(
-                  f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items() if k in ("agent", "maps", "repeats",
-                                                                                         "mode", "seed"))}
+                        Path(args.cache_dir) if args.cache_dir else None, args.checkpoint)
+    keys = ("agent", "checkpoint", "maps", "repeats", "mode", "seed")
+    given = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
+    config = {**{k: getattr(args, k) for k in keys}, "seeds": list(range(args.seed, args.seed + args.repeats)),
+              "command": "piprl evaluate " + " ".join(f"--{k} {v}" for k, v in given.items())}
     out = Path(args.out or f"runs/eval_{args.agent}_{args.mode}_{args.maps.replace(',', '')}")
     paths = write_reports(episodes, out, config)
     print(paths["md"].read_text())
@@ -28,7 +28,7 @@ def _demo(args: argparse.Namespace) -> int:
     from piprl.radio.classifier import CLASS_NAMES
 
     ep, out = run_demo(args.task, args.agent, args.mode, args.seed, args.out,
-                       Path(args.cache_dir) if args.cache_dir else None)
+                       Path(args.cache_dir) if args.cache_dir else None, args.checkpoint)
     print(f"{ep.task} ({CLASS_NAMES[ep.link_state]} from the start): {'found' if ep.success else 'not found'} "
           f"after {ep.actions} actions; fewest possible {ep.fewest_actions}; NPL {ep.npl:.2f} "
           f"({ep.seconds:.0f} s)")
@@ -38,7 +38,8 @@ def _demo(args: argparse.Namespace) -> int:
 
 def register(groups) -> None:
     e = groups.add_parser("evaluate", help="NPL of an agent on every target of some maps")
-    e.add_argument("--agent", default="wan", help="wan or vslam")
+    e.add_argument("--agent", default="piprl", help="piprl, nprl (shipped policies or --checkpoint), wan or vslam")
+    e.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
     e.add_argument("--maps", default="P-U")
     e.add_argument("--repeats", type=int, default=20)
     e.add_argument("--mode", choices=["full", "fast"], default="full")
@@ -48,7 +49,8 @@ def register(groups) -> None:
     e.set_defaults(func=_evaluate)
     d = groups.add_parser("demo", help="the main job: find a transmitter on a test map and draw it")
     d.add_argument("--task", default="R4", help="task id, A1 … U10 (default R4, first-order NLOS on Dunmor)")
-    d.add_argument("--agent", default=None, help="default: the best available")
+    d.add_argument("--agent", default=None, help="default: piprl (the shipped policy), else wan")
+    d.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
     d.add_argument("--mode", choices=["full", "fast"], default="full")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--out", default="demo.png")

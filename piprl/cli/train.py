@@ -29,7 +29,8 @@ def _train(args: argparse.Namespace) -> int:
     command = "piprl train " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if sys.argv[1:2] == ["train"] else ""
     trainer = Trainer(config, args.out, command=command, resume=args.resume)
     start = trainer.stage_index
-    records = trainer.run(progress=not args.quiet, max_stages=args.max_tasks)
+    records = trainer.run(progress=not args.quiet, max_stages=args.max_tasks,
+                          max_seconds=args.max_minutes * 60 if args.max_minutes else None)
     print(f"{'stage':>6} {'task':>5} {'kind':>8} {'episodes':>8} {'solved':>6} {'seconds':>8}")
     for i, r in enumerate(records[start:], start):
         print(f"{i:>6} {r.task:>5} {r.kind:>8} {r.episodes:>8} {r.solved!s:>6} {r.seconds:>8.1f}")
@@ -54,5 +55,6 @@ def register(groups) -> None:
     t.add_argument("--horizon", type=int, help="most low-level actions per episode (default 1000)")
     t.add_argument("--seed", type=int, help="network and learner seed (default 0)")
     t.add_argument("--max-tasks", type=int, help="stop after this many stages (resume later)")
+    t.add_argument("--max-minutes", type=float, help="stop at the first episode end after this long (resume later)")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_train)

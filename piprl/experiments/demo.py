@@ -19,17 +19,24 @@ from piprl.radio.classifier import CLASS_NAMES
 
 
 def best_agent() -> str:
-    """The best agent piprl can run on this machine: WAN until trained PiPRL weights ship."""
-    return "wan"
+    """PiPRL when its trained policy ships with this installation, else WAN (needs no weights)."""
+    from piprl.agents.policy_agent import shipped_policy
+
+    try:
+        shipped_policy("piprl")
+    except FileNotFoundError:
+        return "wan"
+    return "piprl"
 
 
 def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode = "full", seed: int = 0,
-             out: str | Path = "demo.png", cache_dir: Path | None = None) -> tuple[Episode, Path]:
+             out: str | Path = "demo.png", cache_dir: Path | None = None,
+             checkpoint: str | Path | None = None) -> tuple[Episode, Path]:
     agent_name = agent or best_agent()
     task = task_by_id(task_id)
     env = WinWaypointEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode))
     record: list[dict] = []
-    episode = run_episode(env, make_agent(agent_name), seed, record)
+    episode = run_episode(env, make_agent(agent_name, checkpoint), seed, record)
     path = Path(out)
     save_demo_figure(env, episode, record, agent_name, path)
     return episode, path

@@ -22,13 +22,18 @@ from piprl.radio.classifier import CLASS_NAMES
 from piprl.world.maps import parse_map_range
 
 
-def make_agent(name: str):
-    """An agent by name: ``wan`` or ``vslam``."""
+def make_agent(name: str, checkpoint: str | Path | None = None):
+    """An agent by name: ``piprl`` or ``nprl`` (the shipped policy, or ``checkpoint``), ``wan`` or ``vslam``."""
     from piprl.agents.baselines import VSlamAgent, WanAgent
+    from piprl.agents.policy_agent import PolicyAgent, shipped_policy
 
-    agents: dict[str, Callable] = {"wan": WanAgent, "vslam": VSlamAgent}
+    agents: dict[str, Callable] = {"wan": WanAgent, "vslam": VSlamAgent,
+                                   "piprl": lambda: PolicyAgent(checkpoint or shipped_policy("piprl")),
+                                   "nprl": lambda: PolicyAgent(checkpoint or shipped_policy("nprl"))}
     if name not in agents:
         raise KeyError(f"unknown agent {name!r}; choose one of {', '.join(agents)}")
+    if checkpoint is not None and name not in ("piprl", "nprl"):
+        raise ValueError(f"--checkpoint is for trained agents (piprl, nprl), not {name}")
     return agents[name]()
 
 
@@ -54,7 +59,7 @@ def run_episode(env: WinWaypointEnv, agent, seed: int, record: list | None = Non
     agent.reset(env, np.random.default_rng(seed + 7919))
     done = False
     while not done:
-        waypoint, why = agent.act(env, obs)
+        waypoint, why = agent.act(env, obs, info)
         pose = env.sim.pose_estimate
         obs, _, terminated, truncated, info = env.step_to(waypoint)
         if record is not None:
@@ -66,15 +71,22 @@ def run_episode(env: WinWaypointEnv, agent, seed: int, record: list | None = Non
                    int(info["fewest_actions"]), float(info["npl"]), time.perf_counter() - t0)
 
 
-def _run_task(agent_name: str, task: Task, seeds: list[int], mode: Mode, cache_dir: str | None) -> list[Episode]:
+def _run_task(agent_name: str, task: Task, seeds: list[int], mode: Mode, cache_dir: str | None,
+              checkpoint: str | None = None) -> list[Episode]:
+    import torch
+
+    torch.set_num_threads(1)  # one process per core
     env = WinWaypointEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode))
-    agent = make_agent(agent_name)
+    agent = make_agent(agent_name, checkpoint)
     return [run_episode(env, agent, s) for s in seeds]
 
 
 def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode = "full", seed: int = 0,
-             processes: int | None = None, cache_dir: Path | None = None) -> list[Episode]:
+             processes: int | None = None, cache_dir: Path | None = None,
+             checkpoint: str | Path | None = None) -> list[Episode]:
     """Every target of ``maps`` × ``repeats`` episodes (seeds ``seed … seed + repeats - 1``), in parallel."""
+    make_agent(agent, checkpoint)  # fail here, before any worker starts, if the agent cannot be made
+    ck = str(checkpoint) if checkpoint else None
     all_tasks = load_tasks()
     tasks = [t for e in parse_map_range(maps) for t in all_tasks[e.label].tasks()]
     seeds = list(range(seed, seed + repeats))
@@ -83,11 +95,11 @@ def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode = "full", seed
     with tqdm(total=len(tasks) * repeats, unit="episode", desc=f"{agent} on {maps}") as bar:
         if workers == 1:
             for t in tasks:
-                out += _run_task(agent, t, seeds, mode, str(cache_dir) if cache_dir else None)
+                out += _run_task(agent, t, seeds, mode, str(cache_dir) if cache_dir else None, ck)
                 bar.update(repeats)
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = [pool.submit(_run_task, agent, t, seeds, mode, str(cache_dir) if cache_dir else None)
+                futures = [pool.submit(_run_task, agent, t, seeds, mode, str(cache_dir) if cache_dir else None, ck)
                            for t in tasks]
                 for f in as_completed(futures):
                     out += f.result()

@@ -15,13 +15,11 @@ import torch
 from tqdm import tqdm
 
 from piprl.agents.learner import EpisodeLog, Learner, LearnerConfig
+from piprl.agents.policy_agent import CHECKPOINT_FORMAT, POLICY_FORMAT
 from piprl.navigation.envs import WinWaypointEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import load_tasks
 from piprl.world.maps import parse_map_range
-
-CHECKPOINT_FORMAT = "piprl-train/1"
-POLICY_FORMAT = "piprl-policy/1"
 
 
 @dataclass(frozen=True)
@@ -147,7 +145,10 @@ def load_checkpoint(path: Path) -> dict:
 
 class Trainer:
     """Runs a :class:`TrainConfig` into ``out_dir``: ``checkpoint.pt``, ``training.json``, ``policy.pt``,
-    ``policy.json`` and TensorBoard scalars under ``tensorboard/``."""
+    ``policy.json`` and TensorBoard scalars under ``tensorboard/``.
+
+    ``policy.pt`` is rewritten whenever a run stops; ``policy.json`` says how many stages it has seen.
+    """
 
     def __init__(self, config: TrainConfig, out_dir: str | Path, command: str = "", resume: bool = False):
         self.out = Path(out_dir)
@@ -172,10 +173,19 @@ class Trainer:
         self.config = config
         self.stages = plan_stages(config)
 
-    def run(self, progress: bool = True, max_stages: int | None = None) -> list[StageRecord]:
-        """Train through the remaining stages (or ``max_stages`` of them); returns every stage's record."""
+    def run(self, progress: bool = True, max_stages: int | None = None, max_episodes: int | None = None,
+            max_seconds: float | None = None) -> list[StageRecord]:
+        """Train through the remaining stages; returns every stage's record.
+
+        ``max_stages``, ``max_episodes`` (new episodes) and ``max_seconds`` stop the run early, always at an
+        episode boundary with a checkpoint written, so ``resume=True`` continues it exactly.
+        """
         from torch.utils.tensorboard import SummaryWriter
 
+        t_end = time.monotonic() + max_seconds if max_seconds is not None else None
+        ep_end = self.episode + max_episodes if max_episodes is not None else None
+        self._out_of_budget = lambda: ((ep_end is not None and self.episode >= ep_end)
+                                       or (t_end is not None and time.monotonic() >= t_end))
         self.out.mkdir(parents=True, exist_ok=True)
         writer = SummaryWriter(str(self.out / "tensorboard"), purge_step=self.episode or None)
         end = len(self.stages) if max_stages is None else min(len(self.stages), self.stage_index + max_stages)
@@ -183,18 +193,20 @@ class Trainer:
                    desc=f"train {self.config.learner.agent}")
         try:
             while self.stage_index < end:
-                self._run_stage(self.stages[self.stage_index], writer, bar)
+                if not self._run_stage(self.stages[self.stage_index], writer, bar):
+                    self._save()
+                    break
                 self.stage_index += 1
                 self._save()
                 bar.update(1)
         finally:
             bar.close()
             writer.close()
-        if self.stage_index == len(self.stages):
-            self._write_policy()
+        self._write_policy()
         return self.records
 
-    def _run_stage(self, stage: Stage, writer, bar) -> None:
+    def _run_stage(self, stage: Stage, writer, bar) -> bool:
+        """Run one stage to its end (``True``) or until the run's budget is spent (``False``)."""
         cfg = self.config
         if len(self.records) <= self.stage_index:  # else a checkpoint stopped inside this stage
             self.records.append(StageRecord(stage.task, stage.kind))
@@ -203,6 +215,8 @@ class Trainer:
         env = WinWaypointEnv(stage.task, mode=cfg.mode, config=SimConfig(mode=cfg.mode, horizon=cfg.horizon))
         window = deque(rec.window, maxlen=cfg.window)
         while rec.episodes < cap and sum(window) < cfg.min_successes:
+            if self._out_of_budget():
+                return False
             t0 = time.perf_counter()
             seed = int(np.random.SeedSequence([cfg.learner.seed, self.episode]).generate_state(1)[0])
             updates = self.learner.updates
@@ -220,6 +234,7 @@ class Trainer:
         writer.add_scalar("task/episodes", rec.episodes, self.stage_index)
         writer.add_scalar("task/seconds", rec.seconds, self.stage_index)
         writer.add_scalar("task/solved", float(rec.solved), self.stage_index)
+        return True
 
     @staticmethod
     def _count(rec: StageRecord, log: EpisodeLog, window: deque) -> None:
@@ -260,9 +275,10 @@ class Trainer:
              "stages": len(self.stages), "records": [asdict(r) for r in self.records]}, indent=1))
 
     def _write_policy(self) -> None:
-        """The trained policy alone, for evaluation, with the command and configuration beside it."""
+        """The policy so far alone, for evaluation, with the command, configuration and progress beside it."""
         meta = {"format": POLICY_FORMAT, "command": self.command, "config": self.config.to_dict(),
-                "episodes": self.episode, "tasks": len(self.stages)}
+                "episodes": self.episode, "stages_done": self.stage_index, "stages": len(self.stages),
+                "complete": self.stage_index == len(self.stages)}
         _atomic_save({**meta, "model": self.learner.model.state_dict()}, self.out / "policy.pt")
         (self.out / "policy.json").write_text(json.dumps(meta, indent=1))
 

@@ -107,4 +107,6 @@ def load_or_build(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioCo
             log.warning("%s; rebuilding it", e)
     radio_map = build_radio_map(plan, tx_xy_m, config, progress, scene)
     save_radio_map(radio_map, path, key)
-    return radio_map
+    # the cache stores float32: hand back what a later load will see, so a run never depends on whether the
+    # map was traced or read (a resumed training run found the difference)
+    return read_radio_map(path, key, config)

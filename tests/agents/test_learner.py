@@ -1,0 +1,97 @@
+"""The program-guided PPO learner on short real episodes: guidance obeyed, transitions stored, state restored."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import torch
+
+from piprl.agents.learner import Learner, LearnerConfig
+from piprl.navigation.envs import WinWaypointEnv
+from piprl.navigation.simulator import SimConfig
+from piprl.programs.program import load_bundled_program
+from piprl.programs.runtime import allowed_actions
+from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
+
+NLOS_TASK = "U7"  # second-order NLOS on Hometown, the smallest bundled map: the neural policy gets to act
+META = load_bundled_program("meta.rlang")
+
+
+class RecordingEnv(WinWaypointEnv):
+    """The real waypoint environment, remembering the program state each neural step was decided in."""
+
+    def reset(self, **kw):
+        obs, info = super().reset(**kw)
+        self.state, self.steps = info["program_state"], []
+        return obs, info
+
+    def step(self, action):
+        self.steps.append((self.state, int(action)))
+        return self._remember(super().step(action))
+
+    def step_to(self, waypoint_xy, angle=None):
+        return self._remember(super().step_to(waypoint_xy, angle))
+
+    def _remember(self, out):
+        self.state = out[4]["program_state"]
+        return out
+
+
+def short_env(task: str = NLOS_TASK, cls=WinWaypointEnv, horizon: int = 150):
+    return cls(task, mode="fast", config=SimConfig(mode="fast", horizon=horizon))
+
+
+def test_executed_angle_is_always_allowed_by_the_snr_prior():
+    env, learner = short_env(cls=RecordingEnv), Learner(LearnerConfig(agent="piprl", rollout_steps=10_000))
+    neural = 0
+    for seed in range(6):
+        log = learner.run_episode(env, seed)
+        neural += log.neural_decisions
+        assert len(env.steps) == log.neural_decisions
+        for state, action in env.steps:
+            assert WAYPOINT_ANGLES_DEG[action] in allowed_actions(META, "snr_prior", state).allowed
+    assert neural > 0 and len(learner.buffer.rewards) == neural  # every neural decision is one transition
+
+
+def test_nprl_makes_every_decision_itself():
+    env, learner = short_env(horizon=60), Learner(LearnerConfig(agent="nprl", rollout_steps=10_000))
+    log = learner.run_episode(env, 0)
+    assert log.symbolic_decisions == 0 and log.replaced == 0
+    assert log.neural_decisions == len(learner.buffer.rewards) > 0
+    assert learner.buffer.starts[0] == 1.0 and not any(learner.buffer.starts[1:])
+
+
+def test_update_runs_when_the_rollout_is_full():
+    env, learner = short_env(horizon=60), Learner(LearnerConfig(agent="nprl", rollout_steps=1))
+    before = [p.clone() for p in learner.model.parameters()]
+    learner.run_episode(env, 0)
+    assert learner.updates == 1 and not learner.buffer.rewards
+    assert any(not torch.equal(a, b) for a, b in zip(before, learner.model.parameters(), strict=True))
+
+
+def test_state_dict_round_trip_continues_identically():
+    env = short_env(horizon=60)
+    a = Learner(LearnerConfig(agent="piprl", rollout_steps=6))
+    a.run_episode(env, 0)
+    buf = io.BytesIO()
+    torch.save(a.state_dict(), buf)
+    buf.seek(0)
+    b = Learner.from_state_dict(torch.load(buf, weights_only=True))
+    for seed in (1, 2):
+        assert a.run_episode(env, seed) == b.run_episode(env, seed)
+    for p, q in zip(a.model.parameters(), b.model.parameters(), strict=True):
+        torch.testing.assert_close(p, q, rtol=0, atol=0)
+    assert a.rng.random() == b.rng.random()
+
+
+def test_unknown_agent_or_ablation_is_refused():
+    import pytest
+
+    with pytest.raises(ValueError, match="unknown agent"):
+        Learner(LearnerConfig(agent="pirl"))
+    with pytest.raises(ValueError, match="NPRL has none"):
+        Learner(LearnerConfig(agent="nprl", ablate="snr"))
+    ablated = Learner(LearnerConfig(agent="piprl", ablate="snr"))
+    assert "snr_prior" not in ablated.driver.program.declarations
+    assert np.isfinite(ablated.model.obs_scale).all()

@@ -1,0 +1,98 @@
+"""The training protocol: task selection, NPRL's rotation, checkpoints that resume the same run, the policy file."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from piprl.agents.learner import LearnerConfig
+from piprl.agents.policy_agent import PolicyAgent, load_policy
+from piprl.experiments.evaluate import run_episode
+from piprl.experiments.train import Stage, TrainConfig, Trainer, plan_stages, select_tasks
+from piprl.navigation.envs import WinWaypointEnv
+from piprl.navigation.simulator import SimConfig
+
+SMALL = TrainConfig(learner=LearnerConfig(agent="nprl", rollout_steps=8), tasks="U1,U7", max_episodes=3,
+                    rotation_tasks=1, rotation_max_episodes=2, horizon=60, checkpoint_every=1)
+
+
+def test_select_tasks():
+    assert select_tasks("A")[:3] == ["A1", "A2", "A3"] and len(select_tasks("A-O")) == 150
+    assert select_tasks("B3, u1") == ["B3", "U1"]
+    with pytest.raises(KeyError, match="no task"):
+        select_tasks("A11")
+
+
+def test_rotation_only_for_nprl_and_only_earlier_tasks():
+    nprl = TrainConfig(learner=LearnerConfig(agent="nprl"), tasks="A", rotation_tasks=2)
+    stages = plan_stages(nprl)
+    assert stages == plan_stages(nprl)  # fixed by the configuration
+    seen = []
+    for s in stages:
+        if s.kind == "task":
+            seen.append(s.task)
+        else:
+            assert s.task in seen[:-1]
+    assert sum(s.kind == "rotation" for s in stages) == 1 + 2 * 8
+    assert all(s.kind == "task" for s in plan_stages(TrainConfig(tasks="A")))
+
+
+def _weights(trainer: Trainer) -> list[torch.Tensor]:
+    return [p.detach().clone() for p in trainer.learner.model.parameters()]
+
+
+def _without_time(records):
+    return [{k: v for k, v in r.__dict__.items() if k != "seconds"} for r in records]
+
+
+def test_resuming_continues_the_same_run(tmp_path):
+    straight = Trainer(SMALL, tmp_path / "straight")
+    straight.run(progress=False)
+    assert [s for s in straight.stages] == [Stage("U1", "task"), Stage("U7", "task"), Stage("U1", "rotation")]
+
+    first = Trainer(SMALL, tmp_path / "split")
+    first.run(progress=False, max_episodes=4)  # stops inside the second task
+    assert first.stage_index == 1 and first.episode == 4
+    resumed = Trainer(SMALL, tmp_path / "split", resume=True)
+    assert resumed.episode == 4 and resumed.records[1].episodes == 1
+    resumed.run(progress=False)
+
+    for a, b in zip(_weights(straight), _weights(resumed), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+    assert _without_time(straight.records) == _without_time(resumed.records)
+    doc = json.loads((tmp_path / "split" / "training.json").read_text())
+    assert doc["stages_done"] == 3 and [r["episodes"] for r in doc["records"]] == [3, 3, 2]
+    assert (tmp_path / "split" / "tensorboard").is_dir()
+
+
+def test_policy_file_loads_safely_and_drives(tmp_path):
+    cfg = TrainConfig(learner=LearnerConfig(agent="piprl"), tasks="U7", max_episodes=2, horizon=60)
+    Trainer(cfg, tmp_path, command="piprl train (test)").run(progress=False)
+    torch.load(tmp_path / "policy.pt", weights_only=True)
+    _, config, meta = load_policy(tmp_path / "policy.pt")
+    assert config.agent == "piprl" and meta["command"] == "piprl train (test)"
+    assert json.loads((tmp_path / "policy.json").read_text())["config"]["tasks"] == "U7"
+    env = WinWaypointEnv("U7", mode="fast", config=SimConfig(mode="fast", horizon=60))
+    ep = run_episode(env, PolicyAgent(tmp_path / "policy.pt"), seed=0)
+    assert (ep.actions <= 60 and ep.npl >= 1.0) or not ep.success
+
+
+def test_nothing_is_overwritten_and_a_different_config_does_not_resume(tmp_path):
+    Trainer(SMALL, tmp_path).run(progress=False, max_episodes=1)
+    with pytest.raises(FileExistsError, match="--resume"):
+        Trainer(SMALL, tmp_path)
+    with pytest.raises(ValueError, match="max_episodes"):
+        Trainer(TrainConfig(**{**SMALL.__dict__, "max_episodes": 5}), tmp_path, resume=True)
+
+
+def test_a_corrupt_checkpoint_falls_back_to_the_previous_one(tmp_path):
+    Trainer(SMALL, tmp_path).run(progress=False, max_episodes=2)  # the last two saves are both after episode 2
+    (tmp_path / "checkpoint.pt").write_bytes(b"not a checkpoint")
+    with pytest.warns(UserWarning, match="unreadable"):
+        t = Trainer(SMALL, tmp_path, resume=True)
+    assert t.episode == 2
+    (tmp_path / "checkpoint.prev.pt").write_bytes(b"")
+    with pytest.raises(FileNotFoundError, match="no readable checkpoint"):
+        Trainer(SMALL, tmp_path, resume=True)
