@@ -89,15 +89,17 @@ class WinWaypointEnv(_WinEnv):
     def step_to(self, waypoint_xy: tuple[float, float], angle: float | None = None):
         """Drive to any waypoint (used by symbolic policies such as reverse AoA)."""
         before = self._feats
-        self._last = {"pose": self.sim.pose_estimate, "snr": float(before[15]), "state": self._state}
+        start = self.sim.pose_estimate
+        self._last = {"pose": start, "snr": float(before[15]), "state": self._state}
         result = self.sim.drive_to(waypoint_xy)
+        end = self.sim.pose_estimate
+        blocked = result.reason != "success" and math.hypot(end.x_m - start.x_m, end.y_m - start.y_m) < 0.1
         cost = self.sim.distance_to_target_m(*waypoint_xy)
         feats, _, self._state = self.sim.sense()
         self._feats = feats
         info = {**self._episode_info(), "low_level_actions": [a.code for a in result.actions],
                 "option_end": result.reason, "waypoint_xy_m": waypoint_xy, "cost_m": cost,
-                "program_state": self.program_state(feats, before, angle=angle, cost=cost,
-                                                     blocked=result.reason == "unreachable")}
+                "program_state": self.program_state(feats, before, angle=angle, cost=cost, blocked=blocked)}
         terminated = self.sim.success
         truncated = not terminated and self.sim.actions >= self.sim.config.horizon
         return _features(feats), -cost, terminated, truncated, info
@@ -109,13 +111,15 @@ class WinWaypointEnv(_WinEnv):
         moved = math.degrees(math.atan2(p.y_m - last.y_m, p.x_m - last.x_m)) if (p.x_m, p.y_m) != (last.x_m, last.y_m) \
             else p.heading_deg
         feats = feats.copy()  # every info owns its arrays (Gymnasium's rule)
+        clearance = self.sim.clearance_m(float(feats[0])) if feats[10] > -250 else 0.0
         return {"S": feats, "pose_estimate": p.as_array(), "last_pose_estimate": last.as_array(),
                 "aoa": feats[0:5].copy(), "aod": feats[5:10].copy(), "path_snr": feats[10:15].copy(),
                 "snr": float(feats[15]),
                 "last_snr": float(before[15]),
                 "link_state_estimate": int(feats[16]), "last_link_state_estimate": int(self._last["state"]),
                 "movement_angle": float(wrap_deg(moved)), "goal_reached": self.sim.success,
-                "waypoint_reached": True, "option_blocked": blocked, "Pi": WAYPOINT_ANGLES_DEG.copy(), "angle": angle,
+                "waypoint_reached": True, "option_blocked": blocked, "aoa_clearance": clearance,
+                "Pi": WAYPOINT_ANGLES_DEG.copy(), "angle": angle,
                 "cost": cost, "replaced": False}
 
 

@@ -177,6 +177,28 @@ class WinSimulator:
             self.step(action)
             taken.append(action)
 
+    def clearance_m(self, angle_deg: float, max_m: float = 10.0) -> float:
+        """Free distance from the pose estimate along ``angle_deg`` on the planner's map, m.
+
+        A disc of the robot's radius must fit at every 5 cm step; unexplored cells count as free, as for
+        the planner. 0 when the first step is already blocked.
+        """
+        p, res = self.pose_estimate, self.plan.resolution_m
+        blocked = self.obstacles()
+        steps = np.arange(1, int(max_m / res) + 1) * res
+        th = math.radians(angle_deg)
+        r, c = self.plan.world_to_cell(p.x_m + steps * math.cos(th), p.y_m + steps * math.sin(th))
+        k = math.ceil(self.config.planner.radius_m / res)
+        dr, dc = np.mgrid[-k:k + 1, -k:k + 1]
+        disc = (dr**2 + dc**2) * res**2 <= self.config.planner.radius_m**2
+        rr = np.asarray(r)[:, None] + dr[disc][None, :]
+        cc = np.asarray(c)[:, None] + dc[disc][None, :]
+        h, w = blocked.shape
+        outside = (rr < 0) | (rr >= h) | (cc < 0) | (cc >= w)
+        hit = outside | blocked[np.clip(rr, 0, h - 1), np.clip(cc, 0, w - 1)]
+        first = np.flatnonzero(hit.any(axis=1))
+        return float(steps[first[0] - 1]) if len(first) and first[0] > 0 else (0.0 if len(first) else float(max_m))
+
     @staticmethod
     def _stuck(taken: list[Action]) -> bool:
         """Turning on the spot for a full circle: the controller cannot make progress."""

@@ -79,3 +79,13 @@ def test_option_reports_unreachable():
     env = WinLowLevelEnv(corridor_task(plan, Pose(1.5, -1.5, 0.0), (4.5, -1.5)), mode="fast", plan=plan)
     env.reset(seed=0)
     assert env.sim.drive_to((1.5, -4.5), max_steps=200).reason == "unreachable"
+
+
+def test_clearance_along_a_ray_stops_a_robot_radius_before_the_wall():
+    plan = box_room(121, 61)  # 6 m × 3 m; the inner wall faces are 0.1 m from the outer edge
+    env = WinWaypointEnv(corridor_task(plan, Pose(1.0, -1.5, 0.0), (5.0, -1.5)), mode="fast", plan=plan)
+    env.reset(seed=0)
+    # free cells end at x = 5.9 m (column 118); the robot's 0.1 m disc must fit at each 5 cm step
+    assert env.sim.clearance_m(0.0) == pytest.approx(4.75, abs=0.051)
+    assert env.sim.clearance_m(180.0) == pytest.approx(0.85, abs=0.051)
+    assert env.sim.clearance_m(90.0) == pytest.approx(1.3, abs=0.051)

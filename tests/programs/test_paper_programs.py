@@ -89,6 +89,11 @@ def test_link_state_prior():
     assert found.terminate == () and lost.terminate == ("neural_policy",)
 
 
+def test_reverse_aoa_stops_where_the_map_is_blocked():
+    (outcome,) = evaluate_policy(META, "main", win_state(link_state_estimate=1, aoa_clearance=1.0)).outcomes
+    assert outcome.bindings["waypoint"] == pytest.approx([1 + np.cos(np.pi / 4), 2 + np.sin(np.pi / 4)])
+
+
 def test_blocked_reverse_aoa_hands_over_to_the_neural_policy():
     (outcome,) = evaluate_policy(META, "main", win_state(link_state_estimate=2, option_blocked=True)).outcomes
     assert outcome.kind == "external" and outcome.name == "neural_policy"
