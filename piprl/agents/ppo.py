@@ -117,7 +117,7 @@ def ppo_loss(model: RecurrentActorCritic, cfg: PPOConfig, obs, starts, state0, a
     dist = Categorical(logits=logits)
     logprob = dist.log_prob(actions)
     ratio = (logprob - old_logprob).exp()
-    adv = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+    adv = (advantages - advantages.mean()) / (advantages.std(unbiased=False) + 1e-8)  # a 1-step batch stays finite
     pg_loss = torch.max(-adv * ratio, -adv * ratio.clamp(1 - cfg.clip_coef, 1 + cfg.clip_coef)).mean()
     v_loss = 0.5 * ((values - returns) ** 2).mean()
     entropy = dist.entropy().mean()
@@ -210,17 +210,18 @@ def update(model: RecurrentActorCritic, optimizer: torch.optim.Optimizer, cfg: P
         for s in range(0, T, seq_len):
             seq_states.append(state)
             _, _, state = model(obs[s:s + seq_len, None], st[s:s + seq_len, None], state)
-    n_seq = len(seq_states)
     per_batch = max(1, cfg.minibatch_size // seq_len)
     tensors = {"actions": torch.as_tensor(ro.actions), "logp": torch.as_tensor(ro.logprobs, dtype=torch.float32),
                "adv": torch.as_tensor(adv, dtype=torch.float32), "ret": torch.as_tensor(returns, dtype=torch.float32)}
     stats: dict[str, float] = {}
     gen = torch.Generator().manual_seed(int(abs(hash(float(values.sum()))) % 2**31))
+    n_full = T // seq_len  # whole sequences are batched together; a shorter last one trains on its own
     for _ in range(cfg.update_epochs):
-        for chunk in torch.randperm(n_seq, generator=gen).split(per_batch):
-            idx = [torch.arange(int(i) * seq_len, min(T, (int(i) + 1) * seq_len)) for i in chunk]
-            L = min(len(i) for i in idx)
-            idx = torch.stack([i[:L] for i in idx], dim=1)  # (L, B)
+        chunks = list(torch.randperm(n_full, generator=gen).split(per_batch)) if n_full else []
+        if T % seq_len:
+            chunks.append(torch.tensor([n_full]))
+        for chunk in chunks:
+            idx = torch.stack([torch.arange(int(i) * seq_len, min(T, (int(i) + 1) * seq_len)) for i in chunk], 1)
             loss, stats = ppo_loss(model, cfg, obs[idx], st[idx], torch.cat([seq_states[int(i)] for i in chunk], 1),
                                    tensors["actions"][idx], tensors["logp"][idx], tensors["adv"][idx],
                                    tensors["ret"][idx])

@@ -129,3 +129,19 @@ def test_value_target_ignores_the_weights():
     adv_u, ret_u = targets(cfg, unweighted, 0.0, False)
     np.testing.assert_array_equal(ret_w, ret_u)  # the value target does not see the weights
     assert not np.allclose(adv_w, adv_u)  # the policy's advantage does
+
+
+def test_update_trains_on_a_short_last_sequence_too():
+    from piprl.agents.ppo import Rollout, update
+
+    rng = np.random.default_rng(0)
+    T = 17  # one whole 16-step sequence and a 1-step tail, which once normalised to NaN
+    ro = Rollout(list(rng.normal(size=(T, 4)).astype(np.float32)), [1.0] + [0.0] * (T - 1),
+                 list(rng.integers(0, 3, T)), list(np.log(np.full(T, 1 / 3))), list(rng.normal(size=T)),
+                 list(rng.normal(size=T)), list(rng.normal(size=T)))
+    torch.manual_seed(0)
+    model = RecurrentActorCritic(4, 3, 8)
+    before = model.actor.weight.detach().clone()
+    update(model, torch.optim.Adam(model.parameters(), lr=1e-2), PPOConfig(), ro, 0.0, True, model.initial_state(1))
+    assert all(torch.isfinite(p).all() for p in model.parameters())
+    assert not torch.equal(before, model.actor.weight)
