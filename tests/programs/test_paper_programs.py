@@ -94,6 +94,11 @@ def test_reverse_aoa_stops_where_the_map_is_blocked():
     assert outcome.bindings["waypoint"] == pytest.approx([1 + np.cos(np.pi / 4), 2 + np.sin(np.pi / 4)])
 
 
+def test_reverse_aoa_goes_round_an_obstacle_right_in_front():
+    (outcome,) = evaluate_policy(META, "main", win_state(link_state_estimate=1, aoa_clearance=0.2)).outcomes
+    assert outcome.bindings["waypoint"] == pytest.approx([1 + 2.5 * np.cos(np.pi / 4), 2 + 2.5 * np.sin(np.pi / 4)])
+
+
 def test_blocked_reverse_aoa_hands_over_to_the_neural_policy():
     (outcome,) = evaluate_policy(META, "main", win_state(link_state_estimate=2, option_blocked=True)).outcomes
     assert outcome.kind == "external" and outcome.name == "neural_policy"
