@@ -41,7 +41,17 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _table(args: argparse.Namespace) -> int:
+    from piprl.experiments.train import episodes_table
+
+    print(episodes_table(args.runs))
+    return 0
+
+
 def register(groups) -> None:
+    r = groups.add_parser("train-table", help="episodes and seconds per task of training runs, side by side")
+    r.add_argument("runs", nargs="+", help="run folders of `piprl train`")
+    r.set_defaults(func=_table)
     t = groups.add_parser("train", help="train PiPRL (or an ablation, or NPRL) over the training tasks")
     t.add_argument("--agent", choices=["piprl", "nprl"], help="default piprl")
     t.add_argument("--ablate", choices=["snr", "link-state"], help="PiPRL without one of its programs")

@@ -287,3 +287,38 @@ def config_with(base: TrainConfig, **changes) -> TrainConfig:
     """``base`` with top-level or learner fields changed (``agent=``, ``seed=``, ``max_episodes=`` …)."""
     learner_fields = {k: changes.pop(k) for k in list(changes) if k in LearnerConfig.__dataclass_fields__}
     return replace(base, learner=replace(base.learner, **learner_fields), **changes)
+
+
+def episodes_table(run_dirs: list[str | Path]) -> str:
+    """A Markdown table of episodes and seconds per task for training runs side by side (from ``training.json``).
+
+    Each task's row counts its own stage; NPRL's rotation revisits are totalled in the last row.
+    """
+    runs = []
+    for d in run_dirs:
+        doc = json.loads((Path(d) / "training.json").read_text())
+        name = doc["config"]["learner"]["agent"] + (f" -{doc['config']['learner']['ablate']}"
+                                                    if doc["config"]["learner"]["ablate"] else "")
+        runs.append((name, doc["records"]))
+    tasks = list(dict.fromkeys(r["task"] for _, recs in runs for r in recs if r["kind"] == "task"))
+    head = "| task | " + " | ".join(f"{n} episodes | {n} s" for n, _ in runs) + " |"
+    lines = [head, "|---|" + "---|---|" * len(runs)]
+    totals = [[0, 0.0, 0, 0.0] for _ in runs]
+    for t in tasks:
+        cells = []
+        for (_, recs), tot in zip(runs, totals, strict=True):
+            own = next((r for r in recs if r["task"] == t and r["kind"] == "task"), None)
+            if own is None:
+                cells += ["-", "-"]
+                continue
+            mark = "" if own["solved"] else " (not solved)"
+            cells += [f"{own['episodes']}{mark}", f"{own['seconds']:.0f}"]
+            tot[0] += own["episodes"]
+            tot[1] += own["seconds"]
+        lines.append(f"| {t} | " + " | ".join(cells) + " |")
+    for (_, recs), tot in zip(runs, totals, strict=True):
+        rot = [r for r in recs if r["kind"] == "rotation"]
+        tot[2], tot[3] = sum(r["episodes"] for r in rot), sum(r["seconds"] for r in rot)
+    lines.append("| all tasks | " + " | ".join(f"{a} | {b:.0f}" for a, b, _, _ in totals) + " |")
+    lines.append("| rotation | " + " | ".join(f"{c} | {d:.0f}" for _, _, c, d in totals) + " |")
+    return "\n".join(lines)

@@ -28,3 +28,18 @@ def test_reports(tmp_path):
     doc = json.loads(paths["json"].read_text())
     assert doc["config"]["seeds"] == [0, 1] and len(doc["episodes"]) == 4
     assert paths["csv"].read_text().splitlines()[0].startswith("task,map,link_state,seed,success")
+
+
+def test_shipped_policies_drive_the_default_agents():
+    import json
+
+    from piprl.agents.policy_agent import PolicyAgent, shipped_policy
+    from piprl.experiments.demo import best_agent
+    from piprl.experiments.evaluate import make_agent
+
+    assert best_agent() == "piprl"
+    for name in ("piprl", "nprl"):
+        agent = make_agent(name)
+        assert isinstance(agent, PolicyAgent) and agent.config.agent == name
+        meta = json.loads(shipped_policy(name).with_suffix(".json").read_text())
+        assert meta["command"].startswith(f"piprl train --agent {name}")  # how it was trained sits beside it

@@ -10,7 +10,7 @@ import torch
 from piprl.agents.learner import LearnerConfig
 from piprl.agents.policy_agent import PolicyAgent, load_policy
 from piprl.experiments.evaluate import run_episode
-from piprl.experiments.train import Stage, TrainConfig, Trainer, plan_stages, select_tasks
+from piprl.experiments.train import Stage, TrainConfig, Trainer, episodes_table, plan_stages, select_tasks
 from piprl.navigation.envs import WinWaypointEnv
 from piprl.navigation.simulator import SimConfig
 
@@ -65,6 +65,8 @@ def test_resuming_continues_the_same_run(tmp_path):
     doc = json.loads((tmp_path / "split" / "training.json").read_text())
     assert doc["stages_done"] == 3 and [r["episodes"] for r in doc["records"]] == [3, 3, 2]
     assert (tmp_path / "split" / "tensorboard").is_dir()
+    table = episodes_table([tmp_path / "straight", tmp_path / "split"]).splitlines()
+    assert table[2].startswith("| U1 | 3") and table[-1].startswith("| rotation | 2 |")
 
 
 def test_policy_file_loads_safely_and_drives(tmp_path):
