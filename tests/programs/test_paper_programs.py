@@ -89,6 +89,13 @@ def test_link_state_prior():
     assert found.terminate == () and lost.terminate == ("neural_policy",)
 
 
+def test_snr_prior_allows_everything_in_lasting_outage():
+    st = win_state(link_state_estimate=0, last_link_state_estimate=0, snr=-250.0, last_snr=-250.0)
+    assert allowed_actions(META, "snr_prior", st).allowed.tolist() == WAYPOINT_ANGLES_DEG.tolist()
+    lost = win_state(link_state_estimate=0, last_link_state_estimate=3, snr=-250.0, last_snr=10.0)
+    assert len(allowed_actions(META, "snr_prior", lost).allowed) == 3  # the signal fell: turn back
+
+
 def test_reverse_aoa_stops_where_the_map_is_blocked():
     (outcome,) = evaluate_policy(META, "main", win_state(link_state_estimate=1, aoa_clearance=1.0)).outcomes
     assert outcome.bindings["waypoint"] == pytest.approx([1 + np.cos(np.pi / 4), 2 + np.sin(np.pi / 4)])
