@@ -44,7 +44,8 @@ def test_program_check_and_explain(tmp_path, capsys):
     assert f"{bad}:2:13: error: unknown name 'mvoe_forward'" in out and "^" in out
     state = tmp_path / "state.json"
     state.write_text('{"snr": 12.0, "last_snr": 11.0, "movement_angle": 30.0, "pose_estimate": [1.0, 1.0, 30.0], '
-                     '"last_pose_estimate": [0.0, 0.4, 30.0]}')
+                     '"last_pose_estimate": [0.0, 0.4, 30.0], "link_state_estimate": 3, '
+                     '"last_link_state_estimate": 3}')
     assert main(["program", "explain", str(data / "snr_prior.rlang"), "--state", str(state), "--name",
                  "snr_prior"]) == 0
     out = capsys.readouterr().out
