@@ -17,6 +17,8 @@ from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import task_by_id
 from piprl.radio.classifier import CLASS_NAMES
 
+AGENT_TITLES = {"piprl": "PiPRL", "nprl": "NPRL", "wan": "WAN", "vslam": "V-SLAM"}
+
 
 def best_agent() -> str:
     """PiPRL when its trained policy ships with this installation, else WAN (needs no weights)."""
@@ -64,7 +66,7 @@ def save_demo_figure(env: WinWaypointEnv, ep: Episode, record: list[dict], agent
     add_scale_bar(ax)
     ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
     verdict = "found" if ep.success else "not found"
-    ax.set_title(f"{agent.upper()} on {task.scene} ({task.label}), target {task.id} "
+    ax.set_title(f"{AGENT_TITLES.get(agent, agent)} on {task.scene} ({task.label}), target {task.id} "
                  f"({CLASS_NAMES[task.target.link_state]} from the start): {verdict}, NPL {ep.npl:.2f}")
     steps = [0] + [r["actions"] for r in record]
     dists = [sim.distance_to_target_m(task.start.x_m, task.start.y_m)] + [

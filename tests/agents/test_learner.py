@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import io
 
-import numpy as np
 import torch
 
 from piprl.agents.learner import Learner, LearnerConfig
@@ -94,4 +93,4 @@ def test_unknown_agent_or_ablation_is_refused():
         Learner(LearnerConfig(agent="nprl", ablate="snr"))
     ablated = Learner(LearnerConfig(agent="piprl", ablate="snr"))
     assert "snr_prior" not in ablated.driver.program.declarations
-    assert np.isfinite(ablated.model.obs_scale).all()
+    assert torch.isfinite(ablated.model.obs_scale).all()
