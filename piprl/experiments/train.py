@@ -182,10 +182,8 @@ class Trainer:
         """
         from torch.utils.tensorboard import SummaryWriter
 
-        t_end = time.monotonic() + max_seconds if max_seconds is not None else None
-        ep_end = self.episode + max_episodes if max_episodes is not None else None
-        self._out_of_budget = lambda: ((ep_end is not None and self.episode >= ep_end)
-                                       or (t_end is not None and time.monotonic() >= t_end))
+        self._ep_end = self.episode + max_episodes if max_episodes is not None else None
+        self._t_end = time.monotonic() + max_seconds if max_seconds is not None else None
         self.out.mkdir(parents=True, exist_ok=True)
         writer = SummaryWriter(str(self.out / "tensorboard"), purge_step=self.episode or None)
         end = len(self.stages) if max_stages is None else min(len(self.stages), self.stage_index + max_stages)
@@ -204,6 +202,10 @@ class Trainer:
             writer.close()
         self._write_policy()
         return self.records
+
+    def _out_of_budget(self) -> bool:
+        return ((self._ep_end is not None and self.episode >= self._ep_end)
+                or (self._t_end is not None and time.monotonic() >= self._t_end))
 
     def _run_stage(self, stage: Stage, writer, bar) -> bool:
         """Run one stage to its end (``True``) or until the run's budget is spent (``False``)."""
