@@ -142,6 +142,8 @@ class Learner:
                     symbolic += 1
                     if terminated or truncated:
                         ended_by = "success" if terminated else "horizon"
+                        if truncated and neural:
+                            self._bootstrap(obs, state)
                         break
                     continue
                 guided = decision.guided
