@@ -1,43 +1,80 @@
-"""Environment speed: low-level steps per second of the WIN environments in `full` and `fast` mode."""
+"""Environment speed: waypoint decisions and low-level steps per second, `fast` and `full` mode, one core.
+
+Waypoint env: random angles from the task's start, an episode restarting when it ends; ``decisions_per_s`` is
+the waypoint-env ``step`` rate (each runs the Option for several low-level actions, printed too). "cold" forgets
+the Option outcomes fast mode remembers; "replayed" runs the same seeds again, as training revisits a start.
+The last line is JSON.
+"""
 
 from __future__ import annotations
 
+import argparse
+import json
 import statistics
 import time
 
 import numpy as np
+import torch
 
 from piprl.navigation.envs import WinLowLevelEnv, WinWaypointEnv
 
 
-def run(repeats: int = 5, steps: int = 300, task: str = "U1") -> None:
-    for mode in ("fast", "full"):
-        low = WinLowLevelEnv(task, mode=mode)
-        rates = []
-        for seed in range(repeats):
-            rng = np.random.default_rng(seed)
-            low.reset(seed=seed)
-            t0 = time.perf_counter()
-            for _ in range(steps):
-                _, _, term, trunc, _ = low.step(int(rng.choice(3, p=[0.6, 0.2, 0.2])))
-                if term or trunc:
-                    low.reset(seed=seed)
-            rates.append(steps / (time.perf_counter() - t0))
+def waypoint_rate(env: WinWaypointEnv, seed: int, decisions: int, forget: bool) -> tuple[float, float]:
+    """(decisions/s, low-level actions per decision) of random decisions from ``seed``."""
+    if forget:
+        env.sim._memo.clear()
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    t0, actions = time.perf_counter(), 0
+    for _ in range(decisions):
+        _, _, term, trunc, info = env.step(int(rng.integers(36)))
+        actions += len(info["low_level_actions"])
+        if term or trunc:
+            env.reset(seed=seed)
+    return decisions / (time.perf_counter() - t0), actions / decisions
+
+
+def low_level_rate(env: WinLowLevelEnv, seed: int, steps: int) -> float:
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, term, trunc, _ = env.step(int(rng.choice(3, p=[0.6, 0.2, 0.2])))
+        if term or trunc:
+            env.reset(seed=seed)
+    return steps / (time.perf_counter() - t0)
+
+
+def run(repeats: int, task: str) -> dict:
+    torch.set_num_threads(1)
+    out: dict = {"task": task, "repeats": repeats}
+    for mode, decisions in (("fast", 200), ("full", 30)):
         way = WinWaypointEnv(task, mode=mode)
-        wrates = []
+        waypoint_rate(way, 0, 5, forget=True)  # warm-up: radio map, tables, first field
+        cold, replayed = [], []
         for seed in range(repeats):
-            rng = np.random.default_rng(seed)
-            way.reset(seed=seed)
-            t0, actions = time.perf_counter(), 0
-            for _ in range(20):
-                _, _, term, trunc, info = way.step(int(rng.integers(36)))
-                actions += len(info["low_level_actions"])
-                if term or trunc:
-                    way.reset(seed=seed)
-            wrates.append(actions / (time.perf_counter() - t0))
-        print(f"{mode}: low-level env median {statistics.median(rates):,.0f} steps/s; waypoint env median "
-              f"{statistics.median(wrates):,.0f} low-level actions/s ({repeats} runs, task {task})")
+            cold.append(waypoint_rate(way, seed, decisions, forget=True))
+            if mode == "fast":  # the same decisions again: every Option is remembered
+                replayed.append(waypoint_rate(way, seed, decisions, forget=False)[0])
+        rate, per = statistics.median(r for r, _ in cold), statistics.mean(p for _, p in cold)
+        out[f"{mode}_decisions_per_s"] = round(rate, 1)
+        out[f"{mode}_actions_per_decision"] = round(per, 1)
+        out[f"{mode}_actions_per_s"] = round(rate * per)
+        line = f"{mode}: waypoint env {rate:,.0f} decisions/s (cold), {per:.1f} low-level actions each"
+        if replayed:
+            out["fast_replayed_decisions_per_s"] = round(statistics.median(replayed), 1)
+            line += f"; {statistics.median(replayed):,.0f} decisions/s replayed"
+        low = WinLowLevelEnv(task, mode=mode)
+        low_level_rate(low, 0, 20)
+        steps = statistics.median(low_level_rate(low, seed, 300) for seed in range(repeats))
+        out[f"{mode}_low_level_steps_per_s"] = round(steps)
+        print(f"{line}; low-level env {steps:,.0f} steps/s (medians of {repeats} runs, task {task})")
+    return out
 
 
 if __name__ == "__main__":
-    run()
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--task", default="U1")
+    args = ap.parse_args()
+    print(json.dumps(run(args.repeats, args.task)))

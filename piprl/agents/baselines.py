@@ -1,4 +1,4 @@
-"""The paper's non-learning baselines on the waypoint environment: WAN and V-SLAM."""
+"""The non-learning agents on the waypoint environment: the paper's WAN and V-SLAM, and the known-target oracle."""
 
 from __future__ import annotations
 
@@ -109,3 +109,16 @@ class VSlamAgent:
                 return self.seen_at, "approach"
             self.seen_at = None  # at the estimated spot but not at the target: explore and look again
         return explore_waypoint(env, self.rng), "explore"
+
+
+class OracleAgent:
+    """Knows where the transmitter is and sends the Option straight there: every agent's floor (WAN's "known
+    target" baseline). It does not know the map: in full mode the Option plans on the SLAM map."""
+
+    name = "oracle"
+
+    def reset(self, env: WinWaypointEnv, rng: np.random.Generator) -> None:
+        pass
+
+    def act(self, env: WinWaypointEnv, obs: np.ndarray, info: dict | None = None) -> tuple[tuple[float, float], str]:
+        return env.sim.target_xy, "target"

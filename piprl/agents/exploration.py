@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from piprl.navigation.planner import dilate, distance_field
+from piprl.navigation.inflation import inflate
+from piprl.navigation.planner import distance_field
 from piprl.navigation.simulator import WinSimulator
 
 
@@ -19,12 +20,13 @@ def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.ra
     explored = sim.slam.explored
     obstacles = sim.obstacles()
     free = explored & ~obstacles
-    frontier = free & ndimage.binary_dilation(~explored) & ~dilate(obstacles, 0.15, sim.plan.resolution_m)
+    frontier = free & ndimage.binary_dilation(~explored) & ~inflate(obstacles, 0.15, sim.plan.resolution_m)
     if not frontier.any():
         return None
     pose = sim.pose_estimate
     rc = sim.plan.world_to_cell(pose.x_m, pose.y_m)
-    blocked = dilate(obstacles, sim.config.planner.radius_m, sim.plan.resolution_m)
+    h, w = sim.plan.shape
+    blocked = sim.inflated.soft(0, h, 0, w)
     blocked[rc] = False
     dist = distance_field(blocked, (int(rc[0]), int(rc[1])), sim.plan.resolution_m)
     candidates = frontier & np.isfinite(dist) & (dist >= min_distance_m)

@@ -38,7 +38,8 @@ def _demo(args: argparse.Namespace) -> int:
 
 def register(groups) -> None:
     e = groups.add_parser("evaluate", help="NPL of an agent on every target of some maps")
-    e.add_argument("--agent", default="piprl", help="piprl, nprl (shipped policies or --checkpoint), wan or vslam")
+    e.add_argument("--agent", default="piprl",
+                   help="piprl, nprl (shipped policies or --checkpoint), wan, vslam or oracle (knows the target)")
     e.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
     e.add_argument("--maps", default="P-U")
     e.add_argument("--repeats", type=int, default=20)
@@ -49,7 +50,7 @@ def register(groups) -> None:
     e.set_defaults(func=_evaluate)
     d = groups.add_parser("demo", help="the main job: find a transmitter on a test map and draw it")
     d.add_argument("--task", default="R4", help="task id, A1 … U10 (default R4, first-order NLOS on Dunmor)")
-    d.add_argument("--agent", default=None, help="default: piprl (the shipped policy), else wan")
+    d.add_argument("--agent", default=None, help="piprl (default: the shipped policy), nprl, wan, vslam or oracle")
     d.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
     d.add_argument("--mode", choices=["full", "fast"], default="full")
     d.add_argument("--seed", type=int, default=0)

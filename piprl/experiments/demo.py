@@ -17,7 +17,7 @@ from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import task_by_id
 from piprl.radio.classifier import CLASS_NAMES
 
-AGENT_TITLES = {"piprl": "PiPRL", "nprl": "NPRL", "wan": "WAN", "vslam": "V-SLAM"}
+AGENT_TITLES = {"piprl": "PiPRL", "nprl": "NPRL", "wan": "WAN", "vslam": "V-SLAM", "oracle": "Known-target oracle"}
 
 
 def best_agent() -> str:

@@ -23,11 +23,12 @@ from piprl.world.maps import parse_map_range
 
 
 def make_agent(name: str, checkpoint: str | Path | None = None):
-    """An agent by name: ``piprl`` or ``nprl`` (the shipped policy, or ``checkpoint``), ``wan`` or ``vslam``."""
-    from piprl.agents.baselines import VSlamAgent, WanAgent
+    """An agent by name: ``piprl`` or ``nprl`` (the shipped policy, or ``checkpoint``), ``wan``, ``vslam`` or
+    ``oracle``."""
+    from piprl.agents.baselines import OracleAgent, VSlamAgent, WanAgent
     from piprl.agents.policy_agent import PolicyAgent, shipped_policy
 
-    agents: dict[str, Callable] = {"wan": WanAgent, "vslam": VSlamAgent,
+    agents: dict[str, Callable] = {"wan": WanAgent, "vslam": VSlamAgent, "oracle": OracleAgent,
                                    "piprl": lambda: PolicyAgent(checkpoint or shipped_policy("piprl")),
                                    "nprl": lambda: PolicyAgent(checkpoint or shipped_policy("nprl"))}
     if name not in agents:
@@ -39,7 +40,12 @@ def make_agent(name: str, checkpoint: str | Path | None = None):
 
 @dataclass(frozen=True)
 class Episode:
-    """One evaluation episode; ``npl`` counts a failure with the horizon."""
+    """One evaluation episode; ``npl`` counts a failure with the horizon.
+
+    ``oracle_actions`` is what the known-target oracle took on the same task and seed (failure: the horizon)
+    and ``oracle_npl`` the agent's actions over it: NPL against a floor that drives the same Option, where
+    ``npl`` divides by the fewest actions of an ideal robot on the known map.
+    """
 
     task: str
     map: str
@@ -50,6 +56,8 @@ class Episode:
     fewest_actions: int
     npl: float
     seconds: float
+    oracle_actions: int | None = None
+    oracle_npl: float | None = None
 
 
 def run_episode(env: WinWaypointEnv, agent, seed: int, record: list | None = None) -> Episode:
@@ -67,18 +75,32 @@ def run_episode(env: WinWaypointEnv, agent, seed: int, record: list | None = Non
                            "actions": info["actions"]})
         done = terminated or truncated
     t = env.task
-    return Episode(t.id, t.label, t.target.link_state, seed, bool(info["success"]), int(info["actions"]),
+    taken = int(info["actions"]) if info["success"] else env.sim.config.horizon
+    return Episode(t.id, t.label, t.target.link_state, seed, bool(info["success"]), taken,
                    int(info["fewest_actions"]), float(info["npl"]), time.perf_counter() - t0)
+
+
+def with_oracle(episode: Episode, oracle: Episode) -> Episode:
+    """``episode`` with the oracle's actions on the same task and seed, and the NPL against them."""
+    return dataclasses.replace(episode, oracle_actions=oracle.actions,
+                               oracle_npl=round(episode.actions / max(oracle.actions, 1), 4))
 
 
 def _run_task(agent_name: str, task: Task, seeds: list[int], mode: Mode, cache_dir: str | None,
               checkpoint: str | None = None) -> list[Episode]:
     import torch
 
+    from piprl.agents.baselines import OracleAgent
+
     torch.set_num_threads(1)  # one process per core
     env = WinWaypointEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode))
     agent = make_agent(agent_name, checkpoint)
-    return [run_episode(env, agent, s) for s in seeds]
+    out = []
+    for s in seeds:
+        episode = run_episode(env, agent, s)
+        oracle = episode if agent_name == "oracle" else run_episode(env, OracleAgent(), s)
+        out.append(with_oracle(episode, oracle))
+    return out
 
 
 def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode = "full", seed: int = 0,
@@ -115,9 +137,13 @@ def summarise(episodes: list[Episode]) -> list[dict]:
             sel = [e for e in episodes if e.map == m and e.link_state == c]
             if sel:
                 v = np.array([e.npl for e in sel])
-                rows.append({"map": m, "class": CLASS_NAMES[c], "npl_mean": round(float(v.mean()), 3),
-                             "npl_std": round(float(v.std()), 3),
-                             "success_rate": round(float(np.mean([e.success for e in sel])), 3), "episodes": len(sel)})
+                row = {"map": m, "class": CLASS_NAMES[c], "npl_mean": round(float(v.mean()), 3),
+                       "npl_std": round(float(v.std()), 3),
+                       "success_rate": round(float(np.mean([e.success for e in sel])), 3), "episodes": len(sel)}
+                o = np.array([e.oracle_npl for e in sel if e.oracle_npl is not None])
+                if len(o):
+                    row.update(oracle_npl_mean=round(float(o.mean()), 3), oracle_npl_std=round(float(o.std()), 3))
+                rows.append(row)
     return rows
 
 
@@ -136,6 +162,15 @@ def write_reports(episodes: list[Episode], out_dir: Path, config: dict) -> dict[
             cells.append(f"{r['npl_mean']:.2f} ± {r['npl_std']:.2f}" if r else "-")
         sel = [e for e in episodes if e.map == m]
         lines.append(f"| {m} | " + " | ".join(cells) + f" | {np.mean([e.success for e in sel]):.0%} |")
+    if any("oracle_npl_mean" in r for r in rows):
+        lines += ["", "Against the known-target oracle on the same tasks and seeds (actions / oracle's actions):", "",
+                  "| map | " + " | ".join(f"{c} / oracle" for c in CLASS_NAMES[1:]) + " |", "|---|" + "---|" * 3]
+        for m in maps:
+            cells = []
+            for c in CLASS_NAMES[1:]:
+                r = next((r for r in rows if r["map"] == m and r["class"] == c and "oracle_npl_mean" in r), None)
+                cells.append(f"{r['oracle_npl_mean']:.2f} ± {r['oracle_npl_std']:.2f}" if r else "-")
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
     paths = {"md": out_dir / "npl.md", "csv": out_dir / "episodes.csv", "json": out_dir / "npl.json"}
     paths["md"].write_text("\n".join(lines) + "\n")
     with open(paths["csv"], "w", newline="") as f:

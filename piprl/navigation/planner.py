@@ -1,136 +1,408 @@
-"""The Fast-Marching planner on an occupancy map, ANS's short-term goal, and its deterministic local controller."""
+"""The waypoint Option's planner: Fast Marching on the inflated map, an aim along the way that the robot can
+drive to in a straight line, and a local controller that turns the short way and never drives into what it
+knows."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 import skfmm
 from scipy import ndimage
 
+from piprl.navigation.inflation import InflatedMap
 from piprl.world.floorplan import ROBOT_RADIUS_M, FloorPlan
 from piprl.world.robot import Action, Pose, wrap_deg
 
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    """Planning settings (ANS).
+    """Planning and control settings (after ANS's planner and deterministic local policy).
 
     Attributes:
-        radius_m: obstacles are dilated by the robot radius.
-        stg_cells: the short-term goal is the best cell within this many cells of the robot (5 = 25 cm).
-        turn_threshold_deg: the controller turns when the short-term goal is more than this far off.
-        collision_length_m, collision_width_m: the block marked ahead after a blocked forward move.
-        blocked_move_m: a forward step shorter than this counts as blocked.
-        margin_m: the planner works on the box around robot and goal grown by this much.
+        radius_m: obstacles are inflated by the robot radius, with the robot's own collision test.
+        stg_cells: the robot's own cells and the first steps of the way are planned within this many cells.
+        lookahead_cells: the controller aims at most this far along the way (400 = 20 m).
+        aim_slack_m: ways through different aims within this much of the shortest count as equally short.
+        turn_threshold_deg: the controller turns when its aim is more than this far off (or more than
+            ``lateral_tolerance_m`` beside the aim after driving there straight, whichever is looser).
+        lateral_tolerance_m: see ``turn_threshold_deg``.
+        blocked_move_m: a forward step shorter than this counts as blocked and marks what it hit.
+        margin_m: Fast Marching runs on the box around robot and goal grown by this much; the box grows when the
+            way between them leaves it.
+        forward_m: the nominal forward step, for the controller's collision check.
+        squeeze_m, squeeze_speed: on a map that may be wrong (SLAM), cells closer to an obstacle than the
+            robot radius but not closer than ``radius_m - squeeze_m`` are passable at this fraction of the
+            speed: a doorway that mapping noise narrowed stays a way through, though a costly one. A map known
+            to be exact (fast mode) sets ``squeeze_m`` to 0.
     """
 
     radius_m: float = ROBOT_RADIUS_M
     stg_cells: int = 5
-    turn_threshold_deg: float = 15.0
-    collision_length_m: float = 0.15
-    collision_width_m: float = 0.25
+    lookahead_cells: int = 400
+    aim_slack_m: float = 0.1
+    turn_threshold_deg: float = 10.0
+    lateral_tolerance_m: float = 0.05
     blocked_move_m: float = 0.20
-    margin_m: float = 3.0
+    margin_m: float = 1.0
+    forward_m: float = 0.25
+    squeeze_m: float = 0.05
+    squeeze_speed: float = 0.2
 
 
-def dilate(obstacle: np.ndarray, radius_m: float, resolution_m: float) -> np.ndarray:
-    """Grow obstacles by a disc of ``radius_m`` (cells whose centre is within the radius)."""
-    r = math.ceil(radius_m / resolution_m)
-    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
-    return ndimage.binary_dilation(obstacle, structure=(xx**2 + yy**2) * resolution_m**2 <= radius_m**2)
-
-
-def distance_field(blocked: np.ndarray, goal_rc: tuple[int, int], resolution_m: float) -> np.ndarray:
-    """``(H, W)`` Fast-Marching distance in metres from ``goal_rc`` over unblocked cells; ``inf`` elsewhere."""
+def distance_field(blocked: np.ndarray, goal_rc: tuple[int, int], resolution_m: float,
+                   goal_region: np.ndarray | None = None, speed: np.ndarray | None = None) -> np.ndarray:
+    """``(H, W)`` Fast-Marching distance in metres over unblocked cells to ``goal_rc`` (or to the cells of the
+    ``(H, W)`` bool ``goal_region``, which then read 0); ``inf`` where the goal cannot be reached. With an
+    ``(H, W)`` ``speed`` (1 = free), a metre through a cell of speed ``s`` counts ``1 / s`` metres."""
     blocked = blocked.copy()
     r, c = goal_rc
     blocked[max(0, r - 1):r + 2, max(0, c - 1):c + 2] = False  # the front needs room to start from
-    phi = np.ones(blocked.shape)
-    phi[goal_rc] = -1.0
-    d = skfmm.distance(np.ma.MaskedArray(phi, blocked), dx=resolution_m)
+    goal = np.zeros(blocked.shape, dtype=bool)
+    goal[goal_rc] = True
+    if goal_region is not None:
+        goal |= goal_region & ~blocked
+    phi = np.ma.MaskedArray(np.where(goal, -1.0, 1.0), blocked)
+    d = skfmm.distance(phi, dx=resolution_m) if speed is None else skfmm.travel_time(phi, speed, dx=resolution_m)
     out = np.where(np.ma.getmaskarray(d), np.inf, np.ma.getdata(d) + resolution_m / 2)
-    out[goal_rc] = 0.0
+    out[goal] = 0.0
     return out
 
 
-def nearest_free(blocked: np.ndarray, rc: tuple[int, int]) -> tuple[int, int]:
-    """The unblocked cell nearest to ``rc`` (clipped onto the grid first)."""
-    h, w = blocked.shape
-    r, c = int(np.clip(rc[0], 0, h - 1)), int(np.clip(rc[1], 0, w - 1))
-    if not blocked[r, c]:
-        return r, c
-    _, (ri, ci) = ndimage.distance_transform_edt(blocked, return_indices=True)
-    return int(ri[r, c]), int(ci[r, c])
+@dataclass
+class _Field:
+    """A distance field on a window ``rows × cols`` of the map, and the inflated map it was planned on."""
+
+    goal_rc: tuple[int, int]
+    window: tuple[int, int, int, int]  # r0, r1, c0, c1
+    hard: np.ndarray  # cells the robot believes it would hit (inflated by radius - squeeze), visited cells open
+    soft: np.ndarray  # cells within the full robot radius of an obstacle, visited cells open
+    blocked: np.ndarray  # ``hard`` with the robot's own cells opened too: what Fast Marching runs on
+    distance: np.ndarray  # (r1 - r0, c1 - c0) metres to the goal region
+    goal_cells: np.ndarray  # (G, 2) window cells of the goal region
+    version: int  # the inflated map's version it was planned on
+    _down: list[int] | None = field(default=None, repr=False)  # steepest-descent successor of each cell
+
+    def contains(self, rc: tuple[int, int]) -> bool:
+        r0, r1, c0, c1 = self.window
+        return r0 <= rc[0] < r1 and c0 <= rc[1] < c1
+
+    def descend(self, r: int, c: int, max_cells: int) -> np.ndarray:
+        """``(K, 2)`` window cells of the steepest way down from ``(r, c)`` towards the goal, at most
+        ``max_cells`` of them (8-connected: each is the neighbour with the least distance)."""
+        if self._down is None:
+            d = np.pad(self.distance, 1, constant_values=np.inf)
+            h, w = self.distance.shape
+            moves = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
+            shifted = np.stack([d[1 + dr:1 + dr + h, 1 + dc:1 + dc + w] for dr, dc in moves])
+            best = shifted.argmin(axis=0)
+            lower = np.take_along_axis(shifted, best[None], axis=0)[0] < self.distance
+            step = np.array([dr * w + dc for dr, dc in moves])[best]  # as a flat-index offset
+            self._down = np.where(lower, np.arange(h * w).reshape(h, w) + step, -1).ravel().tolist()
+        w = self.distance.shape[1]
+        i, out = r * w + c, []
+        down = self._down
+        for _ in range(max_cells):
+            i = down[i]
+            if i < 0:
+                break
+            out.append(i)
+        return np.c_[np.divmod(np.array(out, dtype=int), w)] if out else np.zeros((0, 2), dtype=int)
 
 
 class Planner:
-    """Plans on a changing occupancy map towards one goal; recomputes the distance field only when needed."""
+    """Plans towards one goal at a time on an :class:`InflatedMap` that may change between calls.
 
-    def __init__(self, plan: FloorPlan, config: PlannerConfig = PlannerConfig()):
-        self.plan, self.config = plan, config
-        self._key: tuple | None = None
-        self._field: np.ndarray | None = None
-        self.goal_rc: tuple[int, int] | None = None
+    The robot's own 3 × 3 cells and every cell it has stood on are never blocked (ANS), so a collision mark or
+    a noisy map cannot wall the robot in. The distance field is recomputed only when the goal changes, the way
+    ahead of the robot changes or the robot leaves the window; the window grows only when the way from robot
+    to goal leaves it while the whole map still connects them (a check, not a hopeless whole-map search).
+    """
 
-    def field(self, obstacle: np.ndarray, goal_xy: tuple[float, float], robot_xy: tuple[float, float]
-              ) -> np.ndarray:
-        """Distance to the goal over the dilated ``obstacle`` map (unexplored cells count as free).
+    def __init__(self, plan: FloorPlan, inflated: InflatedMap, config: PlannerConfig = PlannerConfig()):
+        self.plan, self.inflated, self.config = plan, inflated, config
+        self.res = plan.resolution_m
+        self.visited = np.zeros(plan.shape, dtype=bool)
+        self._field: _Field | None = None
+        self._aim: tuple[tuple[int, int], tuple[int, int]] | None = None  # (goal cell, aim cell)
+        n = max(1, math.ceil(config.forward_m / 0.01))  # the robot checks its forward move every 1 cm
+        self._forward_t = np.arange(1, n + 1) / n  # fractions of the step, as Robot.step samples them
+        self._turns = np.arange(-17, 19)  # every heading, as a number of 10° turns (left positive)
 
-        Fast Marching runs on the box spanning robot and goal plus ``margin_m``; cells outside read inf.
-        """
-        res, h, w = self.plan.resolution_m, *self.plan.shape
-        m = int(self.config.margin_m / res)
-        (gr, gc), (rr, rc) = self.plan.world_to_cell(*goal_xy), self.plan.world_to_cell(*robot_xy)
-        box = (max(0, min(gr, rr) - m), min(h, max(gr, rr) + m + 1), max(0, min(gc, rc) - m),
-               min(w, max(gc, rc) + m + 1))
-        for r0, r1, c0, c1 in (box, (0, h, 0, w)):  # the whole map when the box has no way through
-            key = (hash(obstacle[r0:r1, c0:c1].tobytes()), goal_xy, r0, r1, c0, c1)
-            if key != self._key:
-                blocked = dilate(obstacle[r0:r1, c0:c1], self.config.radius_m, res)
-                g = nearest_free(blocked, (gr - r0, gc - c0))
-                self.goal_rc = (g[0] + r0, g[1] + c0)
-                self._field = np.full(self.plan.shape, np.inf)
-                self._field[r0:r1, c0:c1] = distance_field(blocked, g, res)
-                self._key = key
-            if 0 <= rr < h and 0 <= rc < w and np.isfinite(self._field[rr, rc]):
-                break
-        return self._field
+    # ---------------------------------------------------------------------------------- map
+    def cell(self, x_m: float, y_m: float) -> tuple[int, int]:
+        """The cell of one world point (:meth:`FloorPlan.world_to_cell` for scalars, without NumPy)."""
+        ox, oy = self.plan.origin_m
+        return round((oy - y_m) / self.res), round((x_m - ox) / self.res)
 
-    def short_term_goal(self, field: np.ndarray, pose: Pose) -> tuple[int, int] | None:
-        """ANS: the cell within ``stg_cells`` of the robot with the smallest distance; None if none is finite."""
-        r0, c0 = self.plan.world_to_cell(pose.x_m, pose.y_m)
+    def visit(self, x_m: float, y_m: float) -> None:
+        """Record that the robot stood here; its cell stays traversable for the rest of the episode."""
+        r, c = self.cell(x_m, y_m)
+        if self.plan.inside(r, c):
+            self.visited[r, c] = True
+
+    def _window(self, a: tuple[int, int], b: tuple[int, int], margin_cells: int) -> tuple[int, int, int, int]:
+        h, w = self.plan.shape
+        return (max(0, min(a[0], b[0]) - margin_cells), min(h, max(a[0], b[0]) + margin_cells + 1),
+                max(0, min(a[1], b[1]) - margin_cells), min(w, max(a[1], b[1]) + margin_cells + 1))
+
+    def _blocked(self, window: tuple[int, int, int, int], robot_rc: tuple[int, int]
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A window's ``hard`` and ``soft`` inflation with visited cells opened, and ``hard`` with the robot's own
+        cells opened too (what Fast Marching runs on)."""
+        r0, r1, c0, c1 = window
+        visited = self.visited[r0:r1, c0:c1]
+        hard = self.inflated.hard(r0, r1, c0, c1) & ~visited
+        soft = self.inflated.soft(r0, r1, c0, c1) & ~visited
+        blocked = hard.copy()
+        rr, rc = robot_rc[0] - r0, robot_rc[1] - c0
+        blocked[max(0, rr - 1):rr + 2, max(0, rc - 1):rc + 2] = False
+        return hard, soft, blocked
+
+    def goal_cell(self, goal_xy: tuple[float, float]) -> tuple[int, int]:
+        """The goal's cell, or the nearest cell the robot could stand on when the goal is blocked or off the map."""
+        h, w = self.plan.shape
+        gr, gc = self.cell(*goal_xy)
+        return self.inflated.nearest_free(min(max(gr, 0), h - 1), min(max(gc, 0), w - 1))
+
+    def goal_blocked(self, goal_rc: tuple[int, int]) -> bool:
+        """Whether the goal cell has become blocked (a map that changes may close it)."""
+        r, c = goal_rc
+        return bool(self.inflated.hard(r, r + 1, c, c + 1)[0, 0] and not self.visited[r, c])
+
+    # -------------------------------------------------------------------------------- field
+    def forget(self) -> None:
+        """Drop the distance field: the next call plans afresh (one field per waypoint)."""
+        self._field = self._aim = None
+
+    def field(self, goal_rc: tuple[int, int], robot_rc: tuple[int, int], goal_radius_m: float = 0.0
+              ) -> _Field | None:
+        """The distance field to the cells within ``goal_radius_m`` of ``goal_rc`` that reaches the robot, or
+        None when no way exists."""
+        f = self._field
+        if f is not None and f.goal_rc == goal_rc and self._reaches(f, robot_rc):
+            if f.version == self.inflated.version:
+                return f
+            r0, r1, c0, c1 = f.window
+            hard, soft, _ = self._blocked(f.window, robot_rc)
+            changed = (hard != f.hard) | (soft != f.soft)
+            # distances along the way ahead stay right while nothing on it changed: obstacles that appear
+            # elsewhere only lengthen other ways (a cleared obstacle's shortcut waits for the next field)
+            way = f.descend(robot_rc[0] - r0, robot_rc[1] - c0, self.config.lookahead_cells)
+            if not changed[way[:, 0], way[:, 1]].any() and not changed[robot_rc[0] - r0, robot_rc[1] - c0]:
+                f.hard, f.soft, f.version = hard, soft, self.inflated.version
+                return f
+        margin = max(1, round(self.config.margin_m / self.res))
+        while True:
+            window = self._window(goal_rc, robot_rc, margin)
+            r0, r1, c0, c1 = window
+            hard, soft, blocked = self._blocked(window, robot_rc)
+            g = (goal_rc[0] - r0, goal_rc[1] - c0)
+            yy, xx = np.ogrid[r0 - goal_rc[0]:r1 - goal_rc[0], c0 - goal_rc[1]:c1 - goal_rc[1]]
+            region = ((yy**2 + xx**2) * self.res**2 <= goal_radius_m**2) & ~blocked
+            region[g] = True
+            band = soft & ~hard
+            speed = np.where(band, self.config.squeeze_speed, 1.0) if band.any() else None
+            distance = distance_field(blocked, g, self.res, region, speed)
+            f = _Field(goal_rc, window, hard, soft, blocked, distance, np.argwhere(region), self.inflated.version)
+            if self._reaches(f, robot_rc):
+                self._field = f
+                return f
+            whole = window == (0, self.plan.shape[0], 0, self.plan.shape[1])
+            if whole or not self._connected(goal_rc, robot_rc):
+                self._field = None
+                return None
+            margin *= 3  # the way leaves the window: grow it
+
+    def _reaches(self, f: _Field, rc: tuple[int, int]) -> bool:
+        r0, r1, c0, c1 = f.window
         k = self.config.stg_cells
-        h, w = field.shape
-        rs, cs = slice(max(0, r0 - k), min(h, r0 + k + 1)), slice(max(0, c0 - k), min(w, c0 + k + 1))
-        window = field[rs, cs]
-        if not np.isfinite(window).any():
+        h, w = self.plan.shape
+        inside = (r0 <= rc[0] < r1 and c0 <= rc[1] < c1
+                  and (r0 == 0 or rc[0] - k >= r0) and (r1 == h or rc[0] + k < r1)
+                  and (c0 == 0 or rc[1] - k >= c0) and (c1 == w or rc[1] + k < c1))
+        return inside and bool(np.isfinite(f.distance[rc[0] - r0, rc[1] - c0]))
+
+    def _connected(self, a: tuple[int, int], b: tuple[int, int]) -> bool:
+        """Whether any way joins two cells on the whole inflated map."""
+        h, w = self.plan.shape
+        _, _, blocked = self._blocked((0, h, 0, w), a)
+        blocked[max(0, b[0] - 1):b[0] + 2, max(0, b[1] - 1):b[1] + 2] = False
+        labels, _ = ndimage.label(~blocked)
+        return bool(labels[a] != 0 and labels[a] == labels[b])
+
+    # ------------------------------------------------------------------------------ control
+    def short_term_goal(self, f: _Field, pose: Pose) -> tuple[int, int] | None:
+        """Where the controller aims: the farthest cell, reachable in a straight line on the inflated map, through
+        which the way to the goal (the straight drive, then the distance field from there) is as short as
+        through any other, within ``aim_slack_m``; candidates are the cells of the steepest way down the field
+        and of the goal region. None when no neighbouring cell is closer to the goal.
+
+        On a taut way this is its farthest cell in view: the robot drives straight to the corner of the way,
+        turns there and drives on. The aim is kept while it stays in view and more than a step away (ANS aims
+        at the best cell within 5 cells instead, whose bearing swings after every step).
+        """
+        r0, _r1, c0, _c1 = f.window
+        x_m, y_m = pose.x_m, pose.y_m
+        rr, cc = self.cell(x_m, y_m)
+        aim = self._aim
+        if aim is not None and aim[0] == f.goal_rc and f.contains(aim[1]):
+            ax, ay = self.plan.cell_to_world(*aim[1])
+            far = math.hypot(float(ax) - x_m, float(ay) - y_m) > self.config.forward_m
+            if far and self._visible(f, x_m, y_m, np.array([aim[1]]))[0]:
+                return aim[1]
+        way = f.descend(rr - r0, cc - c0, self.config.lookahead_cells)
+        if len(way) == 0:
             return None
-        yy, xx = np.mgrid[rs, cs]
-        inside = (yy - r0) ** 2 + (xx - c0) ** 2 <= k * k
-        window = np.where(inside, window, np.inf)
-        i = np.unravel_index(np.argmin(window), window.shape)
-        return int(yy[i]), int(xx[i])
+        cand = np.r_[way[::2], way[-1:], f.goal_cells[::2]] + (r0, c0)
+        visible = self._visible(f, x_m, y_m, cand)
+        if not visible.any():
+            best = way[0] + (r0, c0)
+        else:
+            cand = cand[visible]
+            gx, gy = self.plan.cell_to_world(cand[:, 0], cand[:, 1])
+            straight = np.hypot(gx - x_m, gy - y_m)
+            cost = straight + f.distance[cand[:, 0] - r0, cand[:, 1] - c0]
+            near_best = cost <= cost.min() + self.config.aim_slack_m  # as short as the best, within the slack
+            best = cand[near_best][np.argmax(straight[near_best])]
+        self._aim = (f.goal_rc, (int(best[0]), int(best[1])))
+        return self._aim[1]
 
-    def action_towards(self, pose: Pose, stg_rc: tuple[int, int]) -> Action:
-        """The deterministic local controller: turn if the goal is more than 15° off, else forward."""
-        x, y = self.plan.cell_to_world(*stg_rc)
-        bearing = math.degrees(math.atan2(float(y) - pose.y_m, float(x) - pose.x_m))
-        off = wrap_deg(bearing - pose.heading_deg)
-        if abs(off) > self.config.turn_threshold_deg:
-            return Action.LEFT if off > 0 else Action.RIGHT
-        return Action.FORWARD
+    def _visible(self, f: _Field, x_m: float, y_m: float, cells: np.ndarray) -> np.ndarray:
+        """``(K,)`` whether the straight segment from the robot to each of ``cells`` (``(K, 2)``) stays clear."""
+        r0, r1, c0, c1 = f.window
+        rr, cc = self.cell(x_m, y_m)
+        gx, gy = self.plan.cell_to_world(cells[:, 0], cells[:, 1])
+        longest = float(np.max(np.hypot(gx - x_m, gy - y_m)))
+        n = max(2, math.ceil(2 * longest / self.res))
+        t = (np.arange(n) + 1)[None, :] / n
+        sr, sc = self.plan.world_to_cell(x_m + t * (gx[:, None] - x_m), y_m + t * (gy[:, None] - y_m))
+        inside = (sr >= r0) & (sr < r1) & (sc >= c0) & (sc < c1)
+        hit = f.soft[np.clip(sr - r0, 0, r1 - r0 - 1), np.clip(sc - c0, 0, c1 - c0 - 1)] | ~inside
+        return ~(hit & ((sr != rr) | (sc != cc))).any(axis=1)
 
-    def mark_collision(self, obstacle: np.ndarray, pose: Pose) -> None:
-        """Mark a block of ``collision_length_m`` × ``collision_width_m`` just ahead of the robot (in place)."""
-        cfg = self.config
-        th = math.radians(pose.heading_deg)
-        ahead = np.arange(cfg.radius_m, cfg.radius_m + cfg.collision_length_m + 1e-9, self.plan.resolution_m / 2)
-        side = np.arange(-cfg.collision_width_m / 2, cfg.collision_width_m / 2 + 1e-9, self.plan.resolution_m / 2)
-        a, s = np.meshgrid(ahead, side)
-        xs = pose.x_m + a * math.cos(th) - s * math.sin(th)
-        ys = pose.y_m + a * math.sin(th) + s * math.cos(th)
-        r, c = self.plan.world_to_cell(xs, ys)
-        ok = self.plan.inside(r, c)
-        obstacle[r[ok], c[ok]] = True
+    def _visible_from(self, f: _Field, xs: np.ndarray, ys: np.ndarray, cell: tuple[int, int]) -> np.ndarray:
+        """``(N,)`` whether ``cell`` is in view from each of the points ``(xs, ys)``, each segment sampled as
+        :meth:`_visible` samples it alone."""
+        gx, gy = self._centre(*cell)
+        n = np.maximum(2, np.ceil(2 * np.hypot(gx - xs, gy - ys) / self.res)).astype(int)
+        row = np.repeat(np.arange(len(xs)), n)
+        starts = np.r_[0, np.cumsum(n)[:-1]]
+        t = (np.arange(n.sum()) - starts[row] + 1) / n[row]
+        x0, y0 = xs[row], ys[row]
+        sr, sc = self.plan.world_to_cell(x0 + t * (gx - x0), y0 + t * (gy - y0))
+        rr, cc = self.plan.world_to_cell(xs, ys)
+        r0, r1, c0, c1 = f.window
+        inside = (sr >= r0) & (sr < r1) & (sc >= c0) & (sc < c1)
+        hit = f.soft[np.clip(sr - r0, 0, r1 - r0 - 1), np.clip(sc - c0, 0, c1 - c0 - 1)] | ~inside
+        hit &= (sr != rr[row]) | (sc != cc[row])
+        return ~np.logical_or.reduceat(hit, starts)
+
+    def forward_clear(self, f: _Field, pose: Pose, turns: np.ndarray | None = None) -> np.ndarray:
+        """Whether a nominal forward step from ``pose``, turned first by ``turns`` × 10° (default: not turned),
+        stays on cells the robot believes free (sampled every 1 cm, as the robot checks its own moves)."""
+        turns = np.zeros(1) if turns is None else np.asarray(turns, dtype=float)
+        th = np.radians(pose.heading_deg + 10.0 * turns)[:, None]
+        return self._clear_moves(f, np.full(th.shape, pose.x_m), np.full(th.shape, pose.y_m),
+                                 np.cos(th) * self.config.forward_m, np.sin(th) * self.config.forward_m)
+
+    def _clear_moves(self, f: _Field, x: np.ndarray, y: np.ndarray, wx: np.ndarray, wy: np.ndarray) -> np.ndarray:
+        """``(K,)`` whether the moves from ``(x, y)`` by ``(wx, wy)`` (``(K, 1)`` arrays, m) stay clear."""
+        r, c = self.plan.world_to_cell(x + self._forward_t * wx, y + self._forward_t * wy)
+        r0, r1, c0, c1 = f.window
+        inside = (r >= r0) & (r < r1) & (c >= c0) & (c < c1)
+        here_r, here_c = self.plan.world_to_cell(x, y)
+        hit = f.hard[np.clip(r - r0, 0, r1 - r0 - 1), np.clip(c - c0, 0, c1 - c0 - 1)]
+        return ~((hit & ((r != here_r) | (c != here_c))) | ~inside).any(axis=1)
+
+    def action_towards(self, f: _Field, pose: Pose, stg_rc: tuple[int, int]) -> Action:
+        """Forward when the aim is within the turn threshold and the step is clear (ANS). Otherwise turn, the
+        short way, towards the nearest heading whose step is clear and that points within the threshold of
+        the aim (or as near it as a clear heading gets)."""
+        return self._decide(f, pose, stg_rc)[0]
+
+    def _decide(self, f: _Field, pose: Pose, stg_rc: tuple[int, int]) -> tuple[Action, int]:
+        """The action, and how many turns the chosen heading is away (1 for a forward step, 0 when unsure)."""
+        x, y = self._centre(*stg_rc)
+        off = wrap_deg(math.degrees(math.atan2(y - pose.y_m, x - pose.x_m)) - pose.heading_deg)
+        thr = self._threshold(math.hypot(x - pose.x_m, y - pose.y_m))
+        if abs(off) <= thr and self.forward_clear(f, pose)[0]:
+            return Action.FORWARD, 1
+        turns = self._turns
+        clear = self.forward_clear(f, pose, turns)
+        if not clear.any():
+            return (Action.LEFT if off > 0 else Action.RIGHT), 0
+        miss = np.maximum(np.abs(wrap_deg(off - 10.0 * turns)) - thr, 0.0)
+        away = (turns * (1.0 if off >= 0 else -1.0)) < 0  # on a tie, turn the way the goal lies
+        k = int(turns[clear][np.lexsort((away[clear], np.abs(turns[clear]), miss[clear]))[0]])
+        if k == 0:
+            return Action.FORWARD, 1
+        return (Action.LEFT if k > 0 else Action.RIGHT), abs(k)
+
+    def _threshold(self, distance_m):
+        """Aim finely at far points, loosely at near ones: the miss beside the aim stays under the tolerance."""
+        return np.maximum(self.config.turn_threshold_deg,
+                          np.degrees(np.arctan2(self.config.lateral_tolerance_m, np.maximum(distance_m, 1e-6))))
+
+    def _centre(self, r: int, c: int) -> tuple[float, float]:
+        ox, oy = self.plan.origin_m
+        return ox + c * self.res, oy - r * self.res
+
+    def run(self, f: _Field, pose: Pose, stg_rc: tuple[int, int], limit: int,
+            stop: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> tuple[Action, list[Pose]]:
+        """On a map that never changes and with exact motion: the controller's next action and the poses after
+        each of the run of identical actions it will choose from here, exactly as one call per action would
+        (at most ``limit``). ``stop(xs, ys)`` says where the Option ends before deciding again (success or
+        arrival). A turn repeats until the chosen heading; a forward step repeats while the aim stays, the
+        next step is clear and the aim stays within the turn threshold."""
+        action, k = self._decide(f, pose, stg_rc)
+        if action != Action.FORWARD:
+            turn = 10.0 if action == Action.LEFT else -10.0
+            out, h = [], pose.heading_deg
+            for _ in range(max(1, min(k, limit))):
+                h = wrap_deg(h + turn)
+                out.append(Pose(pose.x_m, pose.y_m, h))
+            return action, out
+        ax, ay = self._centre(*stg_rc)
+        x, y, h = pose.x_m, pose.y_m, pose.heading_deg
+        poses: list[Pose] = []
+        chunk = 6  # most runs are short: test a few steps ahead first, more only if they all go on
+        while len(poses) < limit:
+            xs, ys, hs = [], [], []
+            for _ in range(min(chunk, limit - len(poses))):  # the robot's own arithmetic, step after step
+                th = math.radians(h)
+                step = self.config.forward_m
+                x, y, h = x + math.cos(th) * step, y + math.sin(th) * step, wrap_deg(h)
+                xs.append(x)
+                ys.append(y)
+                hs.append(h)
+            X, Y, H = np.array(xs), np.array(ys), np.array(hs)
+            # after each step the loop takes another only if nothing stops it and the controller agrees
+            dist = np.hypot(ax - X, ay - Y)
+            th = np.radians(H)[:, None]
+            go = (~stop(X, Y) & (dist > self.config.forward_m)
+                  & (np.abs(wrap_deg(np.degrees(np.arctan2(ay - Y, ax - X)) - H)) <= self._threshold(dist))
+                  & np.array([self._reaches(f, self.cell(a, b)) for a, b in zip(xs, ys, strict=True)]))
+            go &= self._visible_from(f, X, Y, stg_rc) if go.any() else go
+            go &= self._clear_moves(f, X[:, None], Y[:, None], np.cos(th) * self.config.forward_m,
+                                    np.sin(th) * self.config.forward_m) if go.any() else go
+            if not go.all():
+                poses += [Pose(xs[i], ys[i], hs[i]) for i in range(int(np.argmin(go)) + 1)]
+                break
+            poses += [Pose(a, b, c) for a, b, c in zip(xs, ys, hs, strict=True)]
+            chunk *= 4
+        return action, poses[:limit]
+
+    def collision_cells(self, pose: Pose) -> list[tuple[int, int]]:
+        """After a blocked forward move, the cells it most likely hit: just beyond the front of the robot's disc,
+        straight ahead and 20° either side."""
+        d = self.config.radius_m + self.res / 2
+        out = []
+        for a in (-20.0, 0.0, 20.0):
+            th = math.radians(pose.heading_deg + a)
+            r, c = self.cell(pose.x_m + d * math.cos(th), pose.y_m + d * math.sin(th))
+            if self.plan.inside(r, c):
+                out.append((r, c))
+        return out

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
+from scipy import ndimage
 
+from piprl.navigation.inflation import InflatedMap
 from piprl.navigation.npl import fewest_actions
-from piprl.navigation.planner import Planner, PlannerConfig, nearest_free
+from piprl.navigation.planner import Planner, PlannerConfig
 from piprl.navigation.tasks import Task
 from piprl.perception.slam import Slam, SlamConfig
 from piprl.radio.cache import load_or_build
@@ -61,50 +64,110 @@ class OptionResult:
 
 
 class WinSimulator:
-    """The state of one episode on one task; environments and agents drive it."""
+    """The state of one episode on one task; environments and agents drive it.
+
+    What an episode does not need is not computed: the radio map, the classifier, the geodesic distance to the
+    target and the fewest-actions count are made on first use and kept for later episodes of the task; in
+    ``fast`` mode the depth camera and SLAM run only when something reads :attr:`scan` or :attr:`slam` (the
+    map is then built from every pose of the episode so far, exactly as if it had been built step by step),
+    and Option outcomes are replayed when the same Option starts from the same pose again.
+    """
+
+    MEMO_SIZE = 20_000  # Option outcomes kept per task in fast mode
+    batch = True  # fast mode applies each run of identical actions at once (tests compare with one at a time)
 
     def __init__(self, task: Task, config: SimConfig = SimConfig(), cache_dir: Path | None = None,
                  classifier: LinkStateClassifier | None = None, plan: FloorPlan | None = None):
         self.task, self.config = task, config
         self.plan = plan if plan is not None else load_bundled(task.scene)
         self.target_xy = (task.target.x_m, task.target.y_m)
-        self.radio_map = load_or_build(self.plan, self.target_xy, config.radio, cache_dir)
-        self.sweep = BeamSweep(radio=config.radio)
-        self.classifier = classifier if classifier is not None else LinkStateClassifier.load()
+        self.cache_dir = cache_dir
+        self._classifier = classifier
         self.depth = DepthSensor(self.plan, config.depth)
         self.true_obstacles = ~self.plan.free
-        self.target_distance = self.plan.geodesic_distance_m(*self._traversable_target())
-        self.fewest_actions = fewest_actions(self.plan, task.start, self.target_xy, config.success_radius_m)
+        self._memo: dict[tuple, tuple[tuple[Action, ...], tuple[Pose, ...], str]] = {}
+
+    @cached_property
+    def radio_map(self):
+        return load_or_build(self.plan, self.target_xy, self.config.radio, self.cache_dir)
+
+    @cached_property
+    def sweep(self) -> BeamSweep:
+        return BeamSweep(radio=self.config.radio)
+
+    @cached_property
+    def classifier(self) -> LinkStateClassifier:
+        return self._classifier if self._classifier is not None else LinkStateClassifier.load()
+
+    @cached_property
+    def target_distance(self) -> np.ndarray:
+        """``(H, W)`` geodesic distance in metres on the true map from every cell to the target."""
+        return self.plan.geodesic_distance_m(*self._traversable_target())
+
+    @cached_property
+    def fewest_actions(self) -> int:
+        return fewest_actions(self.plan, self.task.start, self.target_xy, self.config.success_radius_m)
 
     def _traversable_target(self) -> tuple[float, float]:
         r, c = self.plan.world_to_cell(*self.target_xy)
         ok = self.plan.traversable()
         if ok[r, c]:
             return self.target_xy
-        rr, cc = nearest_free(~ok, (int(r), int(c)))
+        rr, cc = self._true_inflated.nearest_free(int(r), int(c))
         x, y = self.plan.cell_to_world(rr, cc)
         return float(x), float(y)
 
     # ------------------------------------------------------------------------------- episode
+    @property
+    def fast(self) -> bool:
+        return self.config.mode == "fast"
+
     def reset(self, rng: np.random.Generator) -> None:
         cfg = self.config
-        noisy = cfg.mode == "full"
         self.rng = rng
-        robot_cfg = RobotConfig() if noisy else RobotConfig.noiseless()
+        robot_cfg = RobotConfig.noiseless() if self.fast else RobotConfig()
         self.robot = Robot(self.plan, self.task.start, rng, robot_cfg)
-        self.planner = Planner(self.plan, cfg.planner)
         self.collisions = np.zeros(self.plan.shape, dtype=bool)
-        # fast mode keeps a SLAM map too (for exploration), but dead-reckons noiseless odometry: exact poses
-        slam_cfg = cfg.slam if noisy else replace(cfg.slam, scan_matching=False)
-        self.slam = Slam(self.plan, self.task.start, cfg.depth, slam_cfg)
-        self.scan = self.depth.scan(self.robot.pose)  # the latest depth scan, shared by SLAM and observers
-        self.slam.integrate(self.task.start, self.scan)
         self.actions = 0
         self.path: list[Pose] = [self.robot.pose]
+        self._slam: Slam | None = None
+        self._slam_poses = 0  # poses of self.path already integrated into the SLAM map
+        self._scan: tuple[int, np.ndarray] | None = None
+        if self.fast:
+            self._inflated = self._true_inflated  # the true map never changes: inflated once per task
+        else:
+            self._slam = Slam(self.plan, self.task.start, cfg.depth, cfg.slam)
+            self._slam.integrate(self.task.start, self.scan)
+            self._slam_poses = 1
+            self._inflated = InflatedMap(self._slam.obstacle_map(), cfg.planner.radius_m, self.plan.resolution_m,
+                                         cfg.planner.squeeze_m)
+        self.planner = Planner(self.plan, self._inflated, cfg.planner)
+        self.planner.visit(self.task.start.x_m, self.task.start.y_m)
+
+    @property
+    def scan(self) -> np.ndarray:
+        """``(num_rays,)`` the depth scan at the robot's current pose, m."""
+        if self._scan is None or self._scan[0] != self.actions:
+            self._scan = (self.actions, self.depth.scan(self.robot.pose))
+        return self._scan[1]
+
+    @property
+    def slam(self) -> Slam:
+        """The SLAM map and pose estimate. In fast mode (exact poses, no scan matching) it is built on demand
+        from the depth scans at every pose of the episode so far."""
+        if self._slam is None:
+            self._slam = Slam(self.plan, self.task.start, self.config.depth,
+                              replace(self.config.slam, scan_matching=False))
+        if self.fast:
+            for pose in self.path[self._slam_poses:]:
+                self._slam.integrate(pose, self.depth.scan(pose))
+                self._slam.pose = pose
+            self._slam_poses = len(self.path)
+        return self._slam
 
     @property
     def pose_estimate(self) -> Pose:
-        return self.slam.pose if self.config.mode == "full" else self.robot.pose
+        return self.robot.pose if self.fast else self._slam.pose
 
     @property
     def success(self) -> bool:
@@ -123,81 +186,167 @@ class WinSimulator:
         d = self.target_distance[r, c]
         if np.isfinite(d):
             return float(d)
-        rr, cc = nearest_free(~np.isfinite(self.target_distance), (r, c))
+        rr, cc = self._reachable_cell[:, r, c]
         x, y = self.plan.cell_to_world(rr, cc)
         return float(self.target_distance[rr, cc] + math.hypot(float(x) - x_m, float(y) - y_m))
 
+    @cached_property
+    def _reachable_cell(self) -> np.ndarray:
+        """``(2, H, W)``: for every cell, the nearest cell from which the target can be reached."""
+        _, idx = ndimage.distance_transform_edt(~np.isfinite(self.target_distance), return_indices=True)
+        return idx
+
     def step(self, action: Action) -> StepResult:
-        """One low-level action: move, sense depth, update SLAM, mark a collision if blocked."""
+        """One low-level action. Full mode: move, sense depth, update SLAM, and after a blocked forward move
+        mark what the robot hit; fast mode: move (the map is the true one, and sensing waits until asked)."""
         result = self.robot.step(action)
         self.actions += 1
-        self.scan = self.depth.scan(self.robot.pose)
-        self.slam.update(result.odometry, self.scan)
-        if action == Action.FORWARD and result.moved_m < self.config.planner.blocked_move_m:
-            self.planner.mark_collision(self.collisions, self.pose_estimate)
         self.path.append(self.robot.pose)
+        if not self.fast:
+            self._slam.update(result.odometry, self.scan)
+            self._slam_poses = len(self.path)
+            changed = self._slam.changed
+            if action == Action.FORWARD and result.moved_m < self.config.planner.blocked_move_m:
+                hit = [r * self.plan.shape[1] + c for r, c in self.planner.collision_cells(self.pose_estimate)]
+                self.collisions.ravel()[hit] = True
+                changed = np.r_[changed, hit]
+            # the planner's map is SLAM's obstacles plus the collision marks, inflated cell by cell
+            self._inflated.update(changed, (self._slam.logodds.ravel()[changed] > self.config.slam.obstacle_logodds)
+                                  | self.collisions.ravel()[changed])
+        p = self.pose_estimate
+        self.planner.visit(p.x_m, p.y_m)
         return result
 
     # ------------------------------------------------------------------------------ planning
+    @property
+    def inflated(self) -> InflatedMap:
+        """The planner's map inflated by the robot radius (true map in fast mode, SLAM's plus marks in full)."""
+        return self._inflated
+
     def obstacles(self) -> np.ndarray:
-        """The map the planner plans on: SLAM's (full) or the true one (fast), plus collision marks."""
-        base = self.slam.obstacle_map() if self.config.mode == "full" else self.true_obstacles
-        return base | self.collisions
+        """The map the planner plans on: SLAM's plus collision marks (full), or the true one (fast)."""
+        return self.true_obstacles if self.fast else self.slam.obstacle_map() | self.collisions
 
     def drive_to(self, waypoint_xy: tuple[float, float], max_steps: int | None = None) -> OptionResult:
-        """The waypoint Option: Fast-Marching planner + local controller until arrival, budget or no path."""
+        """The waypoint Option: Fast-Marching planner + local controller until arrival, budget or no way.
+
+        The goal is the waypoint's cell, or the nearest cell the robot can stand on if the waypoint is blocked
+        or off the map; the Option arrives within ``arrive_m`` of either. It ends ``unreachable`` when no way
+        closer exists (after one turn towards the waypoint if it has not acted yet: time always passes).
+        """
         steps = max_steps or self.config.option_steps
+        budget = min(steps, self.config.horizon - self.actions)
+        pose = self.pose_estimate
+        goal_rc = self.planner.goal_cell(waypoint_xy)
+        key = (pose.x_m, pose.y_m, pose.heading_deg, goal_rc, budget, waypoint_xy) if self.fast else None
+        if key is not None and key in self._memo:
+            return self._replay(*self._memo[key])
+        start = len(self.path)
+        reason, taken = self._drive(waypoint_xy, goal_rc, steps)
+        if key is not None:
+            if len(self._memo) >= self.MEMO_SIZE:
+                self._memo.pop(next(iter(self._memo)))
+            self._memo[key] = (tuple(taken), tuple(self.path[start:]), reason)
+        return OptionResult(reason, tuple(taken))
+
+    def _replay(self, taken: tuple[Action, ...], poses: tuple[Pose, ...], reason: str) -> OptionResult:
+        """Apply a remembered fast-mode Option outcome: the same actions from the same pose, same poses."""
+        self.robot.pose = poses[-1] if poses else self.robot.pose
+        self.actions += len(taken)
+        self.path.extend(poses)
+        for p in poses:
+            self.planner.visit(p.x_m, p.y_m)
+        return OptionResult(reason, taken)
+
+    def _drive(self, waypoint_xy: tuple[float, float], goal_rc: tuple[int, int], steps: int
+               ) -> tuple[str, list[Action]]:
+        cfg = self.config
         taken: list[Action] = []
+        gx, gy = (float(v) for v in self.plan.cell_to_world(*goal_rc))
+        self.planner.forget()  # one distance field per waypoint, planned from where the Option starts
         while True:
             if self.success:
-                return OptionResult("success", tuple(taken))
-            if self.actions >= self.config.horizon:
-                return OptionResult("horizon", tuple(taken))
+                return "success", taken
+            if self.actions >= cfg.horizon:
+                return "horizon", taken
             pose = self.pose_estimate
-            if math.hypot(pose.x_m - waypoint_xy[0], pose.y_m - waypoint_xy[1]) <= self.config.arrive_m:
+            if min(math.hypot(pose.x_m - waypoint_xy[0], pose.y_m - waypoint_xy[1]),
+                   math.hypot(pose.x_m - gx, pose.y_m - gy)) <= cfg.arrive_m:
                 if not taken:  # already there: time still passes, so an agent repeating itself cannot stall
-                    turn = Action.LEFT
-                    self.step(turn)
-                    taken.append(turn)
-                return OptionResult("arrived", tuple(taken))
+                    self.step(Action.LEFT)
+                    taken.append(Action.LEFT)
+                return "arrived", taken
             if len(taken) >= steps:
-                return OptionResult("budget", tuple(taken))
-            field = self.planner.field(self.obstacles(), waypoint_xy, (pose.x_m, pose.y_m))
-            stg = self.planner.short_term_goal(field, pose)
-            r, c = self.plan.world_to_cell(pose.x_m, pose.y_m)
-            if stg is None or stg == (int(r), int(c)) or (taken and self._stuck(taken)):
-                # no way closer: turn once towards the waypoint (time always passes), then give up
-                if not taken:
+                return "budget", taken
+            robot_rc = self.planner.cell(pose.x_m, pose.y_m)
+            if not self.fast and self.planner.goal_blocked(goal_rc):
+                goal_rc = self.planner.goal_cell(waypoint_xy)
+                gx, gy = (float(v) for v in self.plan.cell_to_world(*goal_rc))
+            f = self.planner.field(goal_rc, robot_rc, cfg.arrive_m)
+            stg = self.planner.short_term_goal(f, pose) if f is not None else None
+            if stg is None or self._stuck(taken):
+                if not taken:  # no way closer: turn once towards the waypoint, then give up
                     bearing = math.degrees(math.atan2(waypoint_xy[1] - pose.y_m, waypoint_xy[0] - pose.x_m))
                     turn = Action.LEFT if wrap_deg(bearing - pose.heading_deg) > 0 else Action.RIGHT
                     self.step(turn)
                     taken.append(turn)
-                return OptionResult("unreachable", tuple(taken))
-            action = self.planner.action_towards(pose, stg)
+                return "unreachable", taken
+            if self.fast and self.batch:
+                taken += self._run(f, pose, stg, steps - len(taken), waypoint_xy, (gx, gy), taken)
+                continue
+            action = self.planner.action_towards(f, pose, stg)
             self.step(action)
             taken.append(action)
 
     def clearance_m(self, angle_deg: float, max_m: float = 10.0) -> float:
         """Free distance from the pose estimate along ``angle_deg`` on the planner's map, m.
 
-        A disc of the robot's radius must fit at every 5 cm step; unexplored cells count as free, as for
-        the planner. 0 when the first step is already blocked.
+        The robot's disc must fit (the planner's inflation) at every 5 cm step; unexplored cells count as
+        free, as for the planner. 0 when the first step is already blocked.
         """
         p, res = self.pose_estimate, self.plan.resolution_m
-        blocked = self.obstacles()
         steps = np.arange(1, int(max_m / res) + 1) * res
         th = math.radians(angle_deg)
         r, c = self.plan.world_to_cell(p.x_m + steps * math.cos(th), p.y_m + steps * math.sin(th))
-        k = math.ceil(self.config.planner.radius_m / res)
-        dr, dc = np.mgrid[-k:k + 1, -k:k + 1]
-        disc = (dr**2 + dc**2) * res**2 <= self.config.planner.radius_m**2
-        rr = np.asarray(r)[:, None] + dr[disc][None, :]
-        cc = np.asarray(c)[:, None] + dc[disc][None, :]
-        h, w = blocked.shape
-        outside = (rr < 0) | (rr >= h) | (cc < 0) | (cc >= w)
-        hit = outside | blocked[np.clip(rr, 0, h - 1), np.clip(cc, 0, w - 1)]
-        first = np.flatnonzero(hit.any(axis=1))
+        h, w = self.plan.shape
+        soft = self.inflated.soft(0, h, 0, w)
+        hit = ~self.plan.inside(r, c) | soft[np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)]
+        first = np.flatnonzero(hit)
         return float(steps[first[0] - 1]) if len(first) and first[0] > 0 else (0.0 if len(first) else float(max_m))
+
+    @cached_property
+    def _true_inflated(self) -> InflatedMap:
+        """The true map inflated by the robot radius (built once per task; never changed)."""
+        return InflatedMap(self.true_obstacles, self.config.planner.radius_m, self.plan.resolution_m)
+
+    def _run(self, f, pose: Pose, stg: tuple[int, int], budget: int, waypoint_xy: tuple[float, float],
+             goal_xy: tuple[float, float], taken: list[Action]) -> list[Action]:
+        """Fast mode: the run of identical actions the controller takes from here, applied at once (exactly what
+        one decision per action would do on the exact map with exact motion)."""
+        cfg = self.config
+        limit = min(budget, cfg.horizon - self.actions)
+        turning = 0
+        for a in reversed(taken):
+            if a == Action.FORWARD:
+                break
+            turning += 1
+        tx, ty = self.target_xy
+        wx, wy = waypoint_xy
+        gx, gy = goal_xy
+
+        def stop(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+            return ((np.hypot(xs - tx, ys - ty) <= cfg.success_radius_m)
+                    | (np.minimum(np.hypot(xs - wx, ys - wy), np.hypot(xs - gx, ys - gy)) <= cfg.arrive_m))
+
+        action, poses = self.planner.run(f, pose, stg, limit, stop)
+        if action != Action.FORWARD:
+            poses = poses[:max(1, 36 - turning)]  # the stuck rule looks again after a full circle of turns
+        for p in poses:
+            self.robot.pose = p
+            self.actions += 1
+            self.path.append(p)
+            self.planner.visit(p.x_m, p.y_m)
+        return [action] * len(poses)
 
     @staticmethod
     def _stuck(taken: list[Action]) -> bool:

@@ -6,7 +6,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from piprl.world.depth import DepthSensorConfig
 from piprl.world.floorplan import FloorPlan
@@ -25,9 +24,9 @@ class SlamConfig:
         search_deg, step_deg: rotation window and step.
         sigma_m: spread of the likelihood field the scan is scored on.
         odometry_sigma_m, odometry_sigma_deg: spread of the prior that keeps the estimate near odometry.
-        window_m: the likelihood field is computed within this distance of the robot.
         min_points: scans with fewer range returns are not matched.
         min_gain: a correction must raise the mean per-point log-likelihood by this much.
+        obstacle_logodds: a cell is an obstacle above this log-odds (0.85 is one hit, 1.7 two).
     """
 
     hit_logodds: float = 0.85
@@ -41,9 +40,9 @@ class SlamConfig:
     sigma_m: float = 0.05
     odometry_sigma_m: float = 0.02
     odometry_sigma_deg: float = 1.0
-    window_m: float = 4.0
     min_points: int = 15
     min_gain: float = 0.03
+    obstacle_logodds: float = 0.0
 
 
 class Slam:
@@ -61,14 +60,29 @@ class Slam:
         self.frame, self.depth, self.config = plan, depth, config
         self.logodds = np.zeros(plan.shape, dtype=np.float32)
         self.explored = np.zeros(plan.shape, dtype=bool)
+        self.changed = np.zeros(0, dtype=np.int64)  # cells the last scan turned obstacle or free (flat indices)
         self.pose = start
         res = plan.resolution_m
         self._ray_steps = np.arange(0.0, depth.max_range_m, res / 2)  # (K,)
         n = round(config.search_xy_m / config.step_xy_m)
         m = round(config.search_deg / config.step_deg)
-        dx, dy, dth = np.meshgrid(np.arange(-n, n + 1) * config.step_xy_m, np.arange(-n, n + 1) * config.step_xy_m,
-                                  np.arange(-m, m + 1) * config.step_deg, indexing="ij")
-        self._candidates = np.c_[dx.ravel(), dy.ravel(), dth.ravel()]
+        self._rotations_deg = np.arange(-m, m + 1) * config.step_deg  # (R,)
+        tx, ty = np.meshgrid(np.arange(-n, n + 1) * config.step_xy_m, np.arange(-n, n + 1) * config.step_xy_m,
+                             indexing="ij")
+        self._shifts_m = np.c_[tx.ravel(), ty.ravel()]  # (T, 2)
+        # the likelihood field of the distance to the nearest obstacle cell (cell centres), kept current cell by
+        # cell: per squared distance up to 3 sigma, how many obstacle cells lie that far (farther, a point only
+        # meets the robust floor, log 0.1)
+        k = max(1, round(3 * config.sigma_m / res))
+        yy, xx = np.mgrid[-k:k + 1, -k:k + 1]
+        d2 = (yy**2 + xx**2).ravel()
+        self._levels = [np.c_[yy.ravel()[d2 == v], xx.ravel()[d2 == v]] for v in np.unique(d2[d2 <= k * k])]
+        self._level_field = np.log(0.1 + np.exp(-0.5 * np.unique(d2[d2 <= k * k]) * res**2 / config.sigma_m**2))
+        self._k = k
+        padded = (plan.shape[0] + 2 * k, plan.shape[1] + 2 * k)
+        self._ring_counts = np.zeros((len(self._levels), *padded), dtype=np.int16)
+        self._field = np.full(padded, np.log(0.1))
+        self._obstacles = 0
 
     # ---------------------------------------------------------------------------------- map
     @property
@@ -76,8 +90,8 @@ class Slam:
         return 1.0 / (1.0 + np.exp(-self.logodds))
 
     def obstacle_map(self) -> np.ndarray:
-        """``(H, W)`` bool: cells more likely occupied than not."""
-        return self.logodds > 0
+        """``(H, W)`` bool: cells whose log-odds of being occupied exceed ``obstacle_logodds``."""
+        return self.logodds > self.config.obstacle_logodds
 
     def as_channels(self) -> np.ndarray:
         """``(2, H, W)`` float32: obstacle probability, explored (0/1)."""
@@ -96,56 +110,70 @@ class Slam:
         free = ok & (steps[None, :] < r - self.frame.resolution_m / 2)
         fr, fc = rows[free], cols[free]
         cells = np.unique(fr * self.frame.shape[1] + fc)
-        self.explored.flat[cells] = True
-        self.logodds.flat[cells] += cfg.miss_logodds
         hit = np.asarray(scan_m) < self.depth.max_range_m - 1e-6
         hx = pose.x_m + np.cos(ang[hit]) * r[hit, 0]
         hy = pose.y_m + np.sin(ang[hit]) * r[hit, 0]
         hr, hc = self.frame.world_to_cell(hx, hy)
         inside = self.frame.inside(hr, hc)
         hcells = np.unique(hr[inside] * self.frame.shape[1] + hc[inside])
-        self.logodds.flat[hcells] += cfg.hit_logodds - cfg.miss_logodds * 0  # a hit outweighs passing rays
+        touched = np.r_[cells, hcells]  # a cell may appear twice: its state is read before and after either way
+        was = self.logodds.flat[touched] > cfg.obstacle_logodds
+        self.explored.flat[cells] = True
+        self.logodds.flat[cells] += cfg.miss_logodds
+        self.logodds.flat[hcells] += cfg.hit_logodds  # a hit outweighs the rays passing through
         self.explored.flat[hcells] = True
-        np.clip(self.logodds, -cfg.clamp_logodds, cfg.clamp_logodds, out=self.logodds)
+        self.logodds.flat[touched] = np.clip(self.logodds.flat[touched], -cfg.clamp_logodds, cfg.clamp_logodds)
+        now = self.logodds.flat[touched] > cfg.obstacle_logodds
+        self.changed = np.unique(touched[was != now])  # flat indices of cells that turned obstacle or free
+        if len(self.changed):
+            self._update_field(self.changed, self.logodds.flat[self.changed] > cfg.obstacle_logodds)
+
+    def _update_field(self, cells: np.ndarray, now_obstacle: np.ndarray) -> None:
+        """Account for ``cells`` (flat indices) that turned obstacle (True) or free in the likelihood field."""
+        sign = np.where(now_obstacle, 1, -1).astype(np.int16)
+        self._obstacles += int(sign.sum())
+        r, c = np.divmod(cells, self.frame.shape[1])
+        k, w = self._k, self.frame.shape[1] + 2 * self._k
+        touched = []
+        for counts, offsets in zip(self._ring_counts, self._levels, strict=True):
+            idx = ((r[:, None] + k + offsets[None, :, 0]) * w + (c[:, None] + k + offsets[None, :, 1])).ravel()
+            np.add.at(counts.ravel(), idx, np.repeat(sign, len(offsets)))
+            touched.append(idx)
+        touched = np.unique(np.concatenate(touched))
+        has = self._ring_counts.reshape(len(self._levels), -1)[:, touched] > 0  # (levels, cells), nearest first
+        self._field.ravel()[touched] = np.where(has.any(axis=0), self._level_field[np.argmax(has, axis=0)], np.log(0.1))
 
     # ----------------------------------------------------------------------------- localise
     def match(self, predicted: Pose, scan_m: np.ndarray) -> Pose:
-        """The pose near ``predicted`` where the scan's end points best fit the current map."""
+        """The pose near ``predicted`` where the scan's end points best fit the current map.
+
+        A grid search over rotations × shifts; each end point scores ``log(0.1 + exp(-d² / 2 sigma²))`` with ``d``
+        its distance to the nearest mapped obstacle cell: a point far from any mapped obstacle (new geometry)
+        costs little. A Gaussian prior keeps the pose near odometry.
+        """
         cfg = self.config
         hit = np.asarray(scan_m) < self.depth.max_range_m - 1e-6
-        if hit.sum() < cfg.min_points or not self.obstacle_map().any():
+        if hit.sum() < cfg.min_points or self._obstacles <= 0:
             return predicted
-        res = self.frame.resolution_m
-        r0, c0 = self.frame.world_to_cell(predicted.x_m, predicted.y_m)
-        k = int(cfg.window_m / res)
-        h, w = self.frame.shape
-        rs, cs = slice(max(0, r0 - k), min(h, r0 + k)), slice(max(0, c0 - k), min(w, c0 + k))
-        occ = self.obstacle_map()[rs, cs]
-        if not occ.any():
-            return predicted
-        dist = ndimage.distance_transform_edt(~occ) * res
-        # robust per-point log-likelihood: a point far from any mapped obstacle (new geometry) costs little
-        field = np.log(0.1 + np.exp(-0.5 * (dist / cfg.sigma_m) ** 2))
+        res, (ox, oy), k = self.frame.resolution_m, self.frame.origin_m, self._k
         rel = np.radians(self.depth.ray_offsets_deg[hit])
         rng = np.asarray(scan_m)[hit]
-        cand = self._candidates
-        th = np.radians(predicted.heading_deg + cand[:, 2])[:, None] + rel[None, :]  # (C, P)
-        bx = predicted.x_m + cand[:, 0:1] + np.cos(th) * rng[None, :]
-        by = predicted.y_m + cand[:, 1:2] + np.sin(th) * rng[None, :]
-        rows, cols = self.frame.world_to_cell(bx, by)
-        rows, cols = rows - rs.start, cols - cs.start
-        ok = (rows >= 0) & (rows < field.shape[0]) & (cols >= 0) & (cols < field.shape[1])
-        fit = np.where(ok, field[np.clip(rows, 0, field.shape[0] - 1), np.clip(cols, 0, field.shape[1] - 1)],
-                       np.log(0.1)).sum(axis=1)
+        th = np.radians(predicted.heading_deg + self._rotations_deg)[:, None] + rel[None, :]  # (R, P)
+        ex, ey = np.cos(th) * rng, np.sin(th) * rng
+        cx = (predicted.x_m - ox + self._shifts_m[:, 0])[None, :, None] + ex[:, None, :]  # (R, T, P)
+        cy = (oy - predicted.y_m - self._shifts_m[:, 1])[None, :, None] - ey[:, None, :]
+        cols = np.clip(np.rint(cx / res).astype(int) + k, 0, self._field.shape[1] - 1)
+        rows = np.clip(np.rint(cy / res).astype(int) + k, 0, self._field.shape[0] - 1)
+        fit = self._field[rows, cols].sum(axis=2)  # (R, T)
         # the odometry reading is evidence too: a Gaussian prior on the correction
-        prior = -0.5 * ((cand[:, 0] ** 2 + cand[:, 1] ** 2) / cfg.odometry_sigma_m**2
-                        + cand[:, 2] ** 2 / cfg.odometry_sigma_deg**2)
-        best = int(np.argmax(fit + prior))
-        centre = len(cand) // 2  # no correction
-        if (fit[best] - fit[centre]) / len(rng) < cfg.min_gain:
+        prior = -0.5 * ((self._shifts_m**2).sum(axis=1)[None, :] / cfg.odometry_sigma_m**2
+                        + self._rotations_deg[:, None] ** 2 / cfg.odometry_sigma_deg**2)
+        best_r, best_t = np.unravel_index(int(np.argmax(fit + prior)), fit.shape)
+        centre = fit[len(self._rotations_deg) // 2, len(self._shifts_m) // 2]  # no correction
+        if (fit[best_r, best_t] - centre) / len(rng) < cfg.min_gain:
             return predicted  # the map does not clearly prefer another pose (aliasing, sparse geometry)
-        dx, dy, dth = cand[best]
-        return Pose(predicted.x_m + dx, predicted.y_m + dy, predicted.heading_deg + dth)
+        dx, dy = self._shifts_m[best_t]
+        return Pose(predicted.x_m + dx, predicted.y_m + dy, predicted.heading_deg + self._rotations_deg[best_r])
 
     def update(self, odometry: tuple[float, float, float], scan_m: np.ndarray) -> Pose:
         """Dead-reckon with ``odometry`` (body-frame dx_m, dy_m, dtheta_deg), correct, map; return the estimate."""

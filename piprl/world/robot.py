@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from enum import IntEnum
+from functools import cached_property
 
 import numpy as np
 
@@ -53,6 +54,8 @@ class Pose:
 
 def wrap_deg(a):
     """Wrap angles in degrees to (-180, 180]."""
+    if type(a) is float:  # the hot path of the Option: plain floats, the same arithmetic without NumPy
+        return -((180.0 - a) % 360.0) + 180.0
     w = -((180.0 - np.asarray(a, dtype=float)) % 360.0) + 180.0
     return float(w) if np.ndim(w) == 0 else w
 
@@ -68,6 +71,8 @@ class RobotConfig:
         actuation_noise: sample the ANS actuation mixtures; ``False`` moves exactly by the nominal step.
         odometry_noise: add the ANS odometry-noise mixtures to the reported motion.
         collision_step_m: resolution at which a forward move is checked against obstacles.
+        slide: a blocked move goes on along the obstacle (the rest of the move projected onto the obstacle's
+            surface), as Habitat-Sim's agents do by default; ``False`` stops at the contact.
     """
 
     radius_m: float = ROBOT_RADIUS_M
@@ -76,6 +81,7 @@ class RobotConfig:
     actuation_noise: bool = True
     odometry_noise: bool = True
     collision_step_m: float = 0.01
+    slide: bool = True
 
     @classmethod
     def noiseless(cls, **kw) -> RobotConfig:
@@ -140,18 +146,44 @@ class Robot:
         action = Action(action)
         dx, dy, dth = self.intended_motion(action)
         start = self.pose
-        dist = math.hypot(dx, dy)
-        n = max(1, math.ceil(dist / self.config.collision_step_m))
-        t = np.arange(1, n + 1) / n
         th = math.radians(start.heading_deg)
-        xs = start.x_m + t * (math.cos(th) * dx - math.sin(th) * dy)
-        ys = start.y_m + t * (math.sin(th) * dx + math.cos(th) * dy)
-        blocked = np.flatnonzero(self.plan.distance_to_obstacle_m(xs, ys) < self.config.radius_m)
-        collided = blocked.size > 0
-        frac = blocked[0] / n if collided else 1.0  # the last clear sub-step
-        end = start.compose(dx * frac, dy * frac, dth)
+        wx, wy = math.cos(th) * dx - math.sin(th) * dy, math.sin(th) * dx + math.cos(th) * dy  # world frame
+        x, y, collided = self._advance(start.x_m, start.y_m, wx, wy)
+        if collided and self.config.slide:
+            x, y = self._slide(x, y, start.x_m + wx - x, start.y_m + wy - y)
+        moved = math.hypot(x - start.x_m, y - start.y_m)
+        end = Pose(x, y, wrap_deg(start.heading_deg + dth))
         self.pose = end
         true_delta = np.array(start.delta_to(end))
         if self.config.odometry_noise:
             true_delta = true_delta + ODOMETRY_NOISE[action.code].sample(self.rng)
-        return StepResult(end, tuple(float(v) for v in true_delta), collided, dist * frac)
+        return StepResult(end, tuple(float(v) for v in true_delta), collided, moved)
+
+    def _advance(self, x: float, y: float, wx: float, wy: float) -> tuple[float, float, bool]:
+        """Move by ``(wx, wy)`` (world frame, m) in ``collision_step_m`` steps; stop at the last clear one."""
+        n = max(1, math.ceil(math.hypot(wx, wy) / self.config.collision_step_m))
+        t = np.arange(1, n + 1) / n
+        blocked = np.flatnonzero(self.plan.distance_to_obstacle_m(x + t * wx, y + t * wy) < self.config.radius_m)
+        if blocked.size == 0:
+            return x + wx, y + wy, False
+        frac = blocked[0] / n  # the last clear sub-step
+        return x + frac * wx, y + frac * wy, True
+
+    def _slide(self, x: float, y: float, rx: float, ry: float) -> tuple[float, float]:
+        """After a contact at ``(x, y)``, move on by the part of the rest ``(rx, ry)`` along the obstacle."""
+        gy, gx = self._clearance_gradient
+        r, c = self.plan.world_to_cell(x, y)
+        r, c = int(np.clip(r, 0, gx.shape[0] - 1)), int(np.clip(c, 0, gx.shape[1] - 1))
+        nx, ny = float(gx[r, c]), float(-gy[r, c])  # rows grow downwards: world y is minus the row direction
+        norm = math.hypot(nx, ny)
+        if norm == 0:
+            return x, y
+        nx, ny = nx / norm, ny / norm
+        along = rx * -ny + ry * nx
+        x2, y2, _ = self._advance(x, y, along * -ny, along * nx)
+        return x2, y2
+
+    @cached_property
+    def _clearance_gradient(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(d/drow, d/dcol)`` of the clearance map: pointing away from obstacles."""
+        return np.gradient(self.plan.clearance_m)

@@ -43,3 +43,21 @@ def test_scan_matching_removes_an_odometry_offset():
     corrected = slam.match(Pose(2.05, -1.475, 32.0), depth.scan(seen))
     assert pose_error(corrected, seen)[0] < pose_error(Pose(2.05, -1.475, 32.0), seen)[0]
     assert pose_error(corrected, seen)[1] < 2.0
+
+
+def test_likelihood_field_kept_current_matches_a_fresh_one(rng):
+    # the scan matcher's field is updated cell by cell as cells turn obstacle or free; it must equal the
+    # field computed afresh from the map (nearest obstacle cell within 3 sigma, the robust floor beyond)
+    plan = box_room(81, 61)
+    robot = Robot(plan, Pose(2.0, -1.5, 0.0), rng)
+    depth = DepthSensor(plan)
+    slam = Slam(plan, robot.pose)
+    slam.integrate(robot.pose, depth.scan(robot.pose))
+    for a in [Action.LEFT] * 20 + [Action.FORWARD] * 3 + [Action.RIGHT] * 10:
+        r = robot.step(a)
+        slam.update(r.odometry, depth.scan(robot.pose))
+    d = ndimage.distance_transform_edt(~slam.obstacle_map()) * plan.resolution_m
+    sigma = slam.config.sigma_m
+    fresh = np.where(d <= 3 * sigma + 1e-9, np.log(0.1 + np.exp(-0.5 * (d / sigma) ** 2)), np.log(0.1))
+    k = slam._k
+    np.testing.assert_allclose(slam._field[k:-k, k:-k], fresh, atol=1e-12)

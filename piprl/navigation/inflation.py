@@ -1,0 +1,120 @@
+"""Obstacle maps inflated by the robot radius with the robot's own collision test, kept current cell by cell."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import ndimage
+
+
+def _disc(radius_m: float, resolution_m: float) -> np.ndarray:
+    """``(2k+1, 2k+1)`` bool: offsets whose cell lies within ``radius_m`` of a cell centre (edge to centre)."""
+    k = max(0, math.ceil(radius_m / resolution_m + 0.5))
+    yy, xx = np.mgrid[-k:k + 1, -k:k + 1]
+    return (np.sqrt(yy**2 + xx**2) - 0.5) * resolution_m < radius_m
+
+
+def inflate(obstacle: np.ndarray, radius_m: float, resolution_m: float) -> np.ndarray:
+    """``(H, W)`` bool: cells where a disc of ``radius_m`` centred on the cell overlaps an obstacle cell.
+
+    The same test as :meth:`FloorPlan.traversable` (a cell is free when its centre is at least ``radius_m``
+    from every obstacle cell's edge; the outside of the grid is an obstacle), so on the true map
+    ``inflate(~plan.free, r, res) == ~plan.traversable(r)`` cell for cell.
+    """
+    disc = _disc(radius_m, resolution_m)
+    k = disc.shape[0] // 2
+    padded = np.pad(obstacle, k, constant_values=True)
+    return ndimage.binary_dilation(padded, structure=disc)[k:k + obstacle.shape[0], k:k + obstacle.shape[1]]
+
+
+class InflatedMap:
+    """An obstacle map and its inflation by ``radius_m`` (``hard`` by ``radius_m - squeeze_m``), updated as
+    cells turn obstacle or free.
+
+    Each inflated cell keeps the number of obstacle cells whose disc covers it, so a change costs one disc
+    stamp instead of a new dilation of the whole map; the grid's outside counts as an obstacle.
+
+    Args:
+        obstacle: ``(H, W)`` bool initial obstacle cells.
+        radius_m: the robot radius.
+        resolution_m: the cell size.
+        squeeze_m: ``hard`` inflates by ``radius_m - squeeze_m`` (0: the same as ``soft``).
+    """
+
+    def __init__(self, obstacle: np.ndarray, radius_m: float, resolution_m: float, squeeze_m: float = 0.0):
+        self.shape = obstacle.shape
+        self.resolution_m = resolution_m
+        self._discs = [_disc(radius_m, resolution_m)]
+        if squeeze_m > 0:
+            self._discs.append(_disc(radius_m - squeeze_m, resolution_m))
+        self.k = self._discs[0].shape[0] // 2
+        k, (h, w) = self.k, self.shape
+        cells = np.ones((h + 4 * k, w + 4 * k), dtype=np.int16)  # the outside is an obstacle
+        cells[2 * k:-2 * k, 2 * k:-2 * k] = obstacle
+        self.obstacle = obstacle.astype(bool).copy()
+        self._counts = []
+        for disc in self._discs:
+            full = ndimage.correlate(cells, disc.astype(np.int16), mode="constant")
+            self._counts.append(full[k:-k, k:-k].copy())  # (H + 2k, W + 2k): a k-cell ring round the grid
+        self._offsets = [np.argwhere(d) - d.shape[0] // 2 for d in self._discs]
+        self._inflated = [counts > 0 for counts in self._counts]  # kept in step with the counts
+        for b in self._inflated:
+            b.setflags(write=False)
+        self.version = 0  # counts the changes: equal versions mean an unchanged map
+        self._nearest: tuple[int, np.ndarray] | None = None  # (version, nearest-free-cell table)
+
+    def set(self, cells: np.ndarray, value: bool) -> None:
+        """Make the flat-indexed ``cells`` obstacles (``value`` True) or free, updating the inflation."""
+        cells = np.asarray(cells, dtype=np.int64)
+        flat = self.obstacle.ravel()
+        cells = cells[flat[cells] != value]
+        if not len(cells):
+            return
+        flat[cells] = value
+        self.version += 1
+        r, c = np.divmod(cells, self.shape[1])
+        w = self.shape[1] + 2 * self.k
+        for counts, inflated, offsets in zip(self._counts, self._inflated, self._offsets, strict=True):
+            idx = ((r[:, None] + self.k + offsets[None, :, 0]) * w
+                   + (c[:, None] + self.k + offsets[None, :, 1])).ravel()
+            np.add.at(counts.ravel(), idx, 1 if value else -1)
+            inflated.setflags(write=True)
+            inflated.ravel()[idx] = counts.ravel()[idx] > 0
+            inflated.setflags(write=False)
+
+    def update(self, cells: np.ndarray, values: np.ndarray) -> None:
+        """Make each of the flat-indexed ``cells`` an obstacle or free as the bool ``values`` say."""
+        cells, values = np.asarray(cells, dtype=np.int64), np.asarray(values, dtype=bool)
+        self.set(cells[values], True)
+        self.set(cells[~values], False)
+
+    def soft(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        """``(r1 - r0, c1 - c0)`` bool: cells within the robot radius of an obstacle, in a window (a read-only
+        view that follows later changes)."""
+        k = self.k
+        return self._inflated[0][r0 + k:r1 + k, c0 + k:c1 + k]
+
+    def hard(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        """Like :meth:`soft` with the radius shrunk by the squeeze: cells the robot believes it would hit."""
+        k = self.k
+        return self._inflated[-1][r0 + k:r1 + k, c0 + k:c1 + k]
+
+    def nearest_free(self, r: int, c: int) -> tuple[int, int]:
+        """The cell nearest to ``(r, c)`` that is not ``hard`` (the cell itself when free or nothing is)."""
+        if not self.hard(r, r + 1, c, c + 1)[0, 0]:
+            return r, c
+        h, w = self.shape
+        for grow in (8, 32):  # a small window almost always holds it
+            r0, r1, c0, c1 = max(0, r - grow), min(h, r + grow + 1), max(0, c - grow), min(w, c + grow + 1)
+            blocked = self.hard(r0, r1, c0, c1)
+            if not blocked.all():
+                _, (ri, ci) = ndimage.distance_transform_edt(blocked, return_indices=True)
+                return int(ri[r - r0, c - c0]) + r0, int(ci[r - r0, c - c0]) + c0
+        if self._nearest is None or self._nearest[0] != self.version:  # far away: one table for the whole map
+            blocked = self.hard(0, h, 0, w)
+            if blocked.all():
+                return r, c
+            self._nearest = (self.version, ndimage.distance_transform_edt(blocked, return_indices=True)[1])
+        table = self._nearest[1]
+        return int(table[0, r, c]), int(table[1, r, c])

@@ -1,0 +1,168 @@
+"""The waypoint Option's planner and controller: inflation that agrees with the robot, a map kept current cell
+by cell, ways that take the short route, and the failures the old Option had."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from piprl.navigation.inflation import InflatedMap, inflate
+from piprl.navigation.planner import Planner
+from piprl.navigation.simulator import SimConfig, WinSimulator
+from piprl.navigation.tasks import Target, Task, load_tasks, task_by_id
+from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
+from piprl.world import Action, CellClass, FloorPlan, Pose, Robot, RobotConfig, load_bundled
+from piprl.world.maps import BUNDLED_MAPS
+from tests.conftest import box_room
+
+
+@pytest.mark.parametrize("entry", BUNDLED_MAPS, ids=lambda e: e.label)
+def test_inflation_is_the_robots_own_collision_test(entry):
+    # no cell the planner allows is one where the robot's disc overlaps an obstacle, and the reverse
+    plan = load_bundled(entry.scene)
+    assert np.array_equal(inflate(~plan.free, 0.10, plan.resolution_m), ~plan.traversable(0.10))
+
+
+def test_inflated_map_kept_current_cell_by_cell():
+    plan = load_bundled("Hometown")
+    h, w = plan.shape
+    m = InflatedMap(~plan.free, 0.10, 0.05, squeeze_m=0.05)
+    rng = np.random.default_rng(0)
+    obstacle = ~plan.free
+    for _ in range(10):
+        cells = rng.integers(0, h * w, 300)
+        obstacle = obstacle.copy()
+        obstacle.ravel()[cells] = rng.random(300) < 0.5
+        m.update(cells, obstacle.ravel()[cells])
+    assert np.array_equal(m.soft(0, h, 0, w), inflate(obstacle, 0.10, 0.05))
+    assert np.array_equal(m.hard(0, h, 0, w), inflate(obstacle, 0.05, 0.05))
+    r, c = m.nearest_free(0, 0)
+    assert not m.hard(r, r + 1, c, c + 1)[0, 0]
+
+
+def corridor_task(plan: FloorPlan, start: Pose, target_xy) -> Task:
+    return Task("Z", plan.name, start, Target("Z1", *target_xy, 1, 0.0))
+
+
+def test_the_robots_own_and_visited_cells_are_never_blocked():
+    plan = box_room(81, 61)
+    obstacle = ~plan.free
+    m = InflatedMap(obstacle, 0.10, 0.05)
+    planner = Planner(plan, m)
+    planner.visit(1.0, -1.0)
+    r, c = planner.cell(1.0, -1.0)
+    m.set(np.array([(r - 1) * plan.shape[1] + c + 2]), True)  # a mark right in front of the robot
+    f = planner.field(planner.goal_cell((3.0, -1.0)), (r, c))
+    assert f is not None and np.isfinite(f.distance[r - f.window[0], c - f.window[2]])
+    assert not f.blocked[r - f.window[0] - 1:r - f.window[0] + 2, c - f.window[2] - 1:c - f.window[2] + 2].any()
+
+
+def test_a_collision_marks_only_what_is_ahead():
+    plan = box_room(81, 61)
+    planner = Planner(plan, InflatedMap(~plan.free, 0.10, 0.05))
+    cells = planner.collision_cells(Pose(2.0, -1.5, 0.0))
+    assert len(cells) == 3
+    for r, c in cells:
+        x, y = plan.cell_to_world(r, c)
+        assert float(x) > 2.0 and math.hypot(float(x) - 2.0, float(y) + 1.5) < 0.2
+
+
+def test_unreachable_is_found_by_a_check_not_a_search():
+    cells = box_room(121, 121).cells.copy()
+    cells[58:62, :] = CellClass.WALL  # the far half is sealed off
+    plan = FloorPlan(cells, 0.05, (0.0, 0.0), "sealed")
+    sim = WinSimulator(corridor_task(plan, Pose(1.5, -1.5, 0.0), (4.5, -1.5)), SimConfig(mode="fast"), plan=plan)
+    sim.reset(np.random.default_rng(0))
+    result = sim.drive_to((1.5, -4.5), max_steps=200)
+    assert result.reason == "unreachable" and len(result.actions) == 1  # one turn: time passes, then it stops
+
+
+def oracle(task_id: str, mode: str, seed: int = 0) -> WinSimulator:
+    sim = WinSimulator(task_by_id(task_id), SimConfig(mode=mode))
+    sim.reset(np.random.default_rng(seed))
+    while not sim.done:
+        sim.drive_to(sim.target_xy, max_steps=sim.config.horizon)
+    return sim
+
+
+def test_p3_fast_mode_no_longer_stalls():
+    # the old Option pushed into an inflated obstacle for 952 actions and hit the horizon on P3
+    sim = oracle("P3", "fast")
+    blocked = sum(1 for a, b in zip(sim.path, sim.path[1:], strict=False)
+                  if (a.x_m, a.y_m) == (b.x_m, b.y_m) and a.heading_deg == b.heading_deg)
+    assert sim.success and sim.actions <= 1.3 * sim.fewest_actions and blocked == 0
+
+
+def test_no_swings_on_line_of_sight_targets():
+    # grazing furniture used to swing the short-term goal 60-94° and cost 5-9 turns each time
+    for task_id in ("P1", "Q1", "Q2", "T3", "U2"):
+        sim = oracle(task_id, "fast")
+        turns = [b.heading_deg - a.heading_deg for a, b in zip(sim.path, sim.path[1:], strict=False)
+                 if a.heading_deg != b.heading_deg]
+        reversals = sum(1 for a, b in itertools.pairwise(turns) if a * b < 0)
+        assert sim.success and sim.actions <= 1.35 * sim.fewest_actions, task_id
+        assert reversals <= 3, (task_id, reversals)
+
+
+def test_oracle_reaches_every_target_in_fast_mode():
+    tasks = [t for m in load_tasks().values() for t in m.tasks()]
+    assert len(tasks) == 210
+    failed = []
+    for task in tasks:
+        sim = WinSimulator(task, SimConfig(mode="fast"))
+        sim.reset(np.random.default_rng(0))
+        while not sim.done:
+            sim.drive_to(sim.target_xy, max_steps=sim.config.horizon)
+        if not sim.success or sim.actions >= sim.config.horizon:
+            failed.append(task.id)
+    assert not failed
+
+
+def test_fast_mode_runs_of_actions_equal_one_decision_per_action():
+    for task_id in ("R1", "S2", "U7"):
+        runs = []
+        for batch in (True, False):
+            sim = WinSimulator(task_by_id(task_id), SimConfig(mode="fast"))
+            sim.batch = batch
+            sim.reset(np.random.default_rng(0))
+            rng = np.random.default_rng(1)
+            seq = []
+            for _ in range(25):
+                p = sim.pose_estimate
+                a = math.radians(float(WAYPOINT_ANGLES_DEG[rng.integers(36)]))
+                r = sim.drive_to((p.x_m + 2.5 * math.cos(a), p.y_m + 2.5 * math.sin(a)))
+                seq.append((r.reason, r.actions))
+            runs.append((seq, sim.path))
+        assert runs[0] == runs[1], task_id
+
+
+def test_fast_mode_replays_an_option_it_has_seen():
+    sim = WinSimulator(task_by_id("U1"), SimConfig(mode="fast"))
+    out = []
+    for _ in range(2):
+        sim.reset(np.random.default_rng(0))
+        out.append([sim.drive_to((12.5, -13.0)), sim.drive_to((11.0, -14.5))])
+        out[-1].append(list(sim.path))
+    assert out[0] == out[1] and len(sim._memo) == 2
+
+
+def test_sliding_along_a_wall():
+    plan = box_room(41, 41)  # inner wall edge at x = 1.925 m
+    start = Pose(1.70, -1.0, 45.0)  # 45° into the wall on the right
+    stops = Robot(plan, start, np.random.default_rng(0), RobotConfig.noiseless(slide=False)).step(Action.FORWARD)
+    slides = Robot(plan, start, np.random.default_rng(0), RobotConfig.noiseless(slide=True)).step(Action.FORWARD)
+    assert stops.collided and slides.collided
+    assert slides.pose.y_m - start.y_m > stops.pose.y_m - start.y_m + 0.05  # it went on along the wall
+    assert plan.distance_to_obstacle_m(slides.pose.x_m, slides.pose.y_m) >= 0.10
+
+
+def test_fast_mode_senses_depth_and_maps_only_when_asked():
+    sim = WinSimulator(task_by_id("U1"), SimConfig(mode="fast"))
+    sim.reset(np.random.default_rng(0))
+    sim.drive_to((12.5, -13.0))
+    assert sim._slam is None  # nobody asked
+    explored = sim.slam.explored.sum()  # built now, from every pose so far
+    assert explored > 100 and sim._slam_poses == len(sim.path)
