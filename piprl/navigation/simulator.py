@@ -127,7 +127,6 @@ class WinSimulator:
         self.rng = rng
         robot_cfg = RobotConfig.noiseless() if self.fast else RobotConfig()
         self.robot = Robot(self.plan, self.task.start, rng, robot_cfg)
-        self.collisions = np.zeros(self.plan.shape, dtype=bool)
         self.actions = 0
         self.path: list[Pose] = [self.robot.pose]
         self._slam: Slam | None = None
@@ -197,22 +196,20 @@ class WinSimulator:
         return idx
 
     def step(self, action: Action) -> StepResult:
-        """One low-level action. Full mode: move, sense depth, update SLAM, and after a blocked forward move
-        mark what the robot hit; fast mode: move (the map is the true one, and sensing waits until asked)."""
+        """One low-level action. Full mode: move, sense depth, update SLAM, and after a blocked forward move mark
+        what the robot hit in SLAM's map; fast mode: move (the map is the true one, sensing waits until asked)."""
         result = self.robot.step(action)
         self.actions += 1
         self.path.append(self.robot.pose)
         if not self.fast:
             self._slam.update(result.odometry, self.scan)
             self._slam_poses = len(self.path)
-            changed = self._slam.changed
             if action == Action.FORWARD and result.moved_m < self.config.planner.blocked_move_m:
-                hit = [r * self.plan.shape[1] + c for r, c in self.planner.collision_cells(self.pose_estimate)]
-                self.collisions.ravel()[hit] = True
-                changed = np.r_[changed, hit]
-            # the planner's map is SLAM's obstacles plus the collision marks, inflated cell by cell
-            self._inflated.update(changed, (self._slam.logodds.ravel()[changed] > self.config.slam.obstacle_logodds)
-                                  | self.collisions.ravel()[changed])
+                # a blocked move is evidence of an obstacle ahead, kept in the map like a depth hit
+                w = self.plan.shape[1]
+                self._slam.mark([r * w + c for r, c in self.planner.collision_cells(self.pose_estimate)])
+            changed = self._slam.changed  # the planner's map follows SLAM's, inflated cell by cell
+            self._inflated.update(changed, self._slam.logodds.ravel()[changed] > self.config.slam.obstacle_logodds)
         p = self.pose_estimate
         self.planner.visit(p.x_m, p.y_m)
         return result
@@ -224,8 +221,8 @@ class WinSimulator:
         return self._inflated
 
     def obstacles(self) -> np.ndarray:
-        """The map the planner plans on: SLAM's plus collision marks (full), or the true one (fast)."""
-        return self.true_obstacles if self.fast else self.slam.obstacle_map() | self.collisions
+        """The map the planner plans on: SLAM's, collisions included (full), or the true one (fast)."""
+        return self.true_obstacles if self.fast else self.slam.obstacle_map()
 
     def drive_to(self, waypoint_xy: tuple[float, float], max_steps: int | None = None) -> OptionResult:
         """The waypoint Option: Fast-Marching planner + local controller until arrival, budget or no way.

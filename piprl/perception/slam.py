@@ -27,6 +27,8 @@ class SlamConfig:
         min_points: scans with fewer range returns are not matched.
         min_gain: a correction must raise the mean per-point log-likelihood by this much.
         obstacle_logodds: a cell is an obstacle above this log-odds (0.85 is one hit, 1.7 two).
+        collision_logodds: log-odds a collision adds to the cells it marks: strong evidence, yet rays that later
+            pass through a wrongly marked cell (the pose estimate was off) clear it again.
     """
 
     hit_logodds: float = 0.85
@@ -36,13 +38,14 @@ class SlamConfig:
     search_xy_m: float = 0.075
     step_xy_m: float = 0.025
     search_deg: float = 3.0
-    step_deg: float = 1.0
+    step_deg: float = 0.5
     sigma_m: float = 0.05
     odometry_sigma_m: float = 0.02
     odometry_sigma_deg: float = 1.0
     min_points: int = 15
     min_gain: float = 0.03
     obstacle_logodds: float = 0.0
+    collision_logodds: float = 2.0
 
 
 class Slam:
@@ -127,6 +130,20 @@ class Slam:
         self.changed = np.unique(touched[was != now])  # flat indices of cells that turned obstacle or free
         if len(self.changed):
             self._update_field(self.changed, self.logodds.flat[self.changed] > cfg.obstacle_logodds)
+
+    def mark(self, cells: np.ndarray) -> None:
+        """Add collision evidence to the flat-indexed ``cells`` (after a blocked move); they join ``changed``."""
+        cfg = self.config
+        cells = np.unique(np.asarray(cells, dtype=np.int64))
+        if not len(cells):
+            return
+        was = self.logodds.flat[cells] > cfg.obstacle_logodds
+        self.logodds.flat[cells] = np.minimum(self.logodds.flat[cells] + cfg.collision_logodds, cfg.clamp_logodds)
+        self.explored.flat[cells] = True
+        flipped = cells[~was & (self.logodds.flat[cells] > cfg.obstacle_logodds)]
+        if len(flipped):
+            self._update_field(flipped, np.ones(len(flipped), dtype=bool))
+            self.changed = np.union1d(self.changed, flipped)
 
     def _update_field(self, cells: np.ndarray, now_obstacle: np.ndarray) -> None:
         """Account for ``cells`` (flat indices) that turned obstacle (True) or free in the likelihood field."""
