@@ -26,7 +26,7 @@ def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.ra
     pose = sim.pose_estimate
     rc = sim.plan.world_to_cell(pose.x_m, pose.y_m)
     h, w = sim.plan.shape
-    blocked = sim.inflated.soft(0, h, 0, w)
+    blocked = sim.inflated.soft(0, h, 0, w).copy()
     blocked[rc] = False
     dist = distance_field(blocked, (int(rc[0]), int(rc[1])), sim.plan.resolution_m)
     candidates = frontier & np.isfinite(dist) & (dist >= min_distance_m)

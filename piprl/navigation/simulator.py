@@ -42,6 +42,7 @@ class SimConfig:
         horizon: most low-level actions per episode (WAN, 1000).
         option_steps: most low-level actions the waypoint Option takes per waypoint.
         arrive_m: the Option ends within this distance of its waypoint.
+        slide: the robot slides along an obstacle on a blocked forward move (Habitat-Sim's default).
     """
 
     mode: Mode = "full"
@@ -49,6 +50,7 @@ class SimConfig:
     horizon: int = 1000
     option_steps: int = 40
     arrive_m: float = 0.25
+    slide: bool = True
     radio: RadioConfig = field(default_factory=RadioConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     slam: SlamConfig = field(default_factory=SlamConfig)
@@ -125,7 +127,7 @@ class WinSimulator:
     def reset(self, rng: np.random.Generator) -> None:
         cfg = self.config
         self.rng = rng
-        robot_cfg = RobotConfig.noiseless() if self.fast else RobotConfig()
+        robot_cfg = RobotConfig.noiseless(slide=cfg.slide) if self.fast else RobotConfig(slide=cfg.slide)
         self.robot = Robot(self.plan, self.task.start, rng, robot_cfg)
         self.actions = 0
         self.path: list[Pose] = [self.robot.pose]

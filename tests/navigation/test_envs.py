@@ -89,3 +89,15 @@ def test_clearance_along_a_ray_stops_a_robot_radius_before_the_wall():
     assert env.sim.clearance_m(0.0) == pytest.approx(4.75, abs=0.051)
     assert env.sim.clearance_m(180.0) == pytest.approx(0.85, abs=0.051)
     assert env.sim.clearance_m(90.0) == pytest.approx(1.3, abs=0.051)
+
+
+def test_exploring_baselines_run_an_episode():
+    # WAN explores outside LOS/1-NLOS and V-SLAM until it sees the target: both plan frontiers on the map
+    from piprl.agents.baselines import VSlamAgent
+    from piprl.navigation.simulator import SimConfig
+
+    for mode in ("fast", "full"):
+        env = WinWaypointEnv("U7", mode=mode, config=SimConfig(mode=mode, horizon=120))
+        for agent in (WanAgent(), VSlamAgent()):
+            ep = run_episode(env, agent, seed=0)
+            assert ep.actions <= 120 and (ep.success or ep.actions == 120)
