@@ -3,19 +3,17 @@
 from __future__ import annotations
 
 import json
-import os
 import time
-import warnings
 from collections import deque
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-import torch
 from tqdm import tqdm
 
 from piprl.agents.learner import EpisodeLog, Learner, LearnerConfig
 from piprl.agents.policy_agent import CHECKPOINT_FORMAT, POLICY_FORMAT
+from piprl.experiments.checkpoints import atomic_save, atomic_write_text, load_latest
 from piprl.navigation.envs import WinWaypointEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import load_tasks
@@ -117,30 +115,14 @@ def plan_stages(cfg: TrainConfig) -> list[Stage]:
     return stages
 
 
-def _atomic_save(obj, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
-    if path.exists():
-        os.replace(path, path.with_name(path.stem + ".prev" + path.suffix))
-    os.replace(tmp, path)
-
-
 def load_checkpoint(path: Path) -> dict:
-    """A training checkpoint; an unreadable one falls back to the previous one with a warning."""
-    errors = []
-    for p in (path, path.with_name(path.stem + ".prev" + path.suffix)):
-        if not p.exists():
-            continue
-        try:
-            ck = torch.load(p, weights_only=True)
-            if ck.get("format") != CHECKPOINT_FORMAT:
-                raise ValueError(f"format {ck.get('format')!r} is not {CHECKPOINT_FORMAT!r}")
-            if p != path:
-                warnings.warn(f"{path} is unreadable ({errors[-1]}); resuming from {p}", stacklevel=2)
-            return ck
-        except Exception as e:  # any unreadable file: try the previous one
-            errors.append(f"{type(e).__name__}: {e}")
-    raise FileNotFoundError(f"no readable checkpoint at {path}" + (f" ({'; '.join(errors)})" if errors else ""))
+    """A training checkpoint: the newest readable of ``checkpoint.pt`` and the copies a crash may leave."""
+
+    def check(ck: dict) -> None:
+        if ck.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"format {ck.get('format')!r} is not {CHECKPOINT_FORMAT!r}")
+
+    return load_latest(path, check)
 
 
 class Trainer:
@@ -268,21 +250,22 @@ class Trainer:
 
     def _save(self) -> None:
         self.out.mkdir(parents=True, exist_ok=True)
-        _atomic_save({"format": CHECKPOINT_FORMAT, "train_config": self.config.to_dict(),
+        atomic_save({"format": CHECKPOINT_FORMAT, "train_config": self.config.to_dict(),
                       "learner": self.learner.state_dict(), "stage": self.stage_index, "episode": self.episode,
                       "records": [asdict(r) for r in self.records], "command": self.command},
                      self.checkpoint_path)
-        (self.out / "training.json").write_text(json.dumps(
+        atomic_write_text(json.dumps(
             {"command": self.command, "config": self.config.to_dict(), "stages_done": self.stage_index,
-             "stages": len(self.stages), "records": [asdict(r) for r in self.records]}, indent=1))
+             "stages": len(self.stages), "records": [asdict(r) for r in self.records]}, indent=1),
+            self.out / "training.json")
 
     def _write_policy(self) -> None:
         """The policy so far alone, for evaluation, with the command, configuration and progress beside it."""
         meta = {"format": POLICY_FORMAT, "command": self.command, "config": self.config.to_dict(),
                 "episodes": self.episode, "stages_done": self.stage_index, "stages": len(self.stages),
                 "complete": self.stage_index == len(self.stages)}
-        _atomic_save({**meta, "model": self.learner.model.state_dict()}, self.out / "policy.pt")
-        (self.out / "policy.json").write_text(json.dumps(meta, indent=1))
+        atomic_save({**meta, "model": self.learner.model.state_dict()}, self.out / "policy.pt")
+        atomic_write_text(json.dumps(meta, indent=1), self.out / "policy.json")
 
 
 def config_with(base: TrainConfig, **changes) -> TrainConfig:

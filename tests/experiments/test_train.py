@@ -92,7 +92,7 @@ def test_nothing_is_overwritten_and_a_different_config_does_not_resume(tmp_path)
 def test_a_corrupt_checkpoint_falls_back_to_the_previous_one(tmp_path):
     Trainer(SMALL, tmp_path).run(progress=False, max_episodes=2)  # the last two saves are both after episode 2
     (tmp_path / "checkpoint.pt").write_bytes(b"not a checkpoint")
-    with pytest.warns(UserWarning, match="unreadable"):
+    with pytest.warns(UserWarning, match="not readable"):
         t = Trainer(SMALL, tmp_path, resume=True)
     assert t.episode == 2
     (tmp_path / "checkpoint.prev.pt").write_bytes(b"")

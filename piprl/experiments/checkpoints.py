@@ -1,0 +1,72 @@
+"""Files a run must not lose: atomic writes whose every crash point leaves something readable, and the reader."""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+
+
+def _siblings(path: Path) -> tuple[Path, Path]:
+    """The new file while it is written (``.tmp``), and the one it replaced (``.prev``)."""
+    return path.with_name(path.name + ".tmp"), path.with_name(path.stem + ".prev" + path.suffix)
+
+
+def atomic_save(obj, path: Path) -> None:
+    """``torch.save`` so that a crash at any point leaves a readable file for :func:`load_latest`.
+
+    The new file is written and synced as ``.tmp`` before anything else moves; then the old file becomes
+    ``.prev`` and the new one takes its name. A crash while writing leaves the old file in place; between the
+    two renames, ``.tmp`` holds the new file complete and ``.prev`` the old one.
+    """
+    tmp, prev = _siblings(path)
+    with open(tmp, "wb") as f:
+        torch.save(obj, f)
+        f.flush()
+        os.fsync(f.fileno())
+    if path.exists():
+        os.replace(path, prev)
+    os.replace(tmp, path)
+
+
+def atomic_write_text(text: str, path: Path) -> None:
+    """Write a text file by renaming a complete, synced temporary file over it."""
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def load_latest(path: Path, check: Callable[[dict], None] = lambda ck: None) -> dict:
+    """The newest readable of ``path``, its ``.tmp`` (a save interrupted between its renames) and its ``.prev``.
+
+    Files load with ``torch.load(weights_only=True)``: tensors and plain values only, never code. ``check``
+    raises on content that loads but is not what the caller needs; such a file counts as unreadable. Falling
+    back warns once, naming what was wrong with the newer file.
+
+    Raises:
+        FileNotFoundError: none of the three is readable (each one's problem is in the message).
+    """
+    tmp, prev = _siblings(path)
+    problems = []
+    for p in (path, tmp, prev):
+        if not p.exists():
+            problems.append(f"{p.name}: missing")
+            continue
+        try:
+            ck = torch.load(p, weights_only=True)
+            if not isinstance(ck, dict):
+                raise ValueError(f"holds a {type(ck).__name__}, not a checkpoint")
+            check(ck)
+        except Exception as e:  # any unreadable or unusable file: the next older one may do
+            problems.append(f"{p.name}: {type(e).__name__}: {e}")
+            continue
+        if p != path:
+            warnings.warn(f"{path} is not readable ({'; '.join(problems)}); resuming from {p.name}", stacklevel=2)
+        return ck
+    raise FileNotFoundError(f"no readable checkpoint at {path} ({'; '.join(problems)})")
