@@ -29,7 +29,7 @@ def _maps_show(args: argparse.Namespace) -> int:
     else:
         entry = map_entry(args.name)
         plan, title = load_bundled(entry.scene), f"{entry.label} {entry.scene} ({entry.split})"
-    out = Path(args.out or f"{plan.name}.png")
+    out = Path(args.out or f"{plan.slug}.png")
     save_map_figure(plan, out, title)
     walls, furniture = plan.obstacle_polygons("wall"), plan.obstacle_polygons("furniture")
     print(f"{plan.name}: {plan.shape[0]} × {plan.shape[1]} cells of {plan.resolution_m * 100:g} cm, "

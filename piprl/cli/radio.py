@@ -68,7 +68,7 @@ def _show(args: argparse.Namespace) -> int:
 
     plan = _plan(args.map)
     rm = load_or_build(plan, args.tx, RadioConfig(), Path(args.cache_dir) if args.cache_dir else None)
-    out = save_radio_figure(plan, rm, args.out or f"{plan.name}_radio.png")
+    out = save_radio_figure(plan, rm, args.out or f"{plan.slug}_radio.png")
     print(f"wrote {out}")
     return 0
 

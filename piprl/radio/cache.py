@@ -8,7 +8,6 @@ import json
 import logging
 import os
 import tempfile
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -41,15 +40,26 @@ def radio_map_path(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioC
                    cache_dir: Path | None = None) -> Path:
     key = radio_map_key(plan, tx_xy_m, config)
     tx = f"{tx_xy_m[0]:.2f}_{tx_xy_m[1]:.2f}"
-    return (cache_dir or default_cache_dir()) / "radio" / f"{plan.name or 'plan'}_tx{tx}_{key[:16]}.npz"
+    return (cache_dir or default_cache_dir()) / "radio" / f"{plan.slug}_tx{tx}_{key[:16]}.npz"
+
+
+def _stored(paths: TracedPaths) -> dict[str, np.ndarray]:
+    """The arrays as the cache stores them: float32 except the receiver positions."""
+    arrays = {f.name: getattr(paths, f.name) for f in dataclasses.fields(TracedPaths)}
+    return {k: v.astype(np.float32) if v.dtype == np.float64 and k != "rx_xy_m" else v for k, v in arrays.items()}
+
+
+def _as_cached(radio_map: RadioMap) -> RadioMap:
+    """The map with the cache's precision, so a run never depends on whether a map was cached."""
+    paths = TracedPaths(**{k: v.astype(np.float64) if v.dtype == np.float32 else v
+                           for k, v in _stored(radio_map.paths).items()})
+    return dataclasses.replace(radio_map, paths=paths)
 
 
 def save_radio_map(radio_map: RadioMap, path: Path, key: str) -> None:
     """Write atomically (a temporary file renamed into place), so an interrupted write leaves no file."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {f.name: getattr(radio_map.paths, f.name) for f in dataclasses.fields(TracedPaths)}
-    arrays = {k: v.astype(np.float32) if v.dtype == np.float64 and k != "rx_xy_m" else v
-              for k, v in arrays.items()}
+    arrays = _stored(radio_map.paths)
     meta = {"key": key, "format": FORMAT_VERSION, "plan": radio_map.plan_name,
             "tx_xy_m": list(radio_map.tx_xy_m), "config": dataclasses.asdict(radio_map.config)}
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
@@ -62,42 +72,91 @@ def save_radio_map(radio_map: RadioMap, path: Path, key: str) -> None:
         raise
 
 
+_DTYPE_KINDS = {"rx_xy_m": "f", "power_dbm": "f", "phase_rad": "f", "delay_s": "f", "aoa_deg": "f", "aod_deg": "f",
+                "num_interactions": "i", "interactions": "u"}
+
+
 def read_radio_map(path: Path, key: str, config: RadioConfig) -> RadioMap:
     """Read a cached radio map, refusing anything that is not exactly the one asked for.
 
+    Any failure to read or to validate (bad zip, failed CRC, a damaged stream or array header, metadata of
+    the wrong shape or type, missing or mistyped arrays, inconsistent shapes) means "corrupt"; a different key
+    or format version means "stale". Either way the caller rebuilds; nothing in the file is trusted first.
+
     Raises:
-        ValueError: the file is corrupt (bad zip, failed CRC, missing arrays, inconsistent shapes) or
-            stale (a different key or format version).
+        ValueError: the file is corrupt or stale.
     """
     try:
         with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            fields = {f.name: z[f.name] for f in dataclasses.fields(TracedPaths)}
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, json.JSONDecodeError) as e:
-        raise ValueError(f"corrupt radio map {path}: {e}") from e
+            meta = json.loads(str(z["meta"][()]))
+            fields = {f.name: np.asarray(z[f.name]) for f in dataclasses.fields(TracedPaths)}
+    except Exception as e:  # zlib, zip, npy-header and JSON errors alike: the file cannot be read
+        raise ValueError(f"corrupt radio map {path}: {type(e).__name__}: {e}") from e
+    if not isinstance(meta, dict):
+        raise ValueError(f"corrupt radio map {path}: metadata is a {type(meta).__name__}, not an object")
     if meta.get("format") != FORMAT_VERSION or meta.get("key") != key:
         raise ValueError(f"stale radio map {path}: built for another plan, transmitter or configuration")
+    tx = meta.get("tx_xy_m")
+    if not (isinstance(meta.get("plan"), str) and isinstance(tx, list) and len(tx) == 2
+            and all(isinstance(v, int | float) and np.isfinite(v) for v in tx)):
+        raise ValueError(f"corrupt radio map {path}: metadata 'plan' or 'tx_xy_m' is missing or malformed")
+    for name, arr in fields.items():
+        if arr.dtype.kind != _DTYPE_KINDS[name]:
+            raise ValueError(f"corrupt radio map {path}: {name} has dtype {arr.dtype}")
+    if fields["power_dbm"].ndim != 2:
+        raise ValueError(f"corrupt radio map {path}: power_dbm has shape {fields['power_dbm'].shape}")
     n, p = fields["power_dbm"].shape
     for name, arr in fields.items():
-        if arr.shape[:2] != ((n, 2) if name == "rx_xy_m" else (n, p)):
+        ok = (arr.shape == (n, 2) if name == "rx_xy_m" else
+              arr.ndim == 3 and arr.shape[:2] == (n, p) if name == "interactions" else arr.shape == (n, p))
+        if not ok:
             raise ValueError(f"corrupt radio map {path}: {name} has shape {arr.shape}")
+    if not np.isfinite(fields["rx_xy_m"]).all():
+        raise ValueError(f"corrupt radio map {path}: receiver positions are not finite")
     paths = TracedPaths(**{k: v.astype(np.float64) if v.dtype == np.float32 else v
                            for k, v in fields.items()})
-    return RadioMap(meta["plan"], tuple(meta["tx_xy_m"]), config, paths)
+    return RadioMap(meta["plan"], (float(tx[0]), float(tx[1])), config, paths)
+
+
+def check_transmitter(plan: FloorPlan, tx_xy_m: tuple[float, float]) -> tuple[float, float]:
+    """``tx_xy_m`` as floats, if it is a finite point on a free cell of ``plan``.
+
+    Raises:
+        ValueError: the point is not finite, lies outside the floor plan, or inside a wall or furniture.
+    """
+    try:
+        x, y = (float(v) for v in tx_xy_m)
+    except (TypeError, ValueError):
+        raise ValueError(f"a transmitter position is two numbers (x, y) in metres, got {tx_xy_m!r}") from None
+    if not (np.isfinite(x) and np.isfinite(y)):
+        raise ValueError(f"transmitter ({x}, {y}) is not a finite position")
+    x0, x1, y0, y1 = plan.extent_m
+    if not (x0 <= x <= x1 and y0 <= y <= y1):
+        raise ValueError(f"transmitter ({x:.2f}, {y:.2f}) lies outside {plan.name or 'the floor plan'} "
+                         f"(x {x0:.2f} to {x1:.2f}, y {y0:.2f} to {y1:.2f} m)")
+    if not bool(plan.is_free(x, y)):
+        raise ValueError(f"transmitter ({x:.2f}, {y:.2f}) lies inside a wall or furniture of "
+                         f"{plan.name or 'the floor plan'}; put it on open floor")
+    return x, y
 
 
 def build_radio_map(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioConfig = RadioConfig(),
                     progress: Callable[[int], None] | None = None, scene=None) -> RadioMap:
-    """Trace a radio map (no cache); ``scene`` reuses a Sionna scene of this plan and config."""
+    """Trace a radio map (no cache); ``scene`` reuses a Sionna scene of this plan and config.
+
+    Raises:
+        ValueError: the transmitter is not on open floor of the plan (:func:`check_transmitter`).
+    """
+    tx = check_transmitter(plan, tx_xy_m)
     rx = receiver_grid(plan, config)
-    return RadioMap(plan.name, (float(tx_xy_m[0]), float(tx_xy_m[1])), config,
-                    trace(plan, tx_xy_m, rx, config, progress=progress, scene=scene))
+    return RadioMap(plan.name, tx, config, trace(plan, tx, rx, config, progress=progress, scene=scene))
 
 
 def load_or_build(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioConfig = RadioConfig(),
                   cache_dir: Path | None = None, progress: Callable[[int], None] | None = None,
                   rebuild: bool = False, scene=None) -> RadioMap:
     """The radio map from the cache, or traced and cached when missing, corrupt or stale."""
+    tx_xy_m = check_transmitter(plan, tx_xy_m)
     key = radio_map_key(plan, tx_xy_m, config)
     path = radio_map_path(plan, tx_xy_m, config, cache_dir)
     if path.exists() and not rebuild:
@@ -106,7 +165,11 @@ def load_or_build(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioCo
         except ValueError as e:
             log.warning("%s; rebuilding it", e)
     radio_map = build_radio_map(plan, tx_xy_m, config, progress, scene)
-    save_radio_map(radio_map, path, key)
+    try:
+        save_radio_map(radio_map, path, key)
+    except OSError as e:  # a read-only or full cache: keep the traced map, just do not cache it
+        log.warning("cannot cache the radio map at %s (%s); using it uncached", path, e)
+        return _as_cached(radio_map)
     # the cache stores float32: hand back what a later load will see, so a run never depends on whether the
     # map was traced or read (a resumed training run found the difference)
     return read_radio_map(path, key, config)

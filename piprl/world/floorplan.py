@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from enum import IntEnum
 from functools import cached_property
@@ -71,6 +72,13 @@ class FloorPlan:
         cells.setflags(write=False)
         object.__setattr__(self, "cells", cells)
         object.__setattr__(self, "origin_m", (float(self.origin_m[0]), float(self.origin_m[1])))
+
+    @property
+    def slug(self) -> str:
+        """The name made safe for a file name (letters, digits, ``._-``; at most 64 characters). Names come
+        from map files and are never used as paths themselves."""
+        safe = re.sub(r"[^A-Za-z0-9._-]+", "_", self.name).strip("._")[:64]
+        return safe or "plan"
 
     # ----------------------------------------------------------------------------------- frame
     @property

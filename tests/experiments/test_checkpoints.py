@@ -12,10 +12,11 @@ import torch
 
 from piprl.experiments.checkpoints import atomic_save, load_latest
 
-TRAIN = ["train", "--agent", "nprl", "--maps", "U1,U7", "--max-episodes", "2", "--horizon", "30", "--rotation-tasks", "0",
-         "--quiet"]
+TRAIN = ["train", "--agent", "nprl", "--maps", "U1,U7", "--max-episodes", "2", "--horizon", "30",
+         "--rotation-tasks", "0", "--quiet"]
 
-# runs the CLI in this process, with os.replace dying (os._exit: no cleanup, like kill -9) at one point of the
+# runs the CLI in this process, with os.replace dying (os._exit: no cleanup, like kill -9) at one point of
+# the
 # N-th checkpoint.pt save: "write" after the new file is complete but before anything moves, "between" the
 # two renames, "after" both (the first save has nothing to rename: it is the second that can die)
 CRASHER = textwrap.dedent("""
@@ -78,7 +79,7 @@ def test_only_a_previous_copy_is_enough(tmp_path):
     with pytest.warns(UserWarning, match="c.pt: missing"):
         assert load_latest(tmp_path / "c.pt")["n"] == 1
     (tmp_path / "c.prev.pt").write_bytes(b"\x00" * 10)
-    with pytest.raises(FileNotFoundError, match="c.pt: missing; c.pt.tmp: missing; c.prev.pt: "):
+    with pytest.raises(FileNotFoundError, match=r"c\.pt: missing; c\.pt\.tmp: missing; c\.prev\.pt: "):
         load_latest(tmp_path / "c.pt")
 
 

@@ -1,0 +1,118 @@
+"""The radio-map cache against hostile files and places: corrupt bytes, crafted metadata, names that are paths,
+a cache that cannot be written, transmitters that are not on open floor."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+
+import numpy as np
+import pytest
+
+from piprl.radio.cache import load_or_build, radio_map_key, radio_map_path, read_radio_map, save_radio_map
+from piprl.radio.config import RadioConfig
+from piprl.world import FloorPlan
+from tests.conftest import box_room
+
+CONFIG = RadioConfig()
+
+
+@pytest.fixture(scope="module")
+def cached(tmp_path_factory):
+    """A small traced map in its own cache: (plan, tx, cache dir, map, file path)."""
+    cache = tmp_path_factory.mktemp("cache")
+    plan = box_room(61, 41)
+    rm = load_or_build(plan, (1.0, -1.0), CONFIG, cache_dir=cache)
+    return plan, (1.0, -1.0), cache, rm, radio_map_path(plan, (1.0, -1.0), CONFIG, cache)
+
+
+def _same(a, b) -> bool:
+    return all(np.array_equal(getattr(a.paths, f.name), getattr(b.paths, f.name), equal_nan=True)
+               for f in dataclasses.fields(a.paths))
+
+
+def test_four_hundred_bit_flips_are_each_rebuilt_or_harmless(cached, tmp_path):
+    plan, tx, _, rm, path = cached
+    data, key = path.read_bytes(), radio_map_key(plan, tx, CONFIG)
+    rng = np.random.default_rng(0)
+    rejected = 0
+    for i in range(400):
+        flipped = bytearray(data)
+        bit = int(rng.integers(len(data) * 8))
+        flipped[bit // 8] ^= 1 << (bit % 8)
+        f = tmp_path / f"flip{i}.npz"
+        f.write_bytes(bytes(flipped))
+        try:
+            got = read_radio_map(f, key, CONFIG)
+        except ValueError:  # corrupt or stale: the caller rebuilds
+            rejected += 1
+            continue
+        assert _same(got, rm), f"bit {bit} changed the map without being noticed"
+    assert rejected > 300  # nearly every flip lands in compressed, CRC-checked data
+
+
+@pytest.mark.parametrize("meta", [[1, 2], 7, "text", {"key": "K", "format": 1}, {"key": "K", "format": 1, "plan": 3,
+                                                                                    "tx_xy_m": [1.0, -1.0]}])
+def test_crafted_metadata_is_corrupt_not_a_crash(cached, tmp_path, meta):
+    plan, tx, _, _, path = cached
+    key = radio_map_key(plan, tx, CONFIG)
+    meta = {**meta, "key": key} if isinstance(meta, dict) else meta
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files if k != "meta"}
+    f = tmp_path / "crafted.npz"
+    np.savez(f, meta=np.array(json.dumps(meta)), **arrays)
+    with pytest.raises(ValueError, match=r"corrupt|stale"):
+        read_radio_map(f, key, CONFIG)
+
+
+def test_string_arrays_are_corrupt(cached, tmp_path):
+    plan, tx, _, _, path = cached
+    key = radio_map_key(plan, tx, CONFIG)
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["power_dbm"] = np.full(arrays["power_dbm"].shape, "x")
+    np.savez(tmp_path / "s.npz", **arrays)
+    with pytest.raises(ValueError, match="power_dbm has dtype"):
+        read_radio_map(tmp_path / "s.npz", key, CONFIG)
+
+
+def test_a_corrupt_file_is_rebuilt(cached, caplog):
+    plan, tx, cache, rm, path = cached
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with caplog.at_level(logging.WARNING):
+        again = load_or_build(plan, tx, CONFIG, cache_dir=cache)
+    assert "corrupt radio map" in caplog.text and _same(again, rm)
+
+
+@pytest.mark.parametrize("name", ["/some/dir/x", "../x", "a/b\\\\c:d", "", "..."])
+def test_names_from_map_files_never_choose_the_path(tmp_path, name):
+    plan = FloorPlan(box_room(61, 41).cells, 0.05, (0.0, 0.0), name)
+    path = radio_map_path(plan, (1.0, -1.0), CONFIG, tmp_path)
+    assert path.parent == tmp_path / "radio" and "/" not in path.name and not path.name.startswith(".")
+
+
+def test_an_unwritable_cache_returns_the_map_uncached(cached, tmp_path, caplog):
+    plan, tx, _, rm, _ = cached
+    blocker = tmp_path / "not-a-dir"
+    blocker.write_text("a file where the cache folder should be")
+    with caplog.at_level(logging.WARNING):
+        got = load_or_build(plan, tx, CONFIG, cache_dir=blocker)
+    assert "using it uncached" in caplog.text and _same(got, rm)
+
+
+@pytest.mark.parametrize("tx, message", [((0.02, -1.0), "inside a wall"), ((40.0, -1.0), "outside"),
+                                         ((float("nan"), -1.0), "not a finite"), ((1e308, 0.0), "outside")])
+def test_transmitters_off_the_open_floor_are_refused_before_tracing(tmp_path, tx, message):
+    with pytest.raises(ValueError, match=message):
+        load_or_build(box_room(61, 41), tx, CONFIG, cache_dir=tmp_path)
+    assert not (tmp_path / "radio").exists()
+
+
+def test_save_then_read_round_trip(cached, tmp_path):
+    plan, tx, _, rm, _ = cached
+    key = radio_map_key(plan, tx, CONFIG)
+    save_radio_map(rm, tmp_path / "m.npz", key)
+    assert _same(read_radio_map(tmp_path / "m.npz", key, CONFIG), rm)
