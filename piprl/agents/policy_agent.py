@@ -35,15 +35,23 @@ def load_policy(path: str | Path) -> tuple[RecurrentActorCritic, LearnerConfig, 
         ck = torch.load(path, weights_only=True)
     except Exception as e:
         raise ValueError(f"{path} is not a readable piprl policy ({type(e).__name__}: {e})") from e
-    if ck.get("format") == POLICY_FORMAT:
-        cfg, weights = ck["config"]["learner"], ck["model"]
-    elif ck.get("format") == CHECKPOINT_FORMAT:
-        cfg, weights = ck["train_config"]["learner"], ck["learner"]["model"]
-    else:
-        raise ValueError(f"{path} is not a piprl policy (format {ck.get('format')!r})")
-    config = LearnerConfig.from_dict(cfg)
+    fmt = ck.get("format") if isinstance(ck, dict) else None
+    try:
+        if fmt == POLICY_FORMAT:
+            cfg, weights = ck["config"]["learner"], ck["model"]
+        elif fmt == CHECKPOINT_FORMAT:
+            cfg, weights = ck["train_config"]["learner"], ck["learner"]["model"]
+        else:
+            raise ValueError(f"{path} is not a piprl policy (format {fmt!r})")
+        config = LearnerConfig.from_dict(cfg)
+    except (KeyError, TypeError, AttributeError) as e:
+        raise ValueError(f"{path}: not a piprl policy of this version ({type(e).__name__}: {e})") from None
     model = RecurrentActorCritic(NUM_FEATURES, NUM_ANGLES, config.ppo.hidden, OBS_SCALE)
-    model.load_state_dict(weights)
+    try:
+        model.load_state_dict(weights)
+    except (RuntimeError, TypeError, AttributeError) as e:
+        first = str(e).strip().splitlines()[-1].strip() if str(e).strip() else type(e).__name__
+        raise ValueError(f"{path}: the weights do not fit the network its configuration describes ({first})") from None
     model.eval()
     return model, config, {k: v for k, v in ck.items() if k not in ("model", "learner")}
 

@@ -5,17 +5,24 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from piprl.cli.args import maps, positive_int
+
+AGENT_NAMES = ("piprl", "nprl", "wan", "vslam", "oracle")
+
 
 def _evaluate(args: argparse.Namespace) -> int:
     from piprl.experiments.evaluate import evaluate, write_reports
 
+    out = Path(args.out or f"runs/eval_{args.agent}_{args.mode}_{args.maps.replace(',', '')}")
+    if out.exists() and not out.is_dir():  # find out now, not after every episode has run
+        raise ValueError(f"--out {out} is a file; give a folder for the reports")
+    out.mkdir(parents=True, exist_ok=True)
     episodes = evaluate(args.agent, args.maps, args.repeats, args.mode, args.seed, args.jobs,
                         Path(args.cache_dir) if args.cache_dir else None, args.checkpoint)
     keys = ("agent", "checkpoint", "maps", "repeats", "mode", "seed")
     given = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
     config = {**{k: getattr(args, k) for k in keys}, "seeds": list(range(args.seed, args.seed + args.repeats)),
               "command": "piprl evaluate " + " ".join(f"--{k} {v}" for k, v in given.items())}
-    out = Path(args.out or f"runs/eval_{args.agent}_{args.mode}_{args.maps.replace(',', '')}")
     paths = write_reports(episodes, out, config)
     print(paths["md"].read_text())
     ok = sum(e.success for e in episodes)
@@ -38,19 +45,20 @@ def _demo(args: argparse.Namespace) -> int:
 
 def register(groups) -> None:
     e = groups.add_parser("evaluate", help="NPL of an agent on every target of some maps")
-    e.add_argument("--agent", default="piprl",
+    e.add_argument("--agent", default="piprl", choices=AGENT_NAMES,
                    help="piprl, nprl (shipped policies or --checkpoint), wan, vslam or oracle (knows the target)")
     e.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
-    e.add_argument("--maps", default="P-U")
-    e.add_argument("--repeats", type=int, default=20)
+    e.add_argument("--maps", type=maps, default="P-U")
+    e.add_argument("--repeats", type=positive_int, default=20)
     e.add_argument("--mode", choices=["full", "fast"], default="full")
     e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--jobs", type=int, default=None, help="parallel processes (default: all cores)")
+    e.add_argument("--jobs", type=positive_int, default=None, help="parallel processes (default: all cores)")
     e.add_argument("--out", help="report folder (default runs/eval_AGENT_MODE_MAPS)")
     e.set_defaults(func=_evaluate)
     d = groups.add_parser("demo", help="the main job: find a transmitter on a test map and draw it")
     d.add_argument("--task", default="R4", help="task id, A1 … U10 (default R4, first-order NLOS on Dunmor)")
-    d.add_argument("--agent", default=None, help="piprl (default: the shipped policy), nprl, wan, vslam or oracle")
+    d.add_argument("--agent", default=None, choices=AGENT_NAMES,
+                   help="piprl (default: the shipped policy), nprl, wan, vslam or oracle")
     d.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
     d.add_argument("--mode", choices=["full", "fast"], default="full")
     d.add_argument("--seed", type=int, default=0)

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
 
 import numpy as np
+
+from piprl.files import read_json
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -35,14 +35,10 @@ def _explain(args: argparse.Namespace) -> int:
     from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 
     program = load_program(args.file)
-    try:
-        state = json.loads(Path(args.state).read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise ValueError(f"cannot read state {args.state}: {e}") from None
+    state = read_json(args.state, max_bytes=16 * 1024 * 1024)
     if not isinstance(state, dict):
         raise ValueError(f"{args.state}: the state must be a JSON object of name: value")
-    state = {k: np.asarray(v, dtype=float) if isinstance(v, list) else v for k, v in state.items()}
-    state.setdefault("Pi", WAYPOINT_ANGLES_DEG)
+    state.setdefault("Pi", WAYPOINT_ANGLES_DEG)  # values are checked as the program reads them
     name = args.name or ("main" if "main" in program.declarations else next(iter(program.declarations)))
     decl = program.get(name)
     if decl.kind in ("policy", "option"):

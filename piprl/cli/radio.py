@@ -6,13 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-
-def _xy(text: str) -> tuple[float, float]:
-    try:
-        x, y = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y in metres, got {text!r}") from None
-    return x, y
+from piprl.cli.args import maps, positive_int, xy
 
 
 def _plan(name: str):
@@ -125,15 +119,15 @@ def register(groups) -> None:
         dest="cmd", required=True)
     b = radio.add_parser("build", help="ray-trace a radio map (cached on disk)")
     b.add_argument("map", nargs="?", help="bundled map label or name, or a floor-plan file")
-    b.add_argument("--tx", type=_xy, help="transmitter X,Y in metres")
+    b.add_argument("--tx", type=xy, help="transmitter X,Y in metres")
     b.add_argument("--all-tasks", action="store_true", help="every target of the task file")
-    b.add_argument("--maps", default="all", help="with --all-tasks: which maps (A-O, P-U, all)")
-    b.add_argument("--jobs", type=int, default=2, help="parallel processes for --all-tasks")
+    b.add_argument("--maps", type=maps, default="all", help="with --all-tasks: which maps (A-O, P-U, all)")
+    b.add_argument("--jobs", type=positive_int, default=2, help="parallel processes for --all-tasks")
     b.add_argument("--rebuild", action="store_true", help="trace again even if cached")
     b.set_defaults(func=_build)
     s = radio.add_parser("show", help="draw power, link state and AoA of a radio map")
     s.add_argument("map")
-    s.add_argument("--tx", type=_xy, required=True)
+    s.add_argument("--tx", type=xy, required=True)
     s.add_argument("--out", help="PNG to write (default MAP_radio.png)")
     s.set_defaults(func=_show)
     c = radio.add_parser("classifier", help="report (or --train) the link-state classifier")
@@ -141,7 +135,7 @@ def register(groups) -> None:
     c.add_argument("--train", action="store_true", help="retrain and write the weights first")
     c.add_argument("--train-maps", default="A-O")
     c.add_argument("--test-maps", default="P-U")
-    c.add_argument("--per-map", type=int, default=500, help="estimates per radio map")
+    c.add_argument("--per-map", type=positive_int, default=500, help="estimates per radio map")
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--weights", help="weights to report on (default: the shipped ones)")
     c.add_argument("--out", help="with --train: where to write (default: the package's weights)")
@@ -149,7 +143,7 @@ def register(groups) -> None:
     c.set_defaults(func=_classifier)
     w = radio.add_parser("compare-wan", help="our Bowlus radio map against WAN's reference CSV")
     w.add_argument("csv", help="WAN's Bowlus_Tx_3_beam_search.csv.gz")
-    w.add_argument("--tx", type=_xy, default=(7.3, -9.3), help="transmitter (WAN's Tx 3: 7.3,-9.3)")
+    w.add_argument("--tx", type=xy, default=(7.3, -9.3), help="transmitter (WAN's Tx 3: 7.3,-9.3)")
     w.set_defaults(func=_compare_wan)
     for p in (b, s, c, w):
         p.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")

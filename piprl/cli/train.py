@@ -6,6 +6,8 @@ import argparse
 import shlex
 import sys
 
+from piprl.cli.args import maps, nonnegative_int, positive_float, positive_int
+
 # option -> (TrainConfig or LearnerConfig field); None means "not given", so --resume can keep the stored value
 _OPTIONS = {"agent": "agent", "ablate": "ablate", "maps": "tasks", "max_episodes": "max_episodes",
             "rotation_tasks": "rotation_tasks", "rotation_max_episodes": "rotation_max_episodes", "mode": "mode",
@@ -55,16 +57,19 @@ def register(groups) -> None:
     t = groups.add_parser("train", help="train PiPRL (or an ablation, or NPRL) over the training tasks")
     t.add_argument("--agent", choices=["piprl", "nprl"], help="default piprl")
     t.add_argument("--ablate", choices=["snr", "link-state"], help="PiPRL without one of its programs")
-    t.add_argument("--maps", help="maps and task ids in training order (default A-O)")
+    t.add_argument("--maps", type=maps, help="maps and task ids in training order (default A-O)")
     t.add_argument("--out", required=True, help="run folder: checkpoint, policy, training.json, tensorboard/")
     t.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
-    t.add_argument("--max-episodes", type=int, help="most episodes per task (default 1000)")
-    t.add_argument("--rotation-tasks", type=int, help="NPRL: earlier tasks revisited after each task (default 2)")
-    t.add_argument("--rotation-max-episodes", type=int, help="NPRL: most episodes per revisit (default 100)")
+    t.add_argument("--max-episodes", type=positive_int, help="most episodes per task (default 1000)")
+    t.add_argument("--rotation-tasks", type=nonnegative_int,
+                   help="NPRL: earlier tasks revisited after each task (default 2)")
+    t.add_argument("--rotation-max-episodes", type=positive_int,
+                   help="NPRL: most episodes per revisit (default 100)")
     t.add_argument("--mode", choices=["fast", "full"], help="environment fidelity (default fast)")
-    t.add_argument("--horizon", type=int, help="most low-level actions per episode (default 1000)")
+    t.add_argument("--horizon", type=positive_int, help="most low-level actions per episode (default 1000)")
     t.add_argument("--seed", type=int, help="network and learner seed (default 0)")
-    t.add_argument("--max-tasks", type=int, help="stop after this many stages (resume later)")
-    t.add_argument("--max-minutes", type=float, help="stop at the first episode end after this long (resume later)")
+    t.add_argument("--max-tasks", type=positive_int, help="stop after this many stages (resume later)")
+    t.add_argument("--max-minutes", type=positive_float,
+                   help="stop at the first episode end after this long (resume later)")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_train)

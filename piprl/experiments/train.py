@@ -121,6 +121,14 @@ def load_checkpoint(path: Path) -> dict:
     def check(ck: dict) -> None:
         if ck.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"format {ck.get('format')!r} is not {CHECKPOINT_FORMAT!r}")
+        try:
+            TrainConfig.from_dict(ck["train_config"])
+            Learner.from_state_dict(ck["learner"])
+            int(ck["stage"]), int(ck["episode"])
+            [StageRecord(**r) for r in ck["records"]]
+        except (KeyError, TypeError, AttributeError, RuntimeError, ValueError) as e:
+            first = str(e).strip().splitlines()[-1].strip() if str(e).strip() else ""
+            raise ValueError(f"not a checkpoint this piprl can resume ({type(e).__name__}: {first})") from None
 
     return load_latest(path, check)
 
@@ -137,7 +145,7 @@ class Trainer:
         self.checkpoint_path = self.out / "checkpoint.pt"
         if resume:
             ck = load_checkpoint(self.checkpoint_path)
-            stored = TrainConfig.from_dict(ck["train_config"])
+            stored = TrainConfig.from_dict(ck["train_config"])  # load_checkpoint checked that it reads
             if stored != config:
                 diff = [k for k in asdict(config) if asdict(config)[k] != asdict(stored)[k]]
                 raise ValueError(f"{self.out} holds a run with a different configuration ({', '.join(diff)}); "

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
+from piprl.files import InputFileError, read_json
 from piprl.radio.cache import load_or_build
 from piprl.radio.config import RadioConfig
 from piprl.radio.radiomap import LinkState, true_link_state
@@ -163,16 +164,53 @@ def save_tasks(maps: list[MapTasks], path: str | Path, radio: RadioConfig, gen: 
 
 
 def load_tasks(path: str | Path | None = None) -> dict[str, MapTasks]:
-    """The task file (default: the one shipped with piprl), by map label."""
+    """The task file (default: the one shipped with piprl), by map label.
+
+    Raises:
+        InputFileError: the file is not a task file of this version; the message names the file and the key.
+    """
     if path is None:
-        text = (resources.files("piprl.navigation") / "data" / TASK_FILE).read_text()
-    else:
-        text = Path(path).read_text()
-    doc = json.loads(text)
-    if doc.get("version") != TASKS_VERSION:
-        raise ValueError(f"task file version {doc.get('version')} is not {TASKS_VERSION}")
-    return {label: MapTasks(label, m["scene"], Pose(*m["start"]), tuple(Target(**t) for t in m["targets"]))
-            for label, m in doc["maps"].items()}
+        path = Path(str(resources.files("piprl.navigation") / "data" / TASK_FILE))
+    doc = read_json(path)
+    if not isinstance(doc, dict) or doc.get("version") != TASKS_VERSION:
+        found = doc.get("version") if isinstance(doc, dict) else type(doc).__name__
+        raise InputFileError(path, f"not a version-{TASKS_VERSION} task file (version {found!r})")
+    if not isinstance(doc.get("maps"), dict) or not doc["maps"]:
+        raise InputFileError(path, "'maps' must be an object of map label: tasks")
+    return {str(label): _map_tasks(path, str(label), m) for label, m in doc["maps"].items()}
+
+
+def _number(path, key: str, v) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+        raise InputFileError(path, f"{key} must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _map_tasks(path, label: str, m) -> MapTasks:
+    """One map's entry of a task file, every value checked."""
+    where = f"maps.{label}"
+    if not isinstance(m, dict) or not isinstance(m.get("scene"), str):
+        raise InputFileError(path, f"{where} must be an object with a 'scene' name, a 'start' and 'targets'")
+    start = m.get("start")
+    if not isinstance(start, list) or len(start) != 3:
+        raise InputFileError(path, f"{where}.start must be [x_m, y_m, heading_deg], got {start!r}")
+    start_pose = Pose(*(_number(path, f"{where}.start[{i}]", v) for i, v in enumerate(start)))
+    targets = m.get("targets")
+    if not isinstance(targets, list) or not targets:
+        raise InputFileError(path, f"{where}.targets must be a non-empty list")
+    out = []
+    for i, t in enumerate(targets):
+        key = f"{where}.targets[{i}]"
+        if not isinstance(t, dict) or set(t) != {"id", "x_m", "y_m", "link_state", "geodesic_m"}:
+            raise InputFileError(path, f"{key} must have exactly id, x_m, y_m, link_state and geodesic_m")
+        if not isinstance(t["id"], str) or not t["id"]:
+            raise InputFileError(path, f"{key}.id must be a non-empty string, got {t['id']!r}")
+        state = t["link_state"]
+        if isinstance(state, bool) or not isinstance(state, int) or state not in (0, 1, 2, 3):
+            raise InputFileError(path, f"{key}.link_state must be 0, 1, 2 or 3, got {state!r}")
+        out.append(Target(t["id"], _number(path, f"{key}.x_m", t["x_m"]), _number(path, f"{key}.y_m", t["y_m"]),
+                          state, _number(path, f"{key}.geodesic_m", t["geodesic_m"])))
+    return MapTasks(label, m["scene"], start_pose, tuple(out))
 
 
 def task_by_id(task_id: str, path: str | Path | None = None) -> Task:

@@ -76,14 +76,31 @@ class Program:
 
 
 # ------------------------------------------------------------------------------------------------ loading
+MAX_PROGRAM_BYTES = 256 * 1024  # one program file, and each file it imports
+MAX_DEPENDENCY_DEPTH = 100  # declarations defined through one another, e.g. Feature a1 := a2, a2 := a3, …
+
+
+def _read_program_file(path: Path, file: str) -> str:
+    """A program file's text: a regular file of at most ``MAX_PROGRAM_BYTES``, UTF-8."""
+    if not path.is_file():  # follows symlinks; refuses FIFOs, devices and folders, which would hang or never end
+        raise ProgramError(f"cannot read the program: {path} is not a regular file", file)
+    try:
+        with open(path, "rb") as f:
+            data = f.read(MAX_PROGRAM_BYTES + 1)
+    except OSError as e:
+        raise ProgramError(f"cannot read the program ({e})", file) from None
+    if len(data) > MAX_PROGRAM_BYTES:
+        raise ProgramError(f"the program is larger than {MAX_PROGRAM_BYTES // 1024} KiB", file)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ProgramError(f"the program is not UTF-8 text ({e})", file) from None
+
+
 def load_program(path: str | Path, vocabulary: Vocabulary = WIN_VOCABULARY) -> Program:
     """Load, import and ground a program file (``.rlang``)."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as e:
-        raise ProgramError(f"cannot read the program ({e})", str(path)) from None
-    return load_text(text, str(path), vocabulary, base_dir=path.parent)
+    return load_text(_read_program_file(path, str(path)), str(path), vocabulary, base_dir=path.parent)
 
 
 def load_bundled_program(name: str, vocabulary: Vocabulary = WIN_VOCABULARY) -> Program:
@@ -95,6 +112,8 @@ def load_bundled_program(name: str, vocabulary: Vocabulary = WIN_VOCABULARY) -> 
 def load_text(text: str, file: str = "<string>", vocabulary: Vocabulary = WIN_VOCABULARY,
               base_dir: Path | None = None) -> Program:
     """Parse and ground program text; imports resolve relative to ``base_dir``."""
+    if len(text.encode("utf-8", errors="replace")) > MAX_PROGRAM_BYTES:
+        raise ProgramError(f"the program is larger than {MAX_PROGRAM_BYTES // 1024} KiB", file)
     declarations: dict[str, Declaration] = {}
     files: list[str] = []
     _collect(text, file, base_dir, declarations, files, set(), vocabulary)
@@ -136,14 +155,18 @@ def _import(node: Tree, file: str, lines, base_dir, out, files, seen, vocabulary
                          "(no absolute paths, no '..')", tok)
     if base_dir is None:
         raise here.error("imports need a program loaded from a file", tok)
-    path = (base_dir / pure).resolve()
+    path = (base_dir / pure).resolve()  # a symlink is followed to where it really points
+    if path.parent != base_dir.resolve():
+        raise here.error(f"cannot import {target!r}: it leads outside the program's folder (to {path})", tok)
     if path in seen:
         return
     seen.add(path)
+    if not path.exists():
+        raise here.error(f"cannot import {target!r}: no file {path.name} beside the program", tok)
     try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError):
-        raise here.error(f"cannot import {target!r}: no readable file at {path}", tok) from None
+        text = _read_program_file(path, str(path))
+    except ProgramError as e:
+        raise here.error(f"cannot import {target!r}: {e.message}", tok) from None
     _collect(text, str(path), path.parent, out, files, seen, vocabulary)
 
 
@@ -297,18 +320,26 @@ def _check_cycles(program: Program) -> None:
         return {str(t) for t in body.scan_values(lambda v: isinstance(v, Token) and v.type == "NAME")
                 if str(t) in kinds}
 
-    graph = {n: mentions(d) for n, d in program.declarations.items()}
-    done: set[str] = set()
-
-    def visit(n: str, chain: list[str]) -> None:
-        for m in sorted(graph[n]):
+    graph = {n: sorted(mentions(d)) for n, d in program.declarations.items()}
+    depth: dict[str, int] = {}  # longest chain of declarations below each one, once known
+    for root in graph:  # depth-first without recursion: a chain of 1,000 Features must not overflow the stack
+        if root in depth:
+            continue
+        chain, todo = [root], [iter(graph[root])]
+        while todo:
+            m = next(todo[-1], None)
+            if m is None:
+                n = chain.pop()
+                todo.pop()
+                depth[n] = 1 + max((depth[k] for k in graph[n]), default=0)
+                if depth[n] > MAX_DEPENDENCY_DEPTH:
+                    raise program.declarations[n].error(
+                        f"{n!r} is defined through more than {MAX_DEPENDENCY_DEPTH} declarations in a chain")
+                continue
             if m in chain:
                 loop = [*chain[chain.index(m):], m]
-                raise program.declarations[n].error(f"{' -> '.join(loop)}: a declaration cannot depend on itself")
-            if m not in done:
-                visit(m, [*chain, m])
-        done.add(n)
-
-    for n in graph:
-        if n not in done:
-            visit(n, [n])
+                raise program.declarations[chain[-1]].error(
+                    f"{' -> '.join(loop)}: a declaration cannot depend on itself")
+            if m not in depth:
+                chain.append(m)
+                todo.append(iter(graph[m]))

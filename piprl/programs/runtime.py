@@ -9,11 +9,40 @@ from typing import Any, Literal
 import numpy as np
 from lark import Tree
 
-from piprl.programs.builtins import BUILTINS
+from piprl.programs.builtins import BUILTINS, MAX_RANGE
 from piprl.programs.errors import ProgramError
 from piprl.programs.program import Declaration, Program
 
 OutcomeKind = Literal["action", "option", "external"]
+MAX_VECTOR = MAX_RANGE  # elements of any vector a program builds or reads from the state
+MAX_ACTIONS = 1_000  # size of the action set Pi
+
+
+def state_value(name: str, value: Any) -> bool | float | np.ndarray:
+    """A state value as programs see it: a truth value, a finite number, or a vector of finite numbers.
+
+    Raises:
+        ValueError: anything else (text, mappings, complex numbers, NaN or infinity, vectors of more than
+            ``MAX_VECTOR`` elements or more than two dimensions), naming the key.
+    """
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | float | np.integer | np.floating):
+        if not np.isfinite(value):
+            raise ValueError(f"state value {name!r} is {value}, not a finite number")
+        return float(value)
+    if isinstance(value, list | tuple | np.ndarray):
+        if np.size(value) > MAX_VECTOR:
+            raise ValueError(f"state value {name!r} has more than {MAX_VECTOR} elements")
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"state value {name!r} is not a vector of numbers") from None
+        if arr.ndim > 2 or not np.isfinite(arr).all():
+            raise ValueError(f"state value {name!r} must be a vector (or matrix) of finite numbers")
+        return arr
+    raise ValueError(f"state value {name!r} is a {type(value).__name__}; programs read numbers, truth values "
+                     "and vectors of numbers")
 
 
 @dataclass(frozen=True)
@@ -111,16 +140,22 @@ class _Evaluation:
     """One evaluation of a program against one state; memoises named values, records the trace."""
 
     def __init__(self, program: Program, state: Mapping[str, Any]):
+        if not isinstance(state, Mapping):
+            raise ProgramError(f"the state must map names to values, got a {type(state).__name__}",
+                               program.files[0] if program.files else "<string>")
         self.p, self.state = program, state
         self.trace: list[TraceEntry] = []
         self.memo: dict[str, Any] = {}
         self.reads: dict[str, Any] | None = None
         self.stack: list[Declaration] = []
+        # errors outside any declaration (reading the state for the program as a whole) name the program's file
+        self.root = Declaration("program", "<program>", Tree("program", []),
+                                program.files[0] if program.files else "<string>", ())
 
     # -------------------------------------------------------------------------- plumbing
     @property
     def decl(self) -> Declaration:
-        return self.stack[-1]
+        return self.stack[-1] if self.stack else self.root
 
     def error(self, message: str, node) -> ProgramError:
         return self.decl.error(message, node)
@@ -176,12 +211,14 @@ class _Evaluation:
                     self.leave()
             value = self.memo[name]
         else:
-            if name not in self.state:
-                raise self.error(f"the state has no value for {name!r} ({self.p.vocabulary.get(name).description})",
+            if self.state.get(name) is None:
+                term = self.p.vocabulary.get(name)
+                raise self.error(f"the state has no value for {name!r}" + (f" ({term.description})" if term else ""),
                                  node)
-            value = self.state[name]
-            if isinstance(value, list | tuple):
-                value = np.asarray(value, dtype=float)
+            try:
+                value = state_value(name, self.state[name])
+            except ValueError as e:
+                raise self.error(str(e), node) from None
         if self.reads is not None:
             self.reads[name] = value
         return value
@@ -219,11 +256,16 @@ class _Evaluation:
             return -self.arith(self.expr(ch[0], env), node)
         if what == "vector":
             items = [self.expr(c, env) for c in ch]
+            if sum(np.size(i) for i in items) > MAX_VECTOR:
+                raise self.error(f"a vector of more than {MAX_VECTOR} elements", node)
             return self.guard(lambda: np.array([np.asarray(i, dtype=float) for i in items], dtype=float))
         if what in ("sum", "product"):
             acc = self.arith(self.expr(ch[0], env), ch[0])
             for op, rhs in zip(ch[1::2], ch[2::2], strict=True):
-                acc = self.guard(_ARITH[str(op)], acc, self.arith(self.expr(rhs, env), rhs))
+                right = self.arith(self.expr(rhs, env), rhs)
+                if str(op) in ("/", "%") and np.any(np.asarray(right, dtype=float) == 0):
+                    raise self.error("division by zero", rhs)
+                acc = self.finite(self.guard(_ARITH[str(op)], acc, right), node)
             return acc
         if what == "comparison":
             values = [self.expr(c, env) for c in ch[0::2]]
@@ -244,7 +286,7 @@ class _Evaluation:
             return self.guard(lambda: np.asarray(v, dtype=float)[bounds.get("lower"):bounds.get("upper")])
         if what == "call":
             args = [self.expr(c, env) for c in ch[1:]]
-            return self.guard(lambda: BUILTINS[str(ch[0])](*args))
+            return self.finite(self.guard(lambda: BUILTINS[str(ch[0])](*args)), node)
         if what == "size":
             outer, self.reads = self.reads, None
             try:
@@ -257,6 +299,15 @@ class _Evaluation:
         if what == "policy_prob":
             return self.policy_probability(str(ch[0]), self.expr(ch[1], env), node)
         raise self.error(f"cannot evaluate {what}", node)  # pragma: no cover - the grammar has no other nodes
+
+    def finite(self, v: Any, node) -> Any:
+        """``v`` if every number in it is finite (NaN and infinity never enter a decision silently)."""
+        if isinstance(v, bool | np.bool_):
+            return v
+        arr = np.asarray(v)
+        if arr.dtype.kind in "fc" and not np.isfinite(arr).all():
+            raise self.error(f"the result is not a finite number ({_show(v)})", node)
+        return v
 
     def arith(self, v: Any, node) -> Any:
         if isinstance(v, bool | np.bool_):
@@ -395,6 +446,9 @@ class _Evaluation:
         if key in self.memo:
             return self.memo[key]
         actions = np.asarray(self.lookup("Pi", decl.node, {}), dtype=float)
+        if actions.ndim != 1 or actions.size > MAX_ACTIONS:
+            raise self.error(f"the action set Pi must be a vector of at most {MAX_ACTIONS} actions, "
+                             f"got shape {actions.shape}", decl.node)
         self.enter(decl)
         try:
             removed: list[float] = []
@@ -504,8 +558,14 @@ def apply_effects(program: Program, names: tuple[str, ...] | list[str], state: M
     """Apply Effects in order; each ``Cost`` statement sees the cost left by the ones before it."""
     ev = _Evaluation(program, state)
     cost = state.get("cost")
-    acc = {"cost": None if cost is None else float(cost), "reward": 0.0, "predictions": {}, "terminate": [],
-           "reset": False}
+    if cost is not None:
+        try:
+            cost = state_value("cost", cost)
+        except ValueError as e:
+            raise ev.root.error(str(e)) from None
+        if not isinstance(cost, float):
+            raise ev.root.error(f"state value 'cost' must be a number, got {_show(cost)}")
+    acc = {"cost": cost, "reward": 0.0, "predictions": {}, "terminate": [], "reset": False}
     for name in names:
         ev.guard(ev.effect, program.get(name, "effect"), acc)
     return EffectResult(acc["cost"], acc["reward"], acc["predictions"], tuple(acc["terminate"]), acc["reset"],

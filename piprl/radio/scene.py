@@ -63,7 +63,10 @@ def scene_meshes(plan: FloorPlan, config: RadioConfig) -> dict[str, tuple[np.nda
     band are discarded by the tracer either way.
     """
     z0, z1 = -config.wall_overhang_m, config.ceiling_height_m + config.wall_overhang_m
-    meshes = {"walls": extrude(plan.obstacle_polygons("wall", config.polygon_tolerance_m), z0, z1)}
+    meshes = {}
+    walls = plan.obstacle_polygons("wall", config.polygon_tolerance_m)
+    if walls:
+        meshes["walls"] = extrude(walls, z0, z1)
     if config.furniture:
         furniture = plan.obstacle_polygons("furniture", config.polygon_tolerance_m)
         if furniture:

@@ -87,6 +87,11 @@ def trace(plan: FloorPlan, tx_xy_m: tuple[float, float], rx_xy_m: np.ndarray, co
             scene.remove(r.name)
         if progress is not None:
             progress(len(chunk))
+    if not parts:  # no receivers: empty arrays of the right shapes
+        p, d = config.max_paths, config.max_depth
+        nan = np.full((0, p), np.nan)
+        return TracedPaths(rx_xy_m, nan, nan, nan, nan, nan, np.full((0, p), -1, np.int8),
+                           np.zeros((0, p, d), np.uint8))
     fields = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     return TracedPaths(rx_xy_m=rx_xy_m, **fields)
 

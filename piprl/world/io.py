@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import gzip
-import json
 import math
 from pathlib import Path
 
@@ -12,19 +11,23 @@ import yaml
 from PIL import Image, UnidentifiedImageError
 from skimage.draw import polygon as raster_polygon
 
+from piprl.files import MAX_TEXT_BYTES, InputFileError, parse_json, read_text
 from piprl.world.floorplan import CellClass, FloorPlan, classify_obstacles
 
 GIBSON_RESOLUTION_M = 0.05
+MAX_CELLS = 16_000_000  # a floor plan of more cells (4,000 × 4,000: 200 m square at 5 cm) is refused
+MIN_RESOLUTION_M, MAX_RESOLUTION_M = 1e-3, 10.0
 _ROS_FREE, _ROS_OCCUPIED, _ROS_UNKNOWN = 254, 0, 205
 
 
-class MapFormatError(ValueError):
+class MapFormatError(InputFileError):
     """A map file that cannot be read as the format it claims; the message names the file and the fault."""
 
-    def __init__(self, path: str | Path, message: str, line: int | None = None):
-        where = f"{path}:{line}" if line is not None else str(path)
-        super().__init__(f"{where}: {message}")
-        self.path, self.line = str(path), line
+
+def _check_size(path: Path, h: float, w: float) -> None:
+    if not (math.isfinite(h) and math.isfinite(w)) or h * w > MAX_CELLS:
+        raise MapFormatError(path, f"the floor plan would have {h:.0f} × {w:.0f} cells; at most {MAX_CELLS:,} "
+                             "are supported (crop it, or use coarser cells)")
 
 
 # ---------------------------------------------------------------------------------- WAN / Gibson
@@ -37,9 +40,12 @@ def load_gibson_grid(path: str | Path, name: str | None = None) -> FloorPlan:
     """
     path = Path(path)
     try:
-        raw = gzip.open(path).read() if path.suffix == ".gz" else path.read_bytes()
+        with (gzip.open(path) if path.suffix == ".gz" else open(path, "rb")) as f:
+            raw = f.read(MAX_TEXT_BYTES + 1)  # a capped read: a small .gz can inflate to gigabytes
     except (OSError, EOFError) as e:
         raise MapFormatError(path, f"cannot read the file ({e})") from e
+    if len(raw) > MAX_TEXT_BYTES:
+        raise MapFormatError(path, f"larger than {MAX_TEXT_BYTES // (1024 * 1024)} MiB of text")
     try:
         text = raw.decode("ascii")
     except UnicodeDecodeError as e:
@@ -54,9 +60,13 @@ def load_gibson_grid(path: str | Path, name: str | None = None) -> FloorPlan:
         except ValueError:
             bad = next(f for f in fields if not f.strip().lstrip("-").isdigit())
             raise MapFormatError(path, f"{bad!r} is not an integer cell value", line=i) from None
+        except OverflowError:
+            bad = next(f for f in fields if abs(int(f)) > 32767)
+            raise MapFormatError(path, f"cell value {bad} is not 0, 1 or 2", line=i) from None
         if len(rows[-1]) != len(rows[0]):
             raise MapFormatError(path, f"row has {len(rows[-1])} cells, the first row has {len(rows[0])}",
                                  line=i)
+        _check_size(path, len(rows), len(rows[0]))
     if not rows:
         raise MapFormatError(path, "the grid is empty")
     grid = np.stack(rows)
@@ -84,11 +94,11 @@ def load_ros_map(yaml_path: str | Path, name: str | None = None) -> FloorPlan:
     """
     yaml_path = Path(yaml_path)
     try:
-        meta = yaml.safe_load(yaml_path.read_text())
-    except OSError as e:
-        raise MapFormatError(yaml_path, f"cannot read the file ({e})") from e
-    except yaml.YAMLError as e:
-        raise MapFormatError(yaml_path, f"not valid YAML ({e})") from e
+        meta = yaml.safe_load(read_text(yaml_path, 1024 * 1024))
+    except InputFileError as e:
+        raise MapFormatError(yaml_path, e.detail) from None
+    except (yaml.YAMLError, RecursionError) as e:
+        raise MapFormatError(yaml_path, f"not valid YAML ({e})") from None
     if not isinstance(meta, dict):
         raise MapFormatError(yaml_path, "expected a YAML mapping with keys image, resolution, origin, ...")
     required = ("image", "resolution", "origin", "occupied_thresh", "free_thresh")
@@ -103,15 +113,18 @@ def load_ros_map(yaml_path: str | Path, name: str | None = None) -> FloorPlan:
         return float(v)
 
     resolution = number("resolution")
-    if resolution <= 0:
-        raise MapFormatError(yaml_path, f"resolution must be > 0, got {resolution}")
+    if not MIN_RESOLUTION_M <= resolution <= MAX_RESOLUTION_M:
+        raise MapFormatError(yaml_path, f"resolution must be {MIN_RESOLUTION_M} to {MAX_RESOLUTION_M} m per cell, "
+                             f"got {resolution}")
     occ, free_t = number("occupied_thresh"), number("free_thresh")
     if not 0 <= free_t < occ <= 1:
         raise MapFormatError(yaml_path, f"need 0 <= free_thresh < occupied_thresh <= 1, got {free_t}, {occ}")
     origin = meta["origin"]
     if (not isinstance(origin, list) or len(origin) != 3
-            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in origin)):
-        raise MapFormatError(yaml_path, f"origin must be a list [x, y, yaw] of numbers, got {origin!r}")
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in origin)
+            or max(abs(v) for v in origin[:2]) > 1e6):
+        raise MapFormatError(yaml_path, f"origin must be a list [x, y, yaw] of finite numbers (|x|, |y| <= 1e6 m), "
+                             f"got {origin!r}")
     if abs(origin[2]) > 1e-9:
         raise MapFormatError(yaml_path, f"rotated maps are not supported (origin yaw {origin[2]})")
     negate = meta.get("negate", 0)
@@ -125,9 +138,12 @@ def load_ros_map(yaml_path: str | Path, name: str | None = None) -> FloorPlan:
     image_path = (yaml_path.parent / meta["image"]).resolve()
     try:
         with Image.open(image_path) as im:
+            _check_size(image_path, im.size[1], im.size[0])  # before decoding: a small file can be huge
             pixels = np.asarray(im.convert("L"), dtype=float)
     except FileNotFoundError:
         raise MapFormatError(yaml_path, f"image {meta['image']!r} not found at {image_path}") from None
+    except Image.DecompressionBombError:
+        raise MapFormatError(image_path, f"the image has more than {MAX_CELLS:,} pixels") from None
     except (UnidentifiedImageError, OSError) as e:
         raise MapFormatError(image_path, f"unreadable image ({e})") from e
 
@@ -186,19 +202,19 @@ def load_wall_json(path: str | Path, name: str | None = None) -> FloorPlan:
     """
     path = Path(path)
     try:
-        doc = json.loads(path.read_text())
-    except OSError as e:
-        raise MapFormatError(path, f"cannot read the file ({e})") from e
-    except json.JSONDecodeError as e:
-        raise MapFormatError(path, f"not valid JSON: {e.msg} at column {e.colno}", line=e.lineno) from e
+        doc = parse_json(read_text(path), path)
+    except InputFileError as e:
+        raise MapFormatError(path, e.detail, line=e.line) from None
     if not isinstance(doc, dict) or "walls" not in doc:
         raise MapFormatError(path, "expected a JSON object with a 'walls' list of polygons")
     unknown_keys = set(doc) - {"resolution_m", "bounds_m", "walls", "furniture", "name"}
     if unknown_keys:
         raise MapFormatError(path, f"unknown key(s): {', '.join(sorted(unknown_keys))}")
     res = doc.get("resolution_m", GIBSON_RESOLUTION_M)
-    if isinstance(res, bool) or not isinstance(res, int | float) or not res > 0 or not math.isfinite(res):
-        raise MapFormatError(path, f"resolution_m must be a number > 0, got {res!r}")
+    if (isinstance(res, bool) or not isinstance(res, int | float) or not math.isfinite(res)
+            or not MIN_RESOLUTION_M <= res <= MAX_RESOLUTION_M):
+        raise MapFormatError(path, f"resolution_m must be a number from {MIN_RESOLUTION_M} to {MAX_RESOLUTION_M} "
+                             f"m, got {res!r}")
 
     def polygons(key: str) -> list[np.ndarray]:
         value = doc.get(key, [])
@@ -220,13 +236,15 @@ def load_wall_json(path: str | Path, name: str | None = None) -> FloorPlan:
         raise MapFormatError(path, "the plan has no polygons")
     if "bounds_m" in doc:
         b = doc["bounds_m"]
-        if (not isinstance(b, list) or len(b) != 4 or not all(isinstance(v, int | float) for v in b)
+        if (not isinstance(b, list) or len(b) != 4
+                or not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in b)
                 or not (b[0] < b[2] and b[1] < b[3])):
             raise MapFormatError(path, f"bounds_m must be [x_min, y_min, x_max, y_max], got {b!r}")
         x_min, y_min, x_max, y_max = map(float, b)
     else:
         allv = np.concatenate(walls + furniture)
         (x_min, y_min), (x_max, y_max) = allv.min(0), allv.max(0)
+    _check_size(path, (y_max - y_min) / res + 1, (x_max - x_min) / res + 1)
     w = round((x_max - x_min) / res) + 1
     h = round((y_max - y_min) / res) + 1
     origin = (x_min, y_max)

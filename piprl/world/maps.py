@@ -61,6 +61,8 @@ def parse_map_range(spec: str) -> list[MapEntry]:
             out += [e for e in BUNDLED_MAPS if lo <= e.label <= hi]
         elif part:
             out.append(map_entry(part))
+    if not out:
+        raise KeyError(f"{spec!r} names no map")
     return list(dict.fromkeys(out))
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from importlib import resources
 from pathlib import Path
 
@@ -42,8 +43,12 @@ def exercise(text: str) -> None:
             pass
 
 
-# derandomize: CI runs the same 300 examples every time; run with --hypothesis-seed=random to explore more
-FAST = settings(max_examples=300, deadline=2000, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+# CI runs the same 300 examples every time (derandomised, 2 s deadline); PIPRL_FUZZ_EXAMPLES=5000 runs a
+# thorough random pass with a 1 s deadline: `PIPRL_FUZZ_EXAMPLES=5000 pytest tests/programs/test_fuzz.py`
+_THOROUGH = int(os.environ.get("PIPRL_FUZZ_EXAMPLES", "0"))
+FAST = (settings(max_examples=_THOROUGH, deadline=1000, derandomize=False, suppress_health_check=list(HealthCheck))
+        if _THOROUGH else
+        settings(max_examples=300, deadline=2000, derandomize=True, suppress_health_check=[HealthCheck.too_slow]))
 
 
 @FAST
@@ -74,3 +79,38 @@ def test_deep_nesting_is_refused_not_crashed():
     exercise("Constant a := " + "(" * 2000 + "1" + ")" * 2000 + "\n")
     exercise("Constant a := " + "-" * 5000 + "1\n")
     exercise("Constant a := " + " + ".join(["1"] * 3000) + "\n")
+
+
+# hostile state values: text, mappings, complex numbers, NaN, infinities, null, huge and ragged vectors
+HOSTILE_VALUES = st.one_of(
+    st.text(max_size=8), st.dictionaries(st.text(max_size=3), st.integers(), max_size=2), st.complex_numbers(),
+    st.sampled_from([float("nan"), float("inf"), float("-inf"), None, 1e308, -1e308, [], [[1.0], [1.0, 2.0]],
+                     ["a", 1.0], [float("nan")] * 5, list(range(20_000)), [[[1.0]]]]),
+    st.floats(allow_nan=True, allow_infinity=True), st.integers(min_value=-10**30, max_value=10**30),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=40))
+STATE_KEYS = sorted(win_state())
+
+
+def exercise_state(state: dict) -> None:
+    """Every paper program on a state; only ProgramError may escape."""
+    for source in SOURCES:
+        try:
+            program = load_text(source, "paper.rlang", base_dir=DATA)
+        except ProgramError:
+            continue
+        for name, decl in program.declarations.items():
+            try:
+                if decl.kind in ("policy", "option"):
+                    evaluate_policy(program, name, state)
+                elif decl.kind == "restriction":
+                    allowed_actions(program, name, state)
+                elif decl.kind == "effect":
+                    apply_effects(program, [name], state)
+            except ProgramError:
+                pass
+
+
+@FAST
+@given(st.dictionaries(st.sampled_from(STATE_KEYS), HOSTILE_VALUES, min_size=1, max_size=4))
+def test_hostile_state_values(changes):
+    exercise_state(win_state(**changes))
