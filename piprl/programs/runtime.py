@@ -28,9 +28,13 @@ def state_value(name: str, value: Any) -> bool | float | np.ndarray:
     if isinstance(value, bool | np.bool_):
         return bool(value)
     if isinstance(value, int | float | np.integer | np.floating):
-        if not np.isfinite(value):
+        try:
+            number = float(value)
+        except OverflowError:
+            number = float("inf")
+        if not np.isfinite(number):
             raise ValueError(f"state value {name!r} is {value}, not a finite number")
-        return float(value)
+        return number
     if isinstance(value, list | tuple | np.ndarray):
         if np.size(value) > MAX_VECTOR:
             raise ValueError(f"state value {name!r} has more than {MAX_VECTOR} elements")
