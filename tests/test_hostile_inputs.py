@@ -11,7 +11,7 @@ from PIL import Image
 
 from piprl.cli import main
 from piprl.files import InputFileError
-from piprl.navigation.tasks import load_tasks
+from piprl.navigation.tasks import TASKS_VERSION, load_tasks
 from piprl.world.io import MapFormatError, load_floorplan
 
 
@@ -83,9 +83,10 @@ def test_a_file_that_is_not_utf8_is_named(tmp_path):
 
 
 def _task_doc(**change):
-    doc = json.loads(json.dumps({"version": 1, "maps": {"Z": {"scene": "Hometown", "start": [11.45, -11.2, -100.0],
-                                                                "targets": [{"id": "Z1", "x_m": 11.15, "y_m": -15.4,
-                                                                             "link_state": 1, "geodesic_m": 4.0}]}}}))
+    target = {"id": "Z1", "x_m": 11.15, "y_m": -15.4, "link_state": 1, "geodesic_m": 4.0}
+    doc = json.loads(json.dumps({"version": TASKS_VERSION, "maps": {"Z": {"scene": "Hometown",
+                                                                          "start": [11.45, -11.2, -100.0],
+                                                                          "targets": [target]}}}))
     for path, value in change.items():
         *keys, last = path.split(".")
         node = doc
@@ -101,7 +102,7 @@ def _task_doc(**change):
     ({"maps.Z.targets.0.link_state": 7}, "link_state must be 0, 1, 2 or 3"),
     ({"maps.Z.targets": {}}, "targets must be a non-empty list"),
     ({"maps": []}, "'maps' must be an object"),
-    ({"version": 99}, "not a version-1 task file"),
+    ({"version": 99}, f"not a version-{TASKS_VERSION} task file"),
 ])
 def test_task_files(tmp_path, change, match):
     f = tmp_path / "tasks.json"

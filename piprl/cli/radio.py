@@ -108,9 +108,13 @@ def _classifier(args: argparse.Namespace) -> int:
 
 
 def _compare_wan(args: argparse.Namespace) -> int:
-    from piprl.experiments.wan_reference import compare_with_wan
+    from piprl.experiments.wan_reference import compare_with_wan, report_markdown
 
-    print(compare_with_wan(Path(args.csv), args.tx, Path(args.cache_dir) if args.cache_dir else None))
+    result = compare_with_wan(Path(args.csv), args.tx, Path(args.cache_dir) if args.cache_dir else None)
+    print(report_markdown(result))
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=1))
+        print(f"wrote {args.json}")
     return 0
 
 
@@ -144,6 +148,7 @@ def register(groups) -> None:
     w = radio.add_parser("compare-wan", help="our Bowlus radio map against WAN's reference CSV")
     w.add_argument("csv", help="WAN's Bowlus_Tx_3_beam_search.csv.gz")
     w.add_argument("--tx", type=xy, default=(7.3, -9.3), help="transmitter (WAN's Tx 3: 7.3,-9.3)")
+    w.add_argument("--json", help="also write the figures as JSON")
     w.set_defaults(func=_compare_wan)
     for p in (b, s, c, w):
         p.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")

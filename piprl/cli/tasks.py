@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import argparse
 
+from piprl.cli.args import maps, positive_int
+
 
 def _tasks_generate(args: argparse.Namespace) -> int:
-    from piprl.navigation.tasks import TaskGenerator, generate_map_tasks, save_tasks
+    from piprl.navigation.tasks import TaskGenerator, generate_tasks, save_tasks
     from piprl.radio.config import RadioConfig
-    from piprl.world import load_bundled, parse_map_range
+    from piprl.world import parse_map_range
 
     radio, gen = RadioConfig(), TaskGenerator()
-    maps = [generate_map_tasks(load_bundled(e.scene), e, radio, gen, log=print) for e in parse_map_range(args.maps)]
+    maps = generate_tasks(parse_map_range(args.maps), radio, gen, processes=args.jobs)
     save_tasks(maps, args.out, radio, gen)
     print(f"wrote {args.out}")
     return 0
@@ -41,6 +43,7 @@ def register(groups) -> None:
     tl.add_argument("--file", help="task file (default: the shipped one)")
     tl.set_defaults(func=_tasks_list)
     tg = tasks.add_parser("generate", help="choose starts and targets by ray tracing (developers)")
-    tg.add_argument("--maps", default="all")
+    tg.add_argument("--maps", type=maps, default="all")
+    tg.add_argument("--jobs", type=positive_int, default=2, help="maps generated in parallel")
     tg.add_argument("--out", required=True, help="task file to write")
     tg.set_defaults(func=_tasks_generate)

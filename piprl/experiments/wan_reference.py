@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import gzip
 from pathlib import Path
 
@@ -27,11 +28,14 @@ def read_wan_csv(path: Path) -> dict[str, np.ndarray]:
 
 
 def compare_with_wan(csv_path: Path, tx_xy_m: tuple[float, float], cache_dir: Path | None = None,
-                     config: RadioConfig = RadioConfig(), seed: int = 0) -> str:
-    """A Markdown report: confusion of our true link state against WAN's, and median SNRs per class.
+                     config: RadioConfig = RadioConfig(), seed: int = 0) -> dict:
+    """Our true link state and strongest-path SNR against WAN's, on WAN's receivers.
 
     Our receiver lattice coincides with WAN's (0.15 m, same origin), so positions match exactly; WAN
-    receivers on cells our plan marks non-free are reported and left out.
+    receivers on cells our plan marks non-free are counted and left out. Returns the figures as plain values:
+    ``confusion`` (rows WAN, columns ours: outage, LOS, 1-NLOS, 2+-NLOS), ``same_class``, ``recall`` per WAN
+    class, ``outage_share`` (ours and WAN's), ``los_agreement`` (LOS vs NLOS where neither is outage) and
+    ``median_snr_db`` per WAN class (WAN's estimate, ours estimated by the same beam sweep, ours ray-traced).
     """
     wan = read_wan_csv(csv_path)
     plan = load_bundled("Bowlus")
@@ -42,36 +46,49 @@ def compare_with_wan(csv_path: Path, tx_xy_m: tuple[float, float], cache_dir: Pa
     theirs_state, our_state = wan["link_state"][matched], rm.link_state[ours[matched]]
     m = confusion(theirs_state, our_state)
     both = (theirs_state > 0) & (our_state > 0)
-    los_agree = float(((theirs_state == 1) == (our_state == 1))[both].mean())
     rng, sweep = np.random.default_rng(seed), BeamSweep(radio=config)
     est_snr = np.array([np.nanmax(np.r_[sweep.estimate(sweep.measure(rm.channel_at(*xy), 0.0, rng), 0.0).snr_db,
                                         -np.inf]) for xy in rm.paths.rx_xy_m[ours[matched]]])
     true_snr = rm.strongest_snr_db[ours[matched]]
+
+    def median(v: np.ndarray) -> float | None:
+        v = v[np.isfinite(v)]
+        return round(float(np.median(v)), 1) if len(v) else None
+
+    return {
+        "transmitter_xy_m": [float(v) for v in tx_xy_m], "wan_receivers": len(ours), "matched": int(matched.sum()),
+        "confusion": m.tolist(),
+        "same_class": round(float((theirs_state == our_state).mean()), 4),
+        "recall": {CLASS_NAMES[c]: round(float(m[c, c] / max(m[c].sum(), 1)), 4) for c in range(4)},
+        "outage_share": {"piprl": round(float((our_state == 0).mean()), 4),
+                         "wan": round(float((theirs_state == 0).mean()), 4)},
+        "los_agreement": round(float(((theirs_state == 1) == (our_state == 1))[both].mean()), 4),
+        "median_snr_db": {CLASS_NAMES[c]: {"wan_estimated": median(wan["snr_db"][matched][theirs_state == c, 0]),
+                                           "piprl_estimated": median(est_snr[theirs_state == c]),
+                                           "piprl_traced": median(true_snr[theirs_state == c])}
+                          for c in (1, 2, 3)},
+        "radio_config": dataclasses.asdict(config),
+    }
+
+
+def report_markdown(r: dict) -> str:
+    """The comparison as a Markdown report."""
+    x, y = r["transmitter_xy_m"]
     lines = [
-        f"# Bowlus, transmitter at ({tx_xy_m[0]:.2f}, {tx_xy_m[1]:.2f}) m: piprl (Sionna RT) against WAN "
-        "(Wireless InSite)",
+        f"# Bowlus, transmitter at ({x:.2f}, {y:.2f}) m: piprl (Sionna RT) against WAN (Wireless InSite)", "",
+        f"WAN receivers: {r['wan_receivers']}; on our lattice: {r['matched']} "
+        f"({r['matched'] / r['wan_receivers']:.1%}); the rest sit on cells the plan marks non-navigable.", "",
+        "Link state, rows WAN, columns piprl:", "",
+        "| WAN \\ piprl | " + " | ".join(CLASS_NAMES) + " |", "|---|" + "---|" * len(CLASS_NAMES),
+        *(f"| {CLASS_NAMES[i]} | " + " | ".join(str(v) for v in row) + " |" for i, row in enumerate(r["confusion"])),
         "",
-        f"WAN receivers: {len(ours)}; on our lattice: {int(matched.sum())} ({matched.mean():.1%}); "
-        "the rest sit on cells the plan marks non-navigable.",
-        "",
-        "Link state, rows WAN, columns piprl:",
-        "",
-        "| WAN \\ piprl | " + " | ".join(CLASS_NAMES) + " |",
-        "|---|" + "---|" * len(CLASS_NAMES),
-        *(f"| {CLASS_NAMES[i]} | " + " | ".join(str(v) for v in row) + " |" for i, row in enumerate(m)),
-        "",
-        f"Same class: {float((theirs_state == our_state).mean()):.1%}. LOS-vs-NLOS agreement where neither is "
-        f"outage: {los_agree:.1%}.",
-        "",
-        "Median strongest-path SNR (dB) by WAN's class:",
-        "",
-        "| class | WAN (estimated) | piprl estimated | piprl ray-traced, beamformed |",
-        "|---|---|---|---|",
+        f"Same class: {r['same_class']:.1%}. Recall of WAN's classes: "
+        + ", ".join(f"{k} {v:.1%}" for k, v in r["recall"].items())
+        + f". Outage: {r['outage_share']['piprl']:.1%} of receivers (WAN {r['outage_share']['wan']:.1%}). "
+        f"LOS-vs-NLOS agreement where neither is outage: {r['los_agreement']:.1%}.", "",
+        "Median strongest-path SNR (dB) by WAN's class:", "",
+        "| class | WAN (estimated) | piprl estimated | piprl ray-traced, beamformed |", "|---|---|---|---|",
     ]
-    for c in (1, 2, 3):
-        sel = theirs_state == c
-        ok = np.isfinite(est_snr[sel])
-        lines.append(f"| {CLASS_NAMES[c]} | {np.median(wan['snr_db'][matched][sel, 0]):.1f} | "
-                     f"{np.median(est_snr[sel][ok]) if ok.any() else float('nan'):.1f} | "
-                     f"{np.nanmedian(true_snr[sel]):.1f} |")
+    for c, v in r["median_snr_db"].items():
+        lines.append(f"| {c} | {v['wan_estimated']} | {v['piprl_estimated']} | {v['piprl_traced']} |")
     return "\n".join(lines)

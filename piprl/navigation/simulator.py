@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from functools import cached_property
 from pathlib import Path
 from typing import Literal
 
@@ -15,6 +14,7 @@ from piprl.navigation.inflation import InflatedMap
 from piprl.navigation.npl import fewest_actions
 from piprl.navigation.planner import Planner, PlannerConfig
 from piprl.navigation.tasks import Task
+from piprl.perception.detector import DetectorConfig
 from piprl.perception.slam import Slam, SlamConfig
 from piprl.radio.cache import load_or_build
 from piprl.radio.classifier import LinkStateClassifier
@@ -30,6 +30,25 @@ from piprl.world.robot import Action, Pose, Robot, RobotConfig, StepResult, wrap
 Mode = Literal["full", "fast"]
 
 
+def _pose_key(x_m: float, y_m: float, heading_deg: float) -> tuple[int, int, int]:
+    return round(x_m / 0.05), round(y_m / 0.05), round(heading_deg / 10) % 36
+
+
+class _task_cached:  # lower case: used like functools.cached_property
+    """A property computed once per task and kept in the simulator's task cache (which siblings may share)."""
+
+    def __init__(self, fn):
+        self.fn, self.name, self.__doc__ = fn, fn.__name__, fn.__doc__
+
+    def __get__(self, sim, owner=None):
+        if sim is None:
+            return self
+        cache = sim._task_cache
+        if self.name not in cache:
+            cache[self.name] = self.fn(sim)
+        return cache[self.name]
+
+
 @dataclass(frozen=True)
 class SimConfig:
     """Episode settings.
@@ -43,6 +62,7 @@ class SimConfig:
         option_steps: most low-level actions the waypoint Option takes per waypoint.
         arrive_m: the Option ends within this distance of its waypoint.
         slide: the robot slides along an obstacle on a blocked forward move (Habitat-Sim's default).
+        detector: the camera's object detector (``info["detection"]``; V-SLAM's sensor), None for none.
     """
 
     mode: Mode = "full"
@@ -55,6 +75,7 @@ class SimConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     slam: SlamConfig = field(default_factory=SlamConfig)
     depth: DepthSensorConfig = field(default_factory=DepthSensorConfig)
+    detector: DetectorConfig | None = field(default_factory=DetectorConfig)
 
 
 @dataclass(frozen=True)
@@ -76,6 +97,7 @@ class WinSimulator:
     """
 
     MEMO_SIZE = 20_000  # Option outcomes kept per task in fast mode
+    LOOP_VISITS = 3  # an Option that holds one pose estimate (5 cm cell, 10° heading) this often is looping
     batch = True  # fast mode applies each run of identical actions at once (tests compare with one at a time)
 
     def __init__(self, task: Task, config: SimConfig = SimConfig(), cache_dir: Path | None = None,
@@ -88,25 +110,33 @@ class WinSimulator:
         self.depth = DepthSensor(self.plan, config.depth)
         self.true_obstacles = ~self.plan.free
         self._memo: dict[tuple, tuple[tuple[Action, ...], tuple[Pose, ...], str]] = {}
+        self._task_cache: dict[str, object] = {}  # what _task_cached properties computed
 
-    @cached_property
+    def share_task_caches(self, other: WinSimulator) -> None:
+        """Keep per-task results (radio map, distances, Option outcomes) in ``other``'s caches, so several
+        environments on one task compute and hold them once. Both must run the same task and configuration."""
+        if other.task != self.task or other.config != self.config:
+            raise ValueError("only simulators of the same task and configuration can share their caches")
+        self._task_cache, self._memo = other._task_cache, other._memo
+
+    @_task_cached
     def radio_map(self):
         return load_or_build(self.plan, self.target_xy, self.config.radio, self.cache_dir)
 
-    @cached_property
+    @_task_cached
     def sweep(self) -> BeamSweep:
         return BeamSweep(radio=self.config.radio)
 
-    @cached_property
+    @_task_cached
     def classifier(self) -> LinkStateClassifier:
         return self._classifier if self._classifier is not None else LinkStateClassifier.load()
 
-    @cached_property
+    @_task_cached
     def target_distance(self) -> np.ndarray:
         """``(H, W)`` geodesic distance in metres on the true map from every cell to the target."""
         return self.plan.geodesic_distance_m(*self._traversable_target())
 
-    @cached_property
+    @_task_cached
     def fewest_actions(self) -> int:
         return fewest_actions(self.plan, self.task.start, self.target_xy, self.config.success_radius_m)
 
@@ -131,6 +161,8 @@ class WinSimulator:
         self.robot = Robot(self.plan, self.task.start, rng, robot_cfg)
         self.actions = 0
         self.path: list[Pose] = [self.robot.pose]
+        start = self.task.start  # the pose estimate after each action (x_m, y_m, heading_deg)
+        self.estimates: list[tuple[float, float, float]] = [(start.x_m, start.y_m, start.heading_deg)]
         self._slam: Slam | None = None
         self._slam_poses = 0  # poses of self.path already integrated into the SLAM map
         self._scan: tuple[int, np.ndarray] | None = None
@@ -191,7 +223,7 @@ class WinSimulator:
         x, y = self.plan.cell_to_world(rr, cc)
         return float(self.target_distance[rr, cc] + math.hypot(float(x) - x_m, float(y) - y_m))
 
-    @cached_property
+    @_task_cached
     def _reachable_cell(self) -> np.ndarray:
         """``(2, H, W)``: for every cell, the nearest cell from which the target can be reached."""
         _, idx = ndimage.distance_transform_edt(~np.isfinite(self.target_distance), return_indices=True)
@@ -213,6 +245,7 @@ class WinSimulator:
             changed = self._slam.changed  # the planner's map follows SLAM's, inflated cell by cell
             self._inflated.update(changed, self._slam.logodds.ravel()[changed] > self.config.slam.obstacle_logodds)
         p = self.pose_estimate
+        self.estimates.append((p.x_m, p.y_m, p.heading_deg))
         self.planner.visit(p.x_m, p.y_m)
         return result
 
@@ -254,6 +287,7 @@ class WinSimulator:
         self.actions += len(taken)
         self.path.extend(poses)
         for p in poses:
+            self.estimates.append((p.x_m, p.y_m, p.heading_deg))
             self.planner.visit(p.x_m, p.y_m)
         return OptionResult(reason, taken)
 
@@ -263,7 +297,15 @@ class WinSimulator:
         taken: list[Action] = []
         gx, gy = (float(v) for v in self.plan.cell_to_world(*goal_rc))
         self.planner.forget()  # one distance field per waypoint, planned from where the Option starts
+        poses_held: dict[tuple[int, int, int], int] = {}
+        checked = len(self.estimates) - 1
         while True:
+            looped = False
+            for x, y, h in self.estimates[checked:]:
+                key = _pose_key(x, y, h)
+                poses_held[key] = poses_held.get(key, 0) + 1
+                looped |= poses_held[key] >= self.LOOP_VISITS
+            checked = len(self.estimates)
             if self.success:
                 return "success", taken
             if self.actions >= cfg.horizon:
@@ -283,7 +325,7 @@ class WinSimulator:
                 gx, gy = (float(v) for v in self.plan.cell_to_world(*goal_rc))
             f = self.planner.field(goal_rc, robot_rc, cfg.arrive_m)
             stg = self.planner.short_term_goal(f, pose) if f is not None else None
-            if stg is None or self._stuck(taken):
+            if stg is None or self._stuck(taken) or looped:
                 if not taken:  # no way closer: turn once towards the waypoint, then give up
                     bearing = math.degrees(math.atan2(waypoint_xy[1] - pose.y_m, waypoint_xy[0] - pose.x_m))
                     turn = Action.LEFT if wrap_deg(bearing - pose.heading_deg) > 0 else Action.RIGHT
@@ -291,7 +333,7 @@ class WinSimulator:
                     taken.append(turn)
                 return "unreachable", taken
             if self.fast and self.batch:
-                taken += self._run(f, pose, stg, steps - len(taken), waypoint_xy, (gx, gy), taken)
+                taken += self._run(f, pose, stg, steps - len(taken), waypoint_xy, (gx, gy), taken, poses_held)
                 continue
             action = self.planner.action_towards(f, pose, stg)
             self.step(action)
@@ -313,13 +355,13 @@ class WinSimulator:
         first = np.flatnonzero(hit)
         return float(steps[first[0] - 1]) if len(first) and first[0] > 0 else (0.0 if len(first) else float(max_m))
 
-    @cached_property
+    @_task_cached
     def _true_inflated(self) -> InflatedMap:
         """The true map inflated by the robot radius (built once per task; never changed)."""
         return InflatedMap(self.true_obstacles, self.config.planner.radius_m, self.plan.resolution_m)
 
     def _run(self, f, pose: Pose, stg: tuple[int, int], budget: int, waypoint_xy: tuple[float, float],
-             goal_xy: tuple[float, float], taken: list[Action]) -> list[Action]:
+             goal_xy: tuple[float, float], taken: list[Action], poses_held: dict) -> list[Action]:
         """Fast mode: the run of identical actions the controller takes from here, applied at once (exactly what
         one decision per action would do on the exact map with exact motion)."""
         cfg = self.config
@@ -340,16 +382,25 @@ class WinSimulator:
         action, poses = self.planner.run(f, pose, stg, limit, stop)
         if action != Action.FORWARD:
             poses = poses[:max(1, 36 - turning)]  # the stuck rule looks again after a full circle of turns
+        held = dict(poses_held)
+        for i, p in enumerate(poses):  # the loop rule looks again at a pose held for the third time
+            key = _pose_key(p.x_m, p.y_m, p.heading_deg)
+            held[key] = held.get(key, 0) + 1
+            if held[key] >= self.LOOP_VISITS:
+                poses = poses[:i + 1]
+                break
         for p in poses:
             self.robot.pose = p
             self.actions += 1
             self.path.append(p)
+            self.estimates.append((p.x_m, p.y_m, p.heading_deg))
             self.planner.visit(p.x_m, p.y_m)
         return [action] * len(poses)
 
     @staticmethod
     def _stuck(taken: list[Action]) -> bool:
-        """Turning on the spot for a full circle: the controller cannot make progress."""
+        """Turning on the spot for a full circle: the controller cannot make progress. (A loop through other
+        poses, such as into a pocket and out again, shows as a pose estimate held a third time.)"""
         return len(taken) >= 36 and all(a != Action.FORWARD for a in taken[-36:])
 
     # ------------------------------------------------------------------------------ wireless

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import zlib
 from collections.abc import Callable
+from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass
 from importlib import resources
 from pathlib import Path
@@ -20,7 +22,7 @@ from piprl.world.floorplan import FloorPlan
 from piprl.world.maps import MapEntry
 from piprl.world.robot import Pose
 
-TASKS_VERSION = 1
+TASKS_VERSION = 2  # 2: targets confirmed on radio maps whose walls let 28 GHz through
 TASK_FILE = f"tasks_v{TASKS_VERSION}.json"
 CLASS_QUOTA = {LinkState.LOS: 3, LinkState.NLOS1: 3, LinkState.NLOS2: 4}  # targets 1-3, 4-6, 7-10
 
@@ -35,7 +37,7 @@ class TaskGenerator:
         target_clearance_m: targets keep this much clearance (the transmitter stands in the open).
         candidate_starts: start positions tried, in a seeded order, until all classes can be filled.
         max_tries_per_class: candidates confirmed on their own radio map before a start is given up.
-        seed: base seed; each map adds its label's code point.
+        seed: base seed; each map adds a number derived from its label (CRC-32).
     """
 
     min_geodesic_m: float = 3.0
@@ -93,6 +95,25 @@ def _spread(points: np.ndarray, k: int, rng: np.random.Generator) -> list[int]:
     return chosen
 
 
+def _option_reaches(plan: FloorPlan, entry: MapEntry, start_xy: tuple[float, float], target_xy: tuple[float, float]
+                    ) -> bool:
+    """Whether the waypoint Option, sent straight to the target on the true map with exact motion (the
+    known-target oracle in fast mode), reaches it within the horizon from each of four start headings (the
+    start's own is drawn later): a target a robot of steps and turns cannot get to dependably (behind a
+    squeeze its moves enter only from some directions) is no task."""
+    from piprl.navigation.simulator import SimConfig, WinSimulator
+
+    for heading in (0.0, 90.0, 180.0, -90.0):
+        task = Task(entry.label, entry.scene, Pose(*start_xy, heading), Target("check", *target_xy, 0, 0.0))
+        sim = WinSimulator(task, SimConfig(mode="fast"), plan=plan)
+        sim.reset(np.random.default_rng(0))
+        while not sim.done:
+            sim.drive_to(target_xy, max_steps=sim.config.horizon)
+        if not sim.success:
+            return False
+    return True
+
+
 def generate_map_tasks(plan: FloorPlan, entry: MapEntry, radio: RadioConfig = RadioConfig(),
                        gen: TaskGenerator = TaskGenerator(), cache_dir: Path | None = None,
                        log: Callable[[str], None] = lambda s: None) -> MapTasks:
@@ -102,9 +123,10 @@ def generate_map_tasks(plan: FloorPlan, entry: MapEntry, radio: RadioConfig = Ra
     Candidates are found with one trace from the start (propagation is reciprocal and both antennas are
     1.5 m high); each chosen target is then confirmed on its own radio map (transmitter at the target,
     cached for the environments), because shooting rays from either end finds slightly different paths.
-    A candidate whose radio map disagrees is skipped for the next well-spread one.
+    A candidate whose radio map disagrees is skipped for the next well-spread one, and so is one the
+    waypoint Option cannot reach.
     """
-    rng = np.random.default_rng(gen.seed + ord(entry.label))
+    rng = np.random.default_rng(gen.seed + zlib.crc32(entry.label.encode()))
     lattice = receiver_grid(plan, radio)
     rows, cols = plan.world_to_cell(lattice[:, 0], lattice[:, 1])
     labels, _ = ndimage.label(plan.traversable())
@@ -132,11 +154,15 @@ def generate_map_tasks(plan: FloorPlan, entry: MapEntry, radio: RadioConfig = Ra
             found = 0
             for j in _spread(lattice[members], gen.max_tries_per_class, rng):
                 i = members[j]
-                xy = (float(lattice[i, 0]), float(lattice[i, 1]))
+                xy = (round(float(lattice[i, 0]), 6), round(float(lattice[i, 1]), 6))  # no 13.700000000000001
                 seen = load_or_build(plan, xy, radio, cache_dir).link_state_at(*start_xy)
                 if seen != cls:
                     log(f"  candidate ({xy[0]:.2f}, {xy[1]:.2f}) reads {LinkState(seen).name} from its own "
                         f"radio map, not {cls.name}: skipped")
+                    continue
+                if not _option_reaches(plan, entry, start_xy, xy):
+                    log(f"  candidate ({xy[0]:.2f}, {xy[1]:.2f}) cannot be reached by the waypoint Option "
+                        "driving straight to it: skipped")
                     continue
                 targets.append(Target(f"{entry.label}{len(targets) + 1}", *xy, int(cls), round(float(geo[i]), 3)))
                 found += 1
@@ -161,6 +187,32 @@ def save_tasks(maps: list[MapTasks], path: str | Path, radio: RadioConfig, gen: 
                            "targets": [asdict(t) for t in m.targets]} for m in maps},
     }
     Path(path).write_text(json.dumps(doc, indent=1) + "\n")
+
+
+def _generate_one(scene: str, label: str, radio: RadioConfig, gen: TaskGenerator, cache_dir: str | None) -> MapTasks:
+    """Worker: one bundled map's tasks (its radio maps traced into the cache on the way)."""
+    from piprl.world.maps import load_bundled, map_entry
+
+    return generate_map_tasks(load_bundled(scene), map_entry(label), radio, gen,
+                              Path(cache_dir) if cache_dir else None)
+
+
+def generate_tasks(entries: list[MapEntry], radio: RadioConfig = RadioConfig(), gen: TaskGenerator = TaskGenerator(),
+                   cache_dir: Path | None = None, processes: int = 2) -> list[MapTasks]:
+    """Every map's tasks, maps in parallel processes, with a progress bar; in the order of ``entries``."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tqdm import tqdm
+
+    out: dict[str, MapTasks] = {}
+    with ProcessPoolExecutor(max_workers=processes) as pool, tqdm(total=len(entries), unit="map", desc="tasks") as bar:
+        futures = {pool.submit(_generate_one, e.scene, e.label, radio, gen, str(cache_dir) if cache_dir else None):
+                   e.label for e in entries}
+        for f in as_completed(futures):
+            out[futures[f]] = f.result()
+            bar.update(1)
+            bar.set_postfix_str(futures[f])
+    return [out[e.label] for e in entries]
 
 
 def load_tasks(path: str | Path | None = None) -> dict[str, MapTasks]:

@@ -18,7 +18,7 @@ from piprl.radio.radiomap import RadioMap
 from piprl.radio.tracer import TracedPaths, receiver_grid, trace
 from piprl.world.floorplan import FloorPlan
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: NLOS order, the objects each interaction met
 log = logging.getLogger(__name__)
 
 
@@ -73,7 +73,7 @@ def save_radio_map(radio_map: RadioMap, path: Path, key: str) -> None:
 
 
 _DTYPE_KINDS = {"rx_xy_m": "f", "power_dbm": "f", "phase_rad": "f", "delay_s": "f", "aoa_deg": "f", "aod_deg": "f",
-                "num_interactions": "i", "interactions": "u"}
+                "nlos_order": "i", "interactions": "u", "objects": "u"}
 
 
 def read_radio_map(path: Path, key: str, config: RadioConfig) -> RadioMap:
@@ -108,7 +108,8 @@ def read_radio_map(path: Path, key: str, config: RadioConfig) -> RadioMap:
     n, p = fields["power_dbm"].shape
     for name, arr in fields.items():
         ok = (arr.shape == (n, 2) if name == "rx_xy_m" else
-              arr.ndim == 3 and arr.shape[:2] == (n, p) if name == "interactions" else arr.shape == (n, p))
+              arr.ndim == 3 and arr.shape[:2] == (n, p) if name in ("interactions", "objects") else
+              arr.shape == (n, p))
         if not ok:
             raise ValueError(f"corrupt radio map {path}: {name} has shape {arr.shape}")
     if not np.isfinite(fields["rx_xy_m"]).all():

@@ -20,6 +20,16 @@ class RadioConfig:
     noise -174 dBm/Hz. Geometry: transmitter and receiver 1.5 m above the floor (WAN), walls 3 m high as
     closed prisms that reach ``wall_overhang_m`` past floor and ceiling.
 
+    Walls let 28 GHz through. Sionna RT treats every face a ray meets as a thin slab of the face's material
+    and thickness, and a wall is a closed prism, so a ray crossing a wall meets two faces: each face is one
+    12.5 mm board of ITU plasterboard (ITU-R P.2040: εr 2.73, σ 0.0085·f^0.9523 S/m, 0.195 S/m at 28 GHz),
+    the prism between them the stud cavity, and one crossing is a layered drywall, two boards around an air
+    gap (Wireless InSite's "layered drywall"; 2.7 dB per board at normal incidence, 4.4 dB at 45° for the
+    vertical polarisation, so 5.5-9 dB per wall, the range measured for interior drywall at 28 GHz). A
+    reflection is a board's (-14 dB at normal incidence, -6 dB at 45°). Furniture faces are 12.5 mm of ITU
+    wood. ``wall_core_db_per_m`` can add a loss per metre a ray runs inside a wall region (a wall's core, or
+    for thick regions the outside of the building); 0 by default.
+
     Attributes:
         frequency_hz: carrier frequency.
         bandwidth_hz: measurement bandwidth (also the delay resolution, 1 / bandwidth).
@@ -29,12 +39,15 @@ class RadioConfig:
         ceiling_height_m: floor-to-ceiling height; walls are extruded over it.
         wall_overhang_m: how far wall prisms reach past the floor and the ceiling.
         wall_material, furniture_material: ITU-R P.2040 material names (Sionna ``ITURadioMaterial``).
-        wall_thickness_m: slab thickness given to the ITU materials.
+        wall_thickness_m: slab thickness of the wall material, per face (one board).
+        furniture_thickness_m: slab thickness of the furniture material, per face.
         furniture: extrude furniture footprints as full-height obstacles too.
         floor_and_ceiling: add a concrete floor and a ceiling-board ceiling (ground and ceiling bounces).
         polygon_tolerance_m: simplification tolerance of the extruded polygons.
         max_depth: most interactions per path.
         diffraction: first-order edge diffraction on wedges.
+        refraction: transmission through walls and furniture.
+        wall_core_db_per_m: extra loss per metre a path runs inside a wall region, dB/m.
         samples_per_src: rays shot per transmitter.
         rx_spacing_cells: receivers on every n-th cell (3 × 5 cm = WAN's 0.15 m grid).
         rx_offset_cells: ``(row, col)`` of the first lattice cell; ``(2, 1)`` puts the lattice on WAN's
@@ -55,12 +68,15 @@ class RadioConfig:
     wall_overhang_m: float = 0.5
     wall_material: str = "plasterboard"
     furniture_material: str = "wood"
-    wall_thickness_m: float = 0.1
+    wall_thickness_m: float = 0.0125
+    furniture_thickness_m: float = 0.0125
     furniture: bool = True
     floor_and_ceiling: bool = False
     polygon_tolerance_m: float = 0.05
-    max_depth: int = 3
+    max_depth: int = 5
     diffraction: bool = True
+    refraction: bool = True
+    wall_core_db_per_m: float = 0.0
     samples_per_src: int = 3_000
     rx_spacing_cells: int = 3
     rx_offset_cells: tuple[int, int] = (2, 1)

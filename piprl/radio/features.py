@@ -16,6 +16,12 @@ FEATURE_NAMES: tuple[str, ...] = (
     "link_state_estimate",
 )
 NUM_FEATURES = len(FEATURE_NAMES)
+# where each group sits in the feature vector (and in the environments' observations)
+AOA = slice(0, NUM_PATHS)  # deg, strongest path first
+AOD = slice(NUM_PATHS, 2 * NUM_PATHS)  # deg
+PATH_SNR = slice(2 * NUM_PATHS, 3 * NUM_PATHS)  # dB, MISSING_SNR_DB for an undetected path
+TOTAL_SNR = FEATURE_NAMES.index("total_snr_db")  # dB
+LINK_STATE = FEATURE_NAMES.index("link_state_estimate")  # 0 outage, 1 LOS, 2 first-order NLOS, 3 2+-NLOS
 
 
 def total_snr_db(snr_db: np.ndarray) -> float:

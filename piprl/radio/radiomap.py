@@ -33,7 +33,8 @@ def beamformed_snr_db(power_dbm: np.ndarray, radio: RadioConfig, arrays: ArrayCo
 
 
 def true_link_state(paths: TracedPaths, radio: RadioConfig) -> np.ndarray:
-    """``(N,)`` int8 :class:`LinkState` per receiver.
+    """``(N,)`` int8 :class:`LinkState` per receiver: the lowest NLOS order of any detectable path
+    (:func:`~piprl.radio.tracer.path_order`: a path through a wall or furniture is higher-order NLOS).
 
     A path is detectable when its beamformed SNR reaches ``radio.outage_snr_db``: -10 dB by default,
     about -112 dBm received with isotropic antennas and about the detection limit of the WAN estimator
@@ -41,7 +42,7 @@ def true_link_state(paths: TracedPaths, radio: RadioConfig) -> np.ndarray:
     """
     snr = beamformed_snr_db(paths.power_dbm, radio)
     detectable = np.nan_to_num(snr, nan=-np.inf) >= radio.outage_snr_db
-    fewest = np.where(detectable, paths.num_interactions, np.iinfo(np.int8).max).min(axis=1)
+    fewest = np.where(detectable, paths.nlos_order, np.iinfo(np.int8).max).min(axis=1)
     state = np.select([fewest == 0, fewest == 1, fewest < np.iinfo(np.int8).max],
                       [LinkState.LOS, LinkState.NLOS1, LinkState.NLOS2], LinkState.OUTAGE)
     return state.astype(np.int8)

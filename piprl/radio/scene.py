@@ -95,8 +95,8 @@ def sionna_scene(plan: FloorPlan, config: RadioConfig):
         params["vertex_positions"] = mi.Float(v.ravel())
         params["faces"] = mi.UInt32(f.ravel())
         params.update()
-        material = rt.ITURadioMaterial(f"{name}-{materials[name]}", materials[name],
-                                       thickness=config.wall_thickness_m)
+        thickness = config.furniture_thickness_m if name == "furniture" else config.wall_thickness_m
+        material = rt.ITURadioMaterial(f"{name}-{materials[name]}", materials[name], thickness=thickness)
         objects.append(rt.SceneObject(mi_mesh=mesh, name=name, radio_material=material))
     scene.add(objects)
     scene.tx_array = rt.PlanarArray(num_rows=1, num_cols=1, pattern="iso", polarization="V")

@@ -14,6 +14,8 @@ from piprl.world.floorplan import FloorPlan
 
 # Sionna's InteractionType bits
 NONE, SPECULAR, DIFFUSE, REFRACTION, DIFFRACTION = 0, 1, 2, 4, 8
+# what an interaction met
+NO_OBJECT, WALL, FURNITURE, OTHER = 0, 1, 2, 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,8 +32,9 @@ class TracedPaths:
         phase_rad: ``(N, P)`` phase of the complex path gain.
         delay_s: ``(N, P)`` propagation delay.
         aoa_deg, aod_deg: ``(N, P)`` arrival and departure azimuths.
-        num_interactions: ``(N, P)`` int8, reflections plus diffractions (0 = line of sight).
+        nlos_order: ``(N, P)`` int8, each path's NLOS order (:func:`path_order`; 0 = line of sight, -1 = empty).
         interactions: ``(N, P, D)`` uint8 Sionna interaction types along each path (0 = none).
+        objects: ``(N, P, D)`` uint8 what each interaction met: 0 none, 1 a wall, 2 furniture, 3 anything else.
     """
 
     rx_xy_m: np.ndarray
@@ -40,8 +43,9 @@ class TracedPaths:
     delay_s: np.ndarray
     aoa_deg: np.ndarray
     aod_deg: np.ndarray
-    num_interactions: np.ndarray
+    nlos_order: np.ndarray
     interactions: np.ndarray
+    objects: np.ndarray
 
 
 def receiver_grid(plan: FloorPlan, config: RadioConfig) -> np.ndarray:
@@ -58,8 +62,9 @@ def trace(plan: FloorPlan, tx_xy_m: tuple[float, float], rx_xy_m: np.ndarray, co
           progress: Callable[[int], None] | None = None, scene=None) -> TracedPaths:
     """Trace paths from a transmitter at ``tx_xy_m`` to every receiver in ``rx_xy_m`` (``(N, 2)`` metres).
 
-    Specular reflection up to ``config.max_depth``, first-order diffraction if ``config.diffraction``,
-    no refraction or diffuse scattering; deterministic. Receivers are solved ``config.rx_chunk`` at a time
+    Specular reflection and refraction (transmission through walls and furniture, if ``config.refraction``) up
+    to ``config.max_depth`` interactions, first-order diffraction if ``config.diffraction``, no diffuse
+    scattering; deterministic. Receivers are solved ``config.rx_chunk`` at a time
     because a single large call loses paths. Paths with an interaction outside the floor-to-ceiling band
     (over the top or under the bottom of a wall prism) are dropped: real walls meet floor and ceiling.
     ``progress`` is called with the number of receivers finished after each chunk. ``scene`` may pass a
@@ -80,9 +85,12 @@ def trace(plan: FloorPlan, tx_xy_m: tuple[float, float], rx_xy_m: np.ndarray, co
                      for i, (x, y) in enumerate(chunk)]
         scene.add(receivers)
         paths = solver(scene, max_depth=config.max_depth, los=True, specular_reflection=True,
-                       diffuse_reflection=False, refraction=False, diffraction=config.diffraction,
+                       diffuse_reflection=False, refraction=config.refraction, diffraction=config.diffraction,
                        samples_per_src=config.samples_per_src, max_num_paths_per_src=10**7)
-        parts.append(_strongest(paths, len(chunk), config))
+        ids = {name: o.object_id for name, o in scene.objects.items()}
+        rx_xyz = np.c_[chunk, np.full(len(chunk), config.rx_height_m)]
+        parts.append(_strongest(paths, len(chunk), config, (float(tx_xy_m[0]), float(tx_xy_m[1]), config.tx_height_m),
+                                rx_xyz, ids.get("walls", -1), ids.get("furniture", -1)))
         for r in receivers:
             scene.remove(r.name)
         if progress is not None:
@@ -91,13 +99,54 @@ def trace(plan: FloorPlan, tx_xy_m: tuple[float, float], rx_xy_m: np.ndarray, co
         p, d = config.max_paths, config.max_depth
         nan = np.full((0, p), np.nan)
         return TracedPaths(rx_xy_m, nan, nan, nan, nan, nan, np.full((0, p), -1, np.int8),
-                           np.zeros((0, p, d), np.uint8))
+                           np.zeros((0, p, d), np.uint8), np.zeros((0, p, d), np.uint8))
     fields = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     return TracedPaths(rx_xy_m=rx_xy_m, **fields)
 
 
-def _strongest(paths, n_rx: int, config: RadioConfig) -> dict[str, np.ndarray]:
-    """Sionna ``Paths`` for one transmitter → fixed-size arrays of the ``config.max_paths`` strongest."""
+def path_order(interactions: np.ndarray) -> np.ndarray:
+    """The NLOS order of paths from their ``(..., D)`` interaction types: the number of reflections and
+    diffractions, but a path through a wall or a piece of furniture (any refraction) is at least second order.
+
+    WAN's Bowlus labels decide it: counting a transmission this way agrees with WAN's classes best (93.5 % of
+    receivers, against 93.4 % when a wall crossing counts as one interaction and 70.6 % when it does not count),
+    and it keeps WAN's rooms behind walls higher-order NLOS (81 % against 66 % and 1 %).
+    """
+    bounces = ((interactions == SPECULAR) | (interactions == DIFFRACTION)).sum(axis=-1)
+    through = (interactions == REFRACTION).any(axis=-1)
+    return np.where(through, np.maximum(bounces, 2), bounces)
+
+
+def inside_wall_m(inter: np.ndarray, objects: np.ndarray, vertices: np.ndarray, tx_xyz, rx_xyz: np.ndarray,
+                  wall_id: int) -> np.ndarray:
+    """``(N, L)`` how far, in metres, each path runs inside wall prisms.
+
+    A path is inside a wall between a refraction into it and the refraction out (the parity of its
+    refractions on the wall object); reflections inside leave it inside. ``inter`` and ``objects`` are
+    ``(N, L, D)``, ``vertices`` ``(N, L, D, 3)``, ``rx_xyz`` ``(N, 3)``.
+    """
+    n, paths, depth = inter.shape
+    start = np.broadcast_to(np.asarray(tx_xyz, dtype=float), (n, paths, 3))
+    inside = np.zeros((n, paths), dtype=bool)
+    total = np.zeros((n, paths))
+    for d in range(depth + 1):
+        has = inter[..., d] != NONE if d < depth else np.zeros((n, paths), dtype=bool)
+        end = np.where(has[..., None], vertices[..., d, :], rx_xyz[:, None, :]) if d < depth else \
+            np.broadcast_to(rx_xyz[:, None, :], (n, paths, 3))
+        total = np.where(inside, total + np.linalg.norm(end - start, axis=-1), total)
+        if d < depth:
+            inside ^= has & (inter[..., d] == REFRACTION) & (objects[..., d] == wall_id)
+        start = np.where(has[..., None], end, start)
+        if not has.any():
+            break
+    return total
+
+
+def _strongest(paths, n_rx: int, config: RadioConfig, tx_xyz, rx_xyz: np.ndarray, wall_id: int,
+               furniture_id: int) -> dict[str, np.ndarray]:
+    """Sionna ``Paths`` for one transmitter → fixed-size arrays of the ``config.max_paths`` strongest, always
+    including each receiver's strongest line-of-sight and strongest first-order path (the link state is the
+    lowest order any detectable path has, and a weak first-order path must not be crowded out)."""
     valid = np.asarray(paths.valid)
     n_paths = valid.shape[-1]
     flat = lambda t: np.asarray(t).reshape(n_rx, n_paths)  # noqa: E731  (single antennas, one transmitter)
@@ -109,9 +158,26 @@ def _strongest(paths, n_rx: int, config: RadioConfig) -> dict[str, np.ndarray]:
     z = np.asarray(paths.vertices)[..., 2].reshape(depth, n_rx, n_paths).transpose(1, 2, 0)
     outside = ((inter != NONE) & ((z < -1e-3) | (z > config.ceiling_height_m + 1e-3))).any(axis=2)
     keep = valid & ~outside & (np.abs(a) > 0)
+    objects = np.asarray(paths.objects).reshape(depth, n_rx, n_paths).transpose(1, 2, 0)
+    kinds = np.select([inter == NONE, objects == wall_id, objects == furniture_id], [NO_OBJECT, WALL, FURNITURE],
+                      OTHER).astype(np.uint8)
+    core_db = 0.0
+    if config.refraction and config.wall_core_db_per_m:
+        vertices = np.asarray(paths.vertices).reshape(depth, n_rx, n_paths, 3).transpose(1, 2, 0, 3)
+        core_db = config.wall_core_db_per_m * inside_wall_m(inter, objects, vertices, tx_xyz, rx_xyz, wall_id)
     gain = np.abs(a.astype(np.complex128)) ** 2
-    power = np.where(keep, 10 * np.log10(np.maximum(gain, 1e-300)) + config.tx_power_dbm, -np.inf)
-    order = np.argsort(-power, axis=1, kind="stable")[:, : config.max_paths]
+    power = np.where(keep, 10 * np.log10(np.maximum(gain, 1e-300)) + config.tx_power_dbm - core_db, -np.inf)
+    degree = path_order(inter)
+    protected = np.zeros(power.shape, dtype=bool)
+    rows = np.arange(n_rx)
+    for o in (0, 1) if n_paths else ():
+        candidate = np.where(keep & (degree == o), power, -np.inf)
+        best = np.argmax(candidate, axis=1)
+        has = np.isfinite(candidate[rows, best])
+        protected[rows[has], best[has]] = True
+    chosen = np.argsort(-np.where(protected, np.inf, power), axis=1, kind="stable")[:, : config.max_paths]
+    order = np.take_along_axis(chosen, np.argsort(-np.take_along_axis(power, chosen, axis=1), axis=1,
+                                                  kind="stable"), axis=1)
     take = lambda arr: np.take_along_axis(arr, order, axis=1)  # noqa: E731
     p = config.max_paths
     pad = max(0, p - order.shape[1])
@@ -121,15 +187,19 @@ def _strongest(paths, n_rx: int, config: RadioConfig) -> dict[str, np.ndarray]:
         out = np.pad(take(arr).astype(float), ((0, 0), (0, pad)), constant_values=fill)
         return np.where(kept, out, fill)
 
-    inter_sorted = np.pad(np.take_along_axis(inter, order[..., None], axis=1), ((0, 0), (0, pad), (0, 0)))
-    inter_sorted[~kept] = NONE
-    counts = np.where(kept, (inter_sorted != NONE).sum(axis=2), -1).astype(np.int8)
+    def per_interaction(arr: np.ndarray) -> np.ndarray:
+        out = np.pad(np.take_along_axis(arr, order[..., None], axis=1), ((0, 0), (0, pad), (0, 0)))
+        out[~kept] = 0
+        return out.astype(np.uint8)
+
+    inter_sorted, kinds_sorted = per_interaction(inter), per_interaction(kinds)
     return {
         "power_dbm": field(power, np.nan),
         "phase_rad": field(np.angle(a), np.nan),
         "delay_s": field(tau, np.nan),
         "aoa_deg": field(phi_r, np.nan),
         "aod_deg": field(phi_t, np.nan),
-        "num_interactions": counts,
-        "interactions": inter_sorted.astype(np.uint8),
+        "nlos_order": np.where(kept, path_order(inter_sorted), -1).astype(np.int8),
+        "interactions": inter_sorted,
+        "objects": kinds_sorted,
     }

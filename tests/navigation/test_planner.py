@@ -12,7 +12,7 @@ import pytest
 from piprl.navigation.inflation import InflatedMap, inflate
 from piprl.navigation.planner import Planner
 from piprl.navigation.simulator import SimConfig, WinSimulator
-from piprl.navigation.tasks import Target, Task, load_tasks, task_by_id
+from piprl.navigation.tasks import Target, Task, load_tasks
 from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 from piprl.world import Action, CellClass, FloorPlan, Pose, Robot, RobotConfig, load_bundled
 from piprl.world.maps import BUNDLED_MAPS
@@ -80,8 +80,29 @@ def test_unreachable_is_found_by_a_check_not_a_search():
     assert result.reason == "unreachable" and len(result.actions) == 1  # one turn: time passes, then it stops
 
 
+# the old Option's failures, on the geometry of task file v1 (scene, start, target): the regressions stay put
+# whatever later task files choose
+V1 = {"P3": ("Woonsocket", (9.65, -11.95, 100.0), (6.5, -11.05)),
+      "P1": ("Woonsocket", (9.65, -11.95, 100.0), (8.0, -9.25)),
+      "Q1": ("Dryville", (11.9, -12.55, 20.0), (13.55, -9.4)),
+      "Q2": ("Dryville", (11.9, -12.55, 20.0), (13.25, -9.85)),
+      "T3": ("Colebrook", (17.6, -12.85, -10.0), (14.9, -10.6)),
+      "U2": ("Hometown", (11.45, -11.2, -100.0), (12.5, -14.05)),
+      "R1": ("Dunmor", (11.0, -13.6, 60.0), (11.75, -16.6)),
+      "S2": ("Hambleton", (14.9, -15.25, 50.0), (13.7, -11.8)),
+      "U7": ("Hometown", (11.45, -11.2, -100.0), (13.85, -16.75)),
+      "U1": ("Hometown", (11.45, -11.2, -100.0), (11.15, -15.4)),
+      # a target behind a squeeze: from this heading the controller steps into a pocket it can only leave backwards
+      "P9": ("Woonsocket", (14.0, -8.5, 90.0), (6.35, -10.75))}
+
+
+def v1_task(task_id: str) -> Task:
+    scene, start, target = V1[task_id]
+    return Task(task_id[0], scene, Pose(*start), Target(task_id, *target, 1, 0.0))
+
+
 def oracle(task_id: str, mode: str, seed: int = 0) -> WinSimulator:
-    sim = WinSimulator(task_by_id(task_id), SimConfig(mode=mode))
+    sim = WinSimulator(v1_task(task_id), SimConfig(mode=mode))
     sim.reset(np.random.default_rng(seed))
     while not sim.done:
         sim.drive_to(sim.target_xy, max_steps=sim.config.horizon)
@@ -125,7 +146,7 @@ def test_fast_mode_runs_of_actions_equal_one_decision_per_action():
     for task_id in ("R1", "S2", "U7"):
         runs = []
         for batch in (True, False):
-            sim = WinSimulator(task_by_id(task_id), SimConfig(mode="fast"))
+            sim = WinSimulator(v1_task(task_id), SimConfig(mode="fast"))
             sim.batch = batch
             sim.reset(np.random.default_rng(0))
             rng = np.random.default_rng(1)
@@ -140,7 +161,7 @@ def test_fast_mode_runs_of_actions_equal_one_decision_per_action():
 
 
 def test_fast_mode_replays_an_option_it_has_seen():
-    sim = WinSimulator(task_by_id("U1"), SimConfig(mode="fast"))
+    sim = WinSimulator(v1_task("U1"), SimConfig(mode="fast"))
     out = []
     for _ in range(2):
         sim.reset(np.random.default_rng(0))
@@ -160,9 +181,19 @@ def test_sliding_along_a_wall():
 
 
 def test_fast_mode_senses_depth_and_maps_only_when_asked():
-    sim = WinSimulator(task_by_id("U1"), SimConfig(mode="fast"))
+    sim = WinSimulator(v1_task("U1"), SimConfig(mode="fast"))
     sim.reset(np.random.default_rng(0))
     sim.drive_to((12.5, -13.0))
     assert sim._slam is None  # nobody asked
     explored = sim.slam.explored.sum()  # built now, from every pose so far
     assert explored > 100 and sim._slam_poses == len(sim.path)
+
+
+def test_an_option_caught_in_a_loop_ends_instead_of_spending_its_budget():
+    for batch in (True, False):
+        sim = WinSimulator(v1_task("P9"), SimConfig(mode="fast"))
+        sim.batch = batch
+        sim.reset(np.random.default_rng(0))
+        result = sim.drive_to(sim.target_xy, max_steps=1000)
+        # into the pocket and out again until a pose is held the third time, not 1000 actions of it
+        assert result.reason == "unreachable" and len(result.actions) < 150, (batch, len(result.actions))

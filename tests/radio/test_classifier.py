@@ -40,8 +40,9 @@ def test_trains_on_real_estimates_and_round_trips(tmp_path):
     test_data = type(data)(data.x[400:], data.y[400:])
     clf = fit(train_data, test_data, seed=0, info={"note": "test"})
     report = evaluate(clf, test_data)
-    majority = np.bincount(test_data.y).max() / len(test_data.y)
-    assert report["accuracy"] > majority + 0.05  # it learns more than the majority class
+    # the loss is class-balanced, so it is the mean recall that must beat guessing among the classes present
+    recalls = [r for r in report["recall"].values() if r is not None]
+    assert np.mean(recalls) > 1 / len(recalls) + 0.15
     clf.save(tmp_path / "c.pt")
     again = LinkStateClassifier.load(tmp_path / "c.pt")  # weights_only=True inside
     np.testing.assert_allclose(again.probabilities(data.x), clf.probabilities(data.x))

@@ -34,7 +34,7 @@ def test_los_matches_friis():
     paths = trace(plan, tx, rx, CONFIG)
     dist = np.hypot(rx[:, 0] - tx[0], rx[:, 1] - tx[1])
     friis_db = 20 * np.log10(CONFIG.wavelength_m / (4 * np.pi * dist))
-    los = paths.num_interactions == 0
+    los = paths.nlos_order == 0
     assert los.sum(axis=1).tolist() == [1, 1, 1, 1]
     gain_db = paths.power_dbm[los] - CONFIG.tx_power_dbm
     assert np.abs(gain_db - friis_db).max() < 0.5
@@ -48,7 +48,7 @@ def test_reflection_follows_the_image_source():
     plan = box_room(401, 401)  # inner face of the left wall at x = 0.075 m
     tx, rx = (1.0, -10.0), np.array([[1.5, -12.0]])
     paths = trace(plan, tx, rx, CONFIG)
-    single = (paths.num_interactions[0] == 1) & (paths.interactions[0, :, 0] == SPECULAR)
+    single = (paths.nlos_order[0] == 1) & (paths.interactions[0, :, 0] == SPECULAR)
     image = (2 * 0.075 - tx[0], tx[1])
     expected = np.degrees(np.arctan2(image[1] - rx[0, 1], image[0] - rx[0, 0]))
     err = np.abs((paths.aoa_deg[0, single] - expected + 180) % 360 - 180)
@@ -91,7 +91,7 @@ def test_corrupt_and_stale_cache_files_are_rebuilt(tmp_path, caplog):
     with caplog.at_level(logging.WARNING):
         again = load_or_build(plan, (1.0, -1.0), CONFIG, cache_dir=tmp_path)
     assert "corrupt radio map" in caplog.text
-    np.testing.assert_array_equal(again.paths.num_interactions, first.paths.num_interactions)
+    np.testing.assert_array_equal(again.paths.nlos_order, first.paths.nlos_order)
     np.testing.assert_allclose(again.paths.power_dbm, first.paths.power_dbm, rtol=1e-5)
     # a file left by another transmitter under this name is stale, never trusted
     other = radio_map_path(plan, (2.0, -1.0), CONFIG, tmp_path)
