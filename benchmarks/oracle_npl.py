@@ -23,11 +23,11 @@ def _episodes(task_id: str, mode: str, slide: bool, seeds: list[int]) -> list[tu
 
     from piprl.agents.baselines import OracleAgent
     from piprl.experiments.evaluate import run_episode
-    from piprl.navigation.envs import WinWaypointEnv
+    from piprl.navigation.envs import WinOptionEnv
     from piprl.navigation.simulator import SimConfig
 
     torch.set_num_threads(1)
-    env = WinWaypointEnv(task_id, mode=mode, config=dataclasses.replace(SimConfig(mode=mode), slide=slide))
+    env = WinOptionEnv(task_id, mode=mode, config=dataclasses.replace(SimConfig(mode=mode), slide=slide))
     return [(task_id, env.task.target.link_state, s, e.success, e.actions, e.fewest_actions)
             for s in seeds for e in [run_episode(env, OracleAgent(), s)]]
 

@@ -7,6 +7,7 @@ def _register_envs() -> None:
     from gymnasium.envs.registration import register, registry
 
     for env_id, entry in (("piprl/WinWaypoint-v0", "piprl.navigation.envs:WinWaypointEnv"),
+                          ("piprl/WinOption-v0", "piprl.navigation.envs:WinOptionEnv"),
                           ("piprl/WinLowLevel-v0", "piprl.navigation.envs:WinLowLevelEnv")):
         if env_id not in registry:
             register(id=env_id, entry_point=entry)

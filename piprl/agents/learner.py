@@ -1,18 +1,20 @@
-"""Program-guided PPO on the waypoint environment: PiPRL, its ablations and NPRL, one episode at a time.
+"""Program-guided PPO on the Option environment: PiPRL, its ablations and NPRL, over a batch of episodes.
 
-One decision of PiPRL (paper, Sec. 4): the meta-program reads the environment's ``program_state``; in LOS and
-first-order NLOS it runs reverse AoA (a waypoint for ``WinWaypointEnv.step_to``, not a PPO transition, and the
-GRU memory does not advance), otherwise the neural policy samples an angle, the SNR prior's ActionRestriction
-replaces it by a uniform draw from the allowed set if it is not compliant, and after the step the Effects
-judge the transition: the cost correction gives the corrected cost ĉ that the policy loss sees, the
-link-state prior ends the episode (the environment is reset). NPRL is the same PPO with every decision its
-own and no program. From the PPO's side the symbolic steps are part of the environment: consecutive neural
-decisions of one episode are consecutive transitions.
+Each decision is :class:`~piprl.agents.decision.Decider`'s, the same as in evaluation: in LOS and first-order
+NLOS PiPRL's meta-program runs reverse AoA (a waypoint action: not a PPO transition, and the GRU memory does
+not advance); otherwise the neural policy samples an angle, the SNR prior's ActionRestriction replaces it by a
+uniform draw from the allowed set if it is not compliant, and after the step the Effects judge the transition:
+the cost correction gives the corrected cost ĉ that the policy loss sees, the link-state prior ends the
+episode. NPRL is the same PPO with every decision its own. From the PPO's side the symbolic steps are part of
+the environment: consecutive neural decisions of one episode are consecutive transitions of one segment.
 
-An episode cut by the horizon or by the link-state prior bootstraps its last transition from the value of
-the state reached (partial-episode bootstrapping): only success is terminal. Updates happen at episode ends,
-once ``rollout_steps`` transitions are stored, so a checkpoint taken between episodes holds the whole learner
-state and a resumed run continues exactly.
+``B`` episodes run side by side (:meth:`Learner.begin`, :meth:`Learner.advance`): one batched forward of
+the network per decision step, each environment stepped in turn. An episode's transitions join the update
+buffer when it ends; an episode cut by the horizon or by the link-state prior bootstraps from the value of the
+state reached (only success is terminal). An update runs once ``rollout_steps`` transitions of ended episodes
+are stored; episodes still running keep the log-probabilities they were sampled with, as PPO expects. With no
+episode running (the trainer drains them before a checkpoint) the learner's state is all in
+:meth:`Learner.state_dict`, so a resumed run continues exactly.
 """
 
 from __future__ import annotations
@@ -22,12 +24,11 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import torch
 
-from piprl.agents.guidance import Guided
-from piprl.agents.ppo import PPOConfig, RecurrentActorCritic, Rollout, act, update
-from piprl.agents.program_driver import ProgramDriver
-from piprl.navigation.envs import WinWaypointEnv
+from piprl.agents.decision import Decider
+from piprl.agents.ppo import PPOConfig, RecurrentActorCritic, Rollout, update, value_of
+from piprl.navigation.envs import WinOptionEnv
 from piprl.programs.program import load_bundled_program
-from piprl.radio.features import NUM_FEATURES
+from piprl.radio.features import LINK_STATE, NUM_FEATURES
 
 AGENTS = ("piprl", "nprl")
 ABLATIONS = {"snr": "meta_no_snr_prior.rlang", "link-state": "meta_no_link_state_prior.rlang"}
@@ -104,99 +105,97 @@ class EpisodeLog:
     policy_return_m: float
 
 
-def _empty_rollout() -> Rollout:
-    return Rollout([], [], [], [], [], [], [])
+@dataclass(eq=False)
+class Slot:
+    """One running episode: its environment, what the agent last saw, its GRU memory and its transitions."""
+
+    env: WinOptionEnv
+    obs: np.ndarray
+    info: dict
+    hidden: torch.Tensor  # (1, 1, H)
+    start: bool = True  # the next neural decision starts the GRU memory afresh
+    transitions: Rollout = field(default_factory=Rollout)
+    neural: int = 0
+    symbolic: int = 0
+    weights: list = field(default_factory=list)
+    policy_return_m: float = 0.0
 
 
 class Learner:
-    """The network, its optimiser, the program driver and the transitions waiting for an update."""
+    """The network, its optimiser, the decision step and the transitions waiting for an update."""
 
     def __init__(self, config: LearnerConfig = LearnerConfig()):
         self.config = config
         file = meta_program_file(config.agent, config.ablate)
-        self.driver = ProgramDriver(load_bundled_program(file)) if file else None
         torch.manual_seed(config.seed)
         self.model = RecurrentActorCritic(NUM_FEATURES, NUM_ANGLES, config.ppo.hidden, OBS_SCALE)
+        self.decider = Decider(self.model, load_bundled_program(file) if file else None, config.ppo.epsilon)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.ppo.learning_rate)
         self.rng = np.random.default_rng(config.seed)
-        self.buffer = _empty_rollout()
+        self.generator = torch.Generator().manual_seed(config.seed)  # minibatch order
+        self.buffer = Rollout()
         self.updates = 0
         self.last_stats: dict[str, float] = {}
 
-    def run_episode(self, env: WinWaypointEnv, seed: int) -> EpisodeLog:
-        """One episode from ``env.reset(seed=seed)``; stores its neural transitions and updates when due."""
-        cfg = self.config.ppo
+    def begin(self, env: WinOptionEnv, seed: int) -> Slot:
+        """Start an episode on ``env`` from ``env.reset(seed=seed)``."""
         obs, info = env.reset(seed=seed)
-        state, start = self.model.initial_state(1), True
-        neural = symbolic = 0
-        weights: list[float] = []
-        ret, ended_by = 0.0, "horizon"
-        while True:
-            a, _, v, probs, next_state = act(self.model, obs, start, state, cfg.epsilon, self.rng)
-            decision = None
-            guided = Guided(a, False, NUM_ANGLES, float(probs[a]))
-            if self.driver is not None:
-                decision = self.driver.decide(info["program_state"], probs, a, self.rng)
-                if decision.waypoint_xy is not None:  # a symbolic Option drives: not a PPO transition
-                    obs, _, terminated, truncated, info = env.step_to(decision.waypoint_xy)
-                    symbolic += 1
-                    if terminated or truncated:
-                        ended_by = "success" if terminated else "horizon"
-                        if truncated and neural:
-                            self._bootstrap(obs, state)
-                        break
-                    continue
-                guided = decision.guided
-            state, neural = next_state, neural + 1
-            before = obs
-            obs, r, terminated, truncated, info = env.step(guided.action)
-            cost, policy_cost, stop = -float(r), -float(r) * guided.weight, False
-            if decision is not None:
-                judged = self.driver.judge(decision, cost, int(obs[16]))
-                policy_cost = cost if judged.cost is None else float(judged.cost)
-                stop = bool(judged.terminate)
-            if guided.replaced:
-                weights.append(guided.weight)
-            self._store(before, start, guided.action, float(np.log(max(probs[guided.action], 1e-12))), v, -cost,
-                        -policy_cost)
-            ret += -cost
-            start = False
+        return Slot(env, obs, info, self.model.initial_state(1))
+
+    def advance(self, slots: list[Slot]) -> list[EpisodeLog | None]:
+        """One decision in every slot (one batched forward); the log of each episode that ended, else None.
+
+        Ended episodes' transitions join the buffer, and an update runs when ``rollout_steps`` are stored.
+        """
+        obs = np.stack([s.obs for s in slots])
+        hidden = torch.cat([s.hidden for s in slots], 1)
+        starts = np.array([s.start for s in slots], dtype=np.float32)
+        decisions, hidden = self.decider.decide(obs, [s.info for s in slots], starts, hidden, self.rng, explore=True)
+        logs: list[EpisodeLog | None] = []
+        for b, (s, d) in enumerate(zip(slots, decisions, strict=True)):
+            next_obs, r, terminated, truncated, info = s.env.step(d.action)
+            stop = False
+            s.hidden = hidden[:, b:b + 1]
+            if d.symbolic:  # a symbolic Option drove: part of the environment for the PPO
+                s.symbolic += 1
+            else:
+                cost = -float(r)
+                policy_cost, stop = self.decider.judge(d, cost, int(next_obs[LINK_STATE]))
+                s.transitions.add(s.obs, s.start, d.executed, d.logprob, d.value, -cost, -policy_cost)
+                s.neural, s.start, s.policy_return_m = s.neural + 1, False, s.policy_return_m - cost
+                if d.guided is not None and d.guided.replaced:
+                    s.weights.append(d.weight)
+            s.obs, s.info = next_obs, info
             if terminated or truncated or stop:
+                # A cut episode (horizon, or the link-state prior restarting the search) is not a terminal
+                # state: the value of where the robot got to stays in the target, so ending early is never a
+                # way to dodge cost.
+                s.transitions.end_segment(0.0 if terminated else value_of(self.model, next_obs, s.hidden))
+                self.buffer.extend(s.transitions)
                 ended_by = "success" if terminated else "horizon" if truncated else "link-state prior"
-                if not terminated:
-                    self._bootstrap(obs, state)
-                break
-        if len(self.buffer.rewards) >= self.config.rollout_steps:
+                logs.append(EpisodeLog(bool(info["success"]), ended_by, int(info["actions"]),
+                                       float(info.get("npl", np.nan)), s.neural, s.symbolic, len(s.weights),
+                                       tuple(s.weights), s.policy_return_m))
+            else:
+                logs.append(None)
+        if len(self.buffer) >= self.config.rollout_steps:
             self.update()
-        return EpisodeLog(bool(info["success"]), ended_by, int(info["actions"]), float(info.get("npl", np.nan)),
-                          neural, symbolic, len(weights), tuple(weights), ret)
+        return logs
 
-    def _store(self, obs, start, action, logprob, value, reward, policy_reward) -> None:
-        b = self.buffer
-        b.obs.append(np.asarray(obs, dtype=np.float32))
-        b.starts.append(float(start))
-        b.actions.append(int(action))
-        b.logprobs.append(logprob)
-        b.values.append(value)
-        b.rewards.append(reward)
-        b.policy_rewards.append(policy_reward)
-
-    def _bootstrap(self, obs: np.ndarray, state: torch.Tensor) -> None:
-        # A cut episode (horizon, or the link-state prior restarting the search) is not a terminal state: the
-        # value of where the robot got to stays in the target, so ending early is never a way to dodge cost.
-        with torch.no_grad():
-            _, v, _ = self.model(torch.as_tensor(obs, dtype=torch.float32).view(1, 1, -1), torch.zeros(1, 1), state)
-        tail = self.config.ppo.gamma * float(v[0, 0]) / self.config.ppo.reward_scale
-        self.buffer.rewards[-1] += tail
-        self.buffer.policy_rewards[-1] += tail
+    def run_episode(self, env: WinOptionEnv, seed: int) -> EpisodeLog:
+        """One whole episode on its own (``B = 1``)."""
+        slot = self.begin(env, seed)
+        while (log := self.advance([slot])[0]) is None:
+            pass
+        return log
 
     def update(self) -> dict[str, float]:
-        """PPO epochs over the stored transitions; every stored episode has ended, so nothing is bootstrapped."""
-        if not self.buffer.rewards:
+        """PPO epochs over the stored segments of ended episodes."""
+        if not len(self.buffer):
             return {}
-        self.last_stats = update(self.model, self.optimizer, self.config.ppo, self.buffer, 0.0, True,
-                                 self.model.initial_state(1), self.config.seq_len)
-        self.buffer, self.updates = _empty_rollout(), self.updates + 1
+        self.last_stats = update(self.model, self.optimizer, self.config.ppo, self.buffer,
+                                 self.model.initial_state(1), self.generator, self.config.seq_len)
+        self.buffer, self.updates = Rollout(), self.updates + 1
         return self.last_stats
 
     # --- checkpoints: tensors and plain Python values only, so ``torch.load(weights_only=True)`` reads them
@@ -204,10 +203,9 @@ class Learner:
         b = self.buffer
         return {"config": self.config.to_dict(), "model": self.model.state_dict(),
                 "optimizer": self.optimizer.state_dict(), "rng": self.rng.bit_generator.state,
-                "updates": self.updates,
+                "generator": self.generator.get_state(), "updates": self.updates,
                 "buffer": {"obs": torch.as_tensor(np.array(b.obs, dtype=np.float32).reshape(-1, NUM_FEATURES)),
-                           **{k: list(getattr(b, k)) for k in ("starts", "actions", "logprobs", "values", "rewards",
-                                                              "policy_rewards")}}}
+                           **{k: list(getattr(b, k)) for k in (*Rollout.FIELDS[1:], "ends", "bootstraps")}}}
 
     @classmethod
     def from_state_dict(cls, state: dict) -> Learner:
@@ -215,8 +213,9 @@ class Learner:
         learner.model.load_state_dict(state["model"])
         learner.optimizer.load_state_dict(state["optimizer"])
         learner.rng.bit_generator.state = state["rng"]
+        learner.generator.set_state(state["generator"])
         learner.updates = int(state["updates"])
         buf = state["buffer"]
         learner.buffer = Rollout(list(buf["obs"].numpy()), *(list(buf[k]) for k in (
-            "starts", "actions", "logprobs", "values", "rewards", "policy_rewards")))
+            *Rollout.FIELDS[1:], "ends", "bootstraps")))
         return learner

@@ -1,4 +1,4 @@
-"""A trained PiPRL or NPRL policy as an evaluation agent on the waypoint environment."""
+"""A trained PiPRL or NPRL policy as an evaluation agent on the Option environment."""
 
 from __future__ import annotations
 
@@ -8,13 +8,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from piprl.agents.decision import Decider, Decision
 from piprl.agents.learner import NUM_ANGLES, OBS_SCALE, LearnerConfig, meta_program_file
 from piprl.agents.ppo import RecurrentActorCritic
-from piprl.agents.program_driver import Decision, ProgramDriver
-from piprl.navigation.envs import WinWaypointEnv
 from piprl.programs.program import load_bundled_program
-from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
-from piprl.radio.features import NUM_FEATURES
+from piprl.radio.features import LINK_STATE, NUM_FEATURES
 
 POLICY_FORMAT = "piprl-policy/1"  # policy.pt: the network and how it was trained
 CHECKPOINT_FORMAT = "piprl-train/1"  # checkpoint.pt: the whole training state
@@ -57,41 +55,28 @@ def load_policy(path: str | Path) -> tuple[RecurrentActorCritic, LearnerConfig, 
 
 
 class PolicyAgent:
-    """Acts as in training, without learning: the meta-program (PiPRL) or the network alone (NPRL).
-
-    Angles are sampled from π (no ε); the SNR prior still restricts them. The link-state prior cannot reset
-    the environment here, so when it fires the policy's memory is reset instead, as a new training episode
-    would start it.
+    """Acts as in training, without learning: the same :class:`~piprl.agents.decision.Decider`, π sampled
+    without ε; the SNR prior still restricts. The link-state prior cannot restart the search here, so when it
+    fires the policy's memory is reset instead, as a new training episode would start it.
     """
 
     def __init__(self, path: str | Path):
         self.model, self.config, self.meta = load_policy(path)
         self.name = self.config.agent + (f"-no-{self.config.ablate}" if self.config.ablate else "")
         file = meta_program_file(self.config.agent, self.config.ablate)
-        self.driver = ProgramDriver(load_bundled_program(file)) if file else None
+        self.decider = Decider(self.model, load_bundled_program(file) if file else None, epsilon=0.0)
 
-    def reset(self, env: WinWaypointEnv, rng: np.random.Generator) -> None:
+    def reset(self, rng: np.random.Generator) -> None:
         self.rng = rng
-        self.state, self.start = self.model.initial_state(1), True
+        self.hidden, self.start = self.model.initial_state(1), True
         self.pending: Decision | None = None
 
-    def act(self, env: WinWaypointEnv, obs: np.ndarray, info: dict) -> tuple[tuple[float, float], str]:
-        """The next waypoint and why."""
-        if self.pending is not None and self.driver.judge(self.pending, 0.0, int(obs[16])).terminate:
-            self.state, self.start = self.model.initial_state(1), True
-        self.pending = None
-        with torch.no_grad():
-            logits, _, state = self.model(torch.as_tensor(obs, dtype=torch.float32).view(1, 1, -1),
-                                          torch.tensor([[float(self.start)]]), self.state)
-        probs = torch.softmax(logits[0, 0], -1).numpy().astype(np.float64)
-        probs /= probs.sum()
-        sampled = int(self.rng.choice(NUM_ANGLES, p=probs))
-        if self.driver is None:
-            index, why = sampled, "neural policy"
-        else:
-            d = self.driver.decide(info["program_state"], probs, sampled, self.rng)
-            if d.waypoint_xy is not None:
-                return d.waypoint_xy, "reverse AoA"
-            index, why, self.pending = d.angle_index, "neural policy" + (" (guided)" if d.guided.replaced else ""), d
-        self.state, self.start = state, False
-        return env.waypoint(float(WAYPOINT_ANGLES_DEG[index])), why
+    def act(self, obs: np.ndarray, info: dict) -> tuple[tuple, str]:
+        """The next :class:`~piprl.navigation.envs.WinOptionEnv` action and why."""
+        if self.pending is not None and self.decider.judge(self.pending, 0.0, int(obs[LINK_STATE]))[1]:
+            self.hidden, self.start = self.model.initial_state(1), True
+        (d,), hidden = self.decider.decide(obs[None], [info], np.array([self.start], dtype=np.float32), self.hidden,
+                                           self.rng, explore=False)
+        self.hidden, self.pending = hidden, None if d.symbolic else d
+        self.start = self.start and d.symbolic
+        return d.action, d.why

@@ -11,7 +11,7 @@ learning rate 3e-4, batch 64, ε-greedy 0.1. How two of them apply here:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -89,23 +89,20 @@ class RecurrentActorCritic(nn.Module):
         return self.actor(h), self.critic(h).squeeze(-1), state
 
 
-def compute_gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, next_value: float, next_done: bool,
-                gamma: float, lam: float) -> tuple[np.ndarray, np.ndarray]:
-    """Generalised advantage estimates and returns for one ``(T,)`` rollout.
+def compute_gae(rewards: np.ndarray, values: np.ndarray, bootstrap: float, gamma: float, lam: float
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised advantage estimates and returns for one segment: ``T`` consecutive transitions of one episode.
 
-    ``dones[t]`` marks that step ``t`` *started* a new episode (CleanRL's convention), so the bootstrap is cut
-    between the last step of an episode and the first of the next.
+    ``bootstrap`` is the value of the state after the last transition: 0 when the episode terminated there,
+    ``V(s_T)`` when it was cut (a horizon, an interruption, the end of a rollout), so a cut is never mistaken
+    for an end.
     """
-    T = len(rewards)
-    adv = np.zeros(T)
+    next_values = np.append(values[1:], bootstrap)
+    deltas = rewards + gamma * next_values - values
+    adv = np.zeros(len(rewards))
     last = 0.0
-    for t in reversed(range(T)):
-        if t == T - 1:
-            nonterminal, nv = 1.0 - float(next_done), next_value
-        else:
-            nonterminal, nv = 1.0 - float(dones[t + 1]), values[t + 1]
-        delta = rewards[t] + gamma * nv * nonterminal - values[t]
-        last = delta + gamma * lam * nonterminal * last
+    for t in reversed(range(len(rewards))):
+        last = deltas[t] + gamma * lam * last
         adv[t] = last
     return adv, adv + values
 
@@ -133,7 +130,7 @@ def act(model: RecurrentActorCritic, obs: np.ndarray, start: bool, state: torch.
     with torch.no_grad():
         logits, value, state = model(torch.as_tensor(obs, dtype=torch.float32).view(1, 1, -1),
                                      torch.tensor([[float(start)]]), state)
-    probs = torch.softmax(logits[0, 0], -1).numpy().astype(np.float64)
+    probs = torch.softmax(logits[0, 0].double(), -1).numpy()
     probs /= probs.sum()
     if rng.random() < epsilon:
         a = int(rng.integers(len(probs)))
@@ -142,27 +139,71 @@ def act(model: RecurrentActorCritic, obs: np.ndarray, start: bool, state: torch.
     return a, float(np.log(max(probs[a], 1e-12))), float(value[0, 0]), probs, state
 
 
+def value_of(model: RecurrentActorCritic, obs: np.ndarray, state: torch.Tensor) -> float:
+    """``V(obs)`` continuing the memory ``state`` (the bootstrap of a cut segment)."""
+    with torch.no_grad():
+        _, v, _ = model(torch.as_tensor(obs, dtype=torch.float32).view(1, 1, -1), torch.zeros(1, 1), state)
+    return float(v[0, 0])
+
+
 @dataclass
 class Rollout:
-    """One rollout of ``T`` steps from one environment."""
+    """Transitions in segments: each segment is consecutive transitions of one episode, stored contiguously.
 
-    obs: list
-    starts: list
-    actions: list
-    logprobs: list
-    values: list
-    rewards: list  # what the value loss learns (the true reward, -cost)
-    policy_rewards: list  # what the advantage of the policy loss sees (-corrected cost)
+    Per transition: ``obs``, ``starts`` (1.0 where an episode begins: the GRU memory resets), ``actions``
+    (executed), ``logprobs`` (log π of the executed action), ``values``, ``rewards`` (−c: what the value loss
+    learns) and ``policy_rewards`` (−ĉ, the corrected cost: what the policy loss's advantage sees). Per
+    segment: ``ends`` (one past its last transition) and ``bootstraps`` (0 if its episode terminated, else the
+    value of the state it was cut in).
+    """
+
+    obs: list = field(default_factory=list)
+    starts: list = field(default_factory=list)
+    actions: list = field(default_factory=list)
+    logprobs: list = field(default_factory=list)
+    values: list = field(default_factory=list)
+    rewards: list = field(default_factory=list)
+    policy_rewards: list = field(default_factory=list)
+    ends: list = field(default_factory=list)
+    bootstraps: list = field(default_factory=list)
+
+    FIELDS = ("obs", "starts", "actions", "logprobs", "values", "rewards", "policy_rewards")
+
+    def __len__(self) -> int:
+        return len(self.rewards)
+
+    def add(self, obs, start: bool, action: int, logprob: float, value: float, reward: float,
+            policy_reward: float) -> None:
+        for name, v in zip(self.FIELDS, (np.asarray(obs, dtype=np.float32), float(start), int(action),
+                                         float(logprob), float(value), float(reward), float(policy_reward)),
+                           strict=True):
+            getattr(self, name).append(v)
+
+    def end_segment(self, bootstrap: float) -> None:
+        """Close the open segment: ``bootstrap`` 0 for a terminal state, else the value where it was cut."""
+        if len(self) > (self.ends[-1] if self.ends else 0):
+            self.ends.append(len(self))
+            self.bootstraps.append(float(bootstrap))
+
+    def extend(self, other: Rollout) -> None:
+        """Append ``other``'s closed segments."""
+        offset = len(self)
+        for name in self.FIELDS:
+            getattr(self, name).extend(getattr(other, name)[:other.ends[-1] if other.ends else 0])
+        self.ends += [offset + e for e in other.ends]
+        self.bootstraps += other.bootstraps
 
 
 def collect(env, model: RecurrentActorCritic, cfg: PPOConfig, steps: int, carry: dict, rng: np.random.Generator,
             guide_fn=None, on_episode=None) -> Rollout:
-    """Run ``steps`` decisions; ``carry`` keeps ``obs``, ``start``, ``state`` and ``info`` across rollouts.
+    """Run ``steps`` actions on any discrete Gymnasium env; ``carry`` keeps ``obs``, ``start``, ``state`` and
+    ``info`` across rollouts. A terminated episode's segment bootstraps 0; a truncated one, and the segment
+    still open at the end of the rollout, bootstrap the value of the state reached.
 
     ``guide_fn(action, probs, info, rng) -> (executed_action, weight)`` sits between the policy and the
     environment (program guidance); the stored log-probability is that of the executed action.
     """
-    ro = Rollout([], [], [], [], [], [], [])
+    ro = Rollout()
     for _ in range(steps):
         a, logp, v, probs, carry["state"] = act(model, carry["obs"], carry["start"], carry["state"], cfg.epsilon, rng)
         weight = 1.0
@@ -170,66 +211,70 @@ def collect(env, model: RecurrentActorCritic, cfg: PPOConfig, steps: int, carry:
             a, weight = guide_fn(a, probs, carry["info"], rng)
             logp = float(np.log(max(probs[a], 1e-12)))
         obs, r, terminated, truncated, info = env.step(a)
-        ro.obs.append(carry["obs"])
-        ro.starts.append(float(carry["start"]))
-        ro.actions.append(a)
-        ro.logprobs.append(logp)
-        ro.values.append(v)
-        ro.rewards.append(float(r))
-        ro.policy_rewards.append(float(r) * weight)  # r = -c, so r·w = -ĉ
-        done = terminated or truncated
-        if on_episode is not None and done:
-            on_episode(info)
-        if done:
+        ro.add(carry["obs"], carry["start"], a, logp, v, float(r), float(r) * weight)  # r = -c, so r·w = -ĉ
+        if terminated or truncated:
+            ro.end_segment(0.0 if terminated else value_of(model, obs, carry["state"]))
+            if on_episode is not None:
+                on_episode(info)
             obs, info = env.reset(seed=int(rng.integers(2**31)))
-        carry.update(obs=obs, start=done, info=info)
+        carry.update(obs=obs, start=terminated or truncated, info=info)
+    ro.end_segment(value_of(model, carry["obs"], carry["state"]) if not carry["start"] else 0.0)
     return ro
 
 
-def targets(cfg: PPOConfig, ro: Rollout, next_value: float, next_start: bool) -> tuple[np.ndarray, np.ndarray]:
-    """``(advantages, returns)``: advantages from the corrected rewards (-ĉ), value targets from the true ones."""
-    values, starts, k = np.array(ro.values), np.array(ro.starts), cfg.reward_scale
-    _, returns = compute_gae(k * np.array(ro.rewards), values, starts, next_value, next_start, cfg.gamma,
-                             cfg.gae_lambda)
-    adv, _ = compute_gae(k * np.array(ro.policy_rewards), values, starts, next_value, next_start, cfg.gamma,
-                         cfg.gae_lambda)
+def targets(cfg: PPOConfig, ro: Rollout) -> tuple[np.ndarray, np.ndarray]:
+    """``(advantages, returns)`` for every transition: advantages from the corrected rewards (−ĉ), value
+    targets from the true ones (−c), both scaled by ``reward_scale``, segment by segment."""
+    values, k = np.array(ro.values), cfg.reward_scale
+    rewards, policy_rewards = k * np.array(ro.rewards), k * np.array(ro.policy_rewards)
+    adv, returns = np.zeros(len(ro)), np.zeros(len(ro))
+    begin = 0
+    for end, bootstrap in zip(ro.ends, ro.bootstraps, strict=True):
+        seg = slice(begin, end)
+        _, returns[seg] = compute_gae(rewards[seg], values[seg], bootstrap, cfg.gamma, cfg.gae_lambda)
+        adv[seg], _ = compute_gae(policy_rewards[seg], values[seg], bootstrap, cfg.gamma, cfg.gae_lambda)
+        begin = end
     return adv, returns
 
 
 def update(model: RecurrentActorCritic, optimizer: torch.optim.Optimizer, cfg: PPOConfig, ro: Rollout,
-           next_value: float, next_start: bool, state0: torch.Tensor, seq_len: int = 16) -> dict[str, float]:
-    """PPO epochs over one rollout; minibatches are whole sequences of ``seq_len`` steps."""
-    T = len(ro.rewards)
-    values, starts = np.array(ro.values), np.array(ro.starts)
-    adv, returns = targets(cfg, ro, next_value, next_start)
+           state0: torch.Tensor, generator: torch.Generator, seq_len: int = 16) -> dict[str, float]:
+    """PPO epochs over one rollout of closed segments; minibatches are whole sequences of ``seq_len`` steps, in
+    an order drawn from ``generator``. Returns the losses averaged over every minibatch of every epoch."""
+    T = len(ro)
+    if not ro.ends or ro.ends[-1] != T:
+        raise ValueError("every segment of a rollout must be closed (end_segment) before an update")
+    adv, returns = targets(cfg, ro)
     obs = torch.as_tensor(np.array(ro.obs), dtype=torch.float32)
-    # recompute the GRU state at each sequence start with the rollout's own parameters
+    st = torch.as_tensor(np.array(ro.starts), dtype=torch.float32)
+    # the GRU state at each sequence start, recomputed with the rollout's own parameters
     with torch.no_grad():
         seq_states, state = [], state0
-        st = torch.as_tensor(starts, dtype=torch.float32)
         for s in range(0, T, seq_len):
             seq_states.append(state)
             _, _, state = model(obs[s:s + seq_len, None], st[s:s + seq_len, None], state)
     per_batch = max(1, cfg.minibatch_size // seq_len)
-    tensors = {"actions": torch.as_tensor(ro.actions), "logp": torch.as_tensor(ro.logprobs, dtype=torch.float32),
-               "adv": torch.as_tensor(adv, dtype=torch.float32), "ret": torch.as_tensor(returns, dtype=torch.float32)}
-    stats: dict[str, float] = {}
-    gen = torch.Generator().manual_seed(int(abs(hash(float(values.sum()))) % 2**31))
+    actions, old_logp = torch.as_tensor(ro.actions), torch.as_tensor(ro.logprobs, dtype=torch.float32)
+    adv_t, ret_t = torch.as_tensor(adv, dtype=torch.float32), torch.as_tensor(returns, dtype=torch.float32)
+    totals: dict[str, float] = {}
+    n_minibatches = 0
     n_full = T // seq_len  # whole sequences are batched together; a shorter last one trains on its own
     for _ in range(cfg.update_epochs):
-        chunks = list(torch.randperm(n_full, generator=gen).split(per_batch)) if n_full else []
+        chunks = list(torch.randperm(n_full, generator=generator).split(per_batch)) if n_full else []
         if T % seq_len:
             chunks.append(torch.tensor([n_full]))
         for chunk in chunks:
             idx = torch.stack([torch.arange(int(i) * seq_len, min(T, (int(i) + 1) * seq_len)) for i in chunk], 1)
             loss, stats = ppo_loss(model, cfg, obs[idx], st[idx], torch.cat([seq_states[int(i)] for i in chunk], 1),
-                                   tensors["actions"][idx], tensors["logp"][idx], tensors["adv"][idx],
-                                   tensors["ret"][idx])
+                                   actions[idx], old_logp[idx], adv_t[idx], ret_t[idx])
             optimizer.zero_grad()
             loss.backward()
             nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
             optimizer.step()
-    return stats
+            for k, v in stats.items():
+                totals[k] = totals.get(k, 0.0) + v
+            n_minibatches += 1
+    return {k: v / n_minibatches for k, v in totals.items()}
 
 
 def train_on_gym(env, cfg: PPOConfig, total_steps: int, seed: int, rollout: int = 512,
@@ -246,6 +291,7 @@ def train_on_gym(env, cfg: PPOConfig, total_steps: int, seed: int, rollout: int 
     carry = {"obs": obs, "start": True, "state": model.initial_state(1), "info": info}
     episodes: list[tuple[int, float]] = []
     running, steps = 0.0, 0
+    generator = torch.Generator().manual_seed(seed)
     while steps < total_steps:
         state0 = carry["state"]
         ro = collect(env, model, cfg, rollout, carry, rng)
@@ -255,8 +301,5 @@ def train_on_gym(env, cfg: PPOConfig, total_steps: int, seed: int, rollout: int 
                 running = 0.0
             running += r
             steps += 1
-        with torch.no_grad():
-            _, v, _ = model(torch.as_tensor(carry["obs"], dtype=torch.float32).view(1, 1, -1),
-                            torch.tensor([[float(carry["start"])]]), carry["state"])
-        update(model, optimizer, cfg, ro, float(v[0, 0]), bool(carry["start"]), state0, seq_len)
+        update(model, optimizer, cfg, ro, state0, generator, seq_len)
     return episodes

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from piprl.cli.args import maps, positive_int
 
-AGENT_NAMES = ("piprl", "nprl", "wan", "vslam", "oracle")
+AGENT_NAMES = ("piprl", "nprl", "wan", "wan-arrival", "vslam", "oracle")
 
 
 def _evaluate(args: argparse.Namespace) -> int:

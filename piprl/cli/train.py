@@ -11,7 +11,7 @@ from piprl.cli.args import maps, nonnegative_int, positive_float, positive_int
 # option -> (TrainConfig or LearnerConfig field); None means "not given", so --resume can keep the stored value
 _OPTIONS = {"agent": "agent", "ablate": "ablate", "maps": "tasks", "max_episodes": "max_episodes",
             "rotation_tasks": "rotation_tasks", "rotation_max_episodes": "rotation_max_episodes", "mode": "mode",
-            "horizon": "horizon", "seed": "seed"}
+            "horizon": "horizon", "seed": "seed", "num_envs": "num_envs"}
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -33,9 +33,10 @@ def _train(args: argparse.Namespace) -> int:
     start = trainer.stage_index
     records = trainer.run(progress=not args.quiet, max_stages=args.max_tasks,
                           max_seconds=args.max_minutes * 60 if args.max_minutes else None)
-    print(f"{'stage':>6} {'task':>5} {'kind':>8} {'episodes':>8} {'solved':>6} {'seconds':>8}")
+    print(f"{'stage':>6} {'task':>5} {'kind':>8} {'episodes':>8} {'to solve':>8} {'seconds':>8}")
     for i, r in enumerate(records[start:], start):
-        print(f"{i:>6} {r.task:>5} {r.kind:>8} {r.episodes:>8} {r.solved!s:>6} {r.seconds:>8.1f}")
+        solved = str(r.criterion_episodes) if r.criterion_episodes is not None else "-"
+        print(f"{i:>6} {r.task:>5} {r.kind:>8} {r.episodes:>8} {solved:>8} {r.seconds:>8.1f}")
     done = trainer.stage_index == len(trainer.stages)
     print(f"{trainer.stage_index}/{len(trainer.stages)} stages done; "
           + (f"policy in {trainer.out / 'policy.pt'}" if done else f"continue with: piprl train --out {args.out} "
@@ -68,8 +69,10 @@ def register(groups) -> None:
     t.add_argument("--mode", choices=["fast", "full"], help="environment fidelity (default fast)")
     t.add_argument("--horizon", type=positive_int, help="most low-level actions per episode (default 1000)")
     t.add_argument("--seed", type=int, help="network and learner seed (default 0)")
+    t.add_argument("--num-envs", type=positive_int,
+                   help="episodes run side by side, one batched forward per decision (default 4)")
     t.add_argument("--max-tasks", type=positive_int, help="stop after this many stages (resume later)")
     t.add_argument("--max-minutes", type=positive_float,
-                   help="stop at the first episode end after this long (resume later)")
+                   help="stop after this long, once the running episodes have ended (resume later)")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_train)

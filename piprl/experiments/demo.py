@@ -12,12 +12,13 @@ import numpy as np
 
 from piprl.experiments.evaluate import Episode, make_agent, run_episode
 from piprl.experiments.figures import LINK_STATE_COLOURS, add_scale_bar, crop_to_free, draw_floorplan
-from piprl.navigation.envs import WinWaypointEnv
+from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import task_by_id
 from piprl.radio.classifier import CLASS_NAMES
 
-AGENT_TITLES = {"piprl": "PiPRL", "nprl": "NPRL", "wan": "WAN", "vslam": "V-SLAM", "oracle": "Known-target oracle"}
+AGENT_TITLES = {"piprl": "PiPRL", "nprl": "NPRL", "wan": "WAN", "wan-arrival": "WAN (goal at each arrival)",
+                "vslam": "V-SLAM", "oracle": "Known-target oracle"}
 
 
 def best_agent() -> str:
@@ -36,7 +37,7 @@ def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode = "full",
              checkpoint: str | Path | None = None) -> tuple[Episode, Path]:
     agent_name = agent or best_agent()
     task = task_by_id(task_id)
-    env = WinWaypointEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode))
+    env = WinOptionEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode))
     record: list[dict] = []
     episode = run_episode(env, make_agent(agent_name, checkpoint), seed, record)
     path = Path(out)
@@ -44,7 +45,7 @@ def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode = "full",
     return episode, path
 
 
-def save_demo_figure(env: WinWaypointEnv, ep: Episode, record: list[dict], agent: str, out: Path) -> None:
+def save_demo_figure(env: WinOptionEnv, ep: Episode, record: list[dict], agent: str, out: Path) -> None:
     sim, task = env.sim, env.task
     rm = sim.radio_map
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(15, 7), gridspec_kw={"width_ratios": [1.6, 1]})

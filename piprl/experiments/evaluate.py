@@ -15,20 +15,22 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from piprl.navigation.envs import WinWaypointEnv
+from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import Task, load_tasks
 from piprl.radio.classifier import CLASS_NAMES
+from piprl.radio.features import LINK_STATE
 from piprl.world.maps import parse_map_range
 
 
 def make_agent(name: str, checkpoint: str | Path | None = None):
-    """An agent by name: ``piprl`` or ``nprl`` (the shipped policy, or ``checkpoint``), ``wan``, ``vslam`` or
-    ``oracle``."""
-    from piprl.agents.baselines import OracleAgent, VSlamAgent, WanAgent
+    """An agent by name: ``piprl`` or ``nprl`` (the shipped policy, or ``checkpoint``), ``wan`` (as its code
+    runs it), ``wan-arrival`` (goals re-set at each Option's end), ``vslam`` or ``oracle``."""
+    from piprl.agents.baselines import OracleAgent, VSlamAgent, WanAgent, WanConfig
     from piprl.agents.policy_agent import PolicyAgent, shipped_policy
 
-    agents: dict[str, Callable] = {"wan": WanAgent, "vslam": VSlamAgent, "oracle": OracleAgent,
+    agents: dict[str, Callable] = {"wan": WanAgent, "wan-arrival": lambda: WanAgent(WanConfig(replan_actions=None)),
+                                   "vslam": VSlamAgent, "oracle": OracleAgent,
                                    "piprl": lambda: PolicyAgent(checkpoint or shipped_policy("piprl")),
                                    "nprl": lambda: PolicyAgent(checkpoint or shipped_policy("nprl"))}
     if name not in agents:
@@ -60,19 +62,20 @@ class Episode:
     oracle_npl: float | None = None
 
 
-def run_episode(env: WinWaypointEnv, agent, seed: int, record: list | None = None) -> Episode:
-    """Run one episode to success or the horizon; ``record`` collects (waypoint, reason, link state, pose)."""
+def run_episode(env: WinOptionEnv, agent, seed: int, record: list | None = None) -> Episode:
+    """Run one episode to success or the horizon; ``record`` collects each decision's action, reason, link-state
+    estimate, starting pose estimate and the actions taken so far."""
     t0 = time.perf_counter()
-    obs, info = env.reset(seed=seed)
-    agent.reset(env, np.random.default_rng(seed + 7919))
+    obs, info = env.reset(seed=seed, options=dict(getattr(agent, "reset_options", None) or {}))
+    agent.reset(np.random.default_rng(seed + 7919))
     done = False
     while not done:
-        waypoint, why = agent.act(env, obs, info)
-        pose = env.sim.pose_estimate
-        obs, _, terminated, truncated, info = env.step_to(waypoint)
+        action, why = agent.act(obs, info)
+        x, y, _ = info["program_state"]["pose_estimate"]
+        obs, _, terminated, truncated, info = env.step(action)
         if record is not None:
-            record.append({"waypoint": waypoint, "why": why, "link_state": int(obs[16]), "from": (pose.x_m, pose.y_m),
-                           "actions": info["actions"]})
+            record.append({"waypoint": info["waypoint_xy_m"], "why": why, "link_state": int(obs[LINK_STATE]),
+                           "from": (float(x), float(y)), "actions": info["actions"]})
         done = terminated or truncated
     t = env.task
     taken = int(info["actions"]) if info["success"] else env.sim.config.horizon
@@ -93,7 +96,7 @@ def _run_task(agent_name: str, task: Task, seeds: list[int], mode: Mode, cache_d
     from piprl.agents.baselines import OracleAgent
 
     torch.set_num_threads(1)  # one process per core
-    env = WinWaypointEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode))
+    env = WinOptionEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode))
     agent = make_agent(agent_name, checkpoint)
     out = []
     for s in seeds:

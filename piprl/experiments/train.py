@@ -14,7 +14,7 @@ from tqdm import tqdm
 from piprl.agents.learner import EpisodeLog, Learner, LearnerConfig
 from piprl.agents.policy_agent import CHECKPOINT_FORMAT, POLICY_FORMAT
 from piprl.experiments.checkpoints import atomic_save, atomic_write_text, load_latest
-from piprl.navigation.envs import WinWaypointEnv
+from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import load_tasks
 from piprl.world.maps import parse_map_range
@@ -36,6 +36,11 @@ class TrainConfig:
         mode: environment fidelity for training (``fast``: noiseless motion, true map and paths).
         horizon: most low-level actions per episode (1000, as in evaluation).
         checkpoint_every: also checkpoint every this many episodes within a task.
+        num_envs: episodes run side by side (one batched forward per decision step). The protocol stays
+            sequential: every running episode is of the current task, the success window takes episodes in
+            the order they end, and once the criterion is met no new episode starts; the ones still running
+            finish and train (they are counted in ``episodes``, not in ``criterion_episodes``). Before a
+            checkpoint the running episodes finish first, so a checkpoint holds no half-run episode.
     """
 
     learner: LearnerConfig = field(default_factory=LearnerConfig)
@@ -48,6 +53,7 @@ class TrainConfig:
     mode: Mode = "fast"
     horizon: int = 1000
     checkpoint_every: int = 10
+    num_envs: int = 4
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -67,11 +73,16 @@ class Stage:
 
 @dataclass
 class StageRecord:
-    """What one stage used: episodes, successes, wall-clock, environment actions and policy decisions."""
+    """What one stage used: episodes, successes, wall-clock, environment actions and policy decisions.
+
+    ``criterion_episodes`` is how many episodes had ended when the success criterion was met (the paper's
+    "episodes per task"); ``episodes`` also counts those that were still running then and finished.
+    """
 
     task: str
     kind: str
     episodes: int = 0
+    criterion_episodes: int | None = None
     successes: int = 0
     solved: bool = False
     seconds: float = 0.0
@@ -204,29 +215,61 @@ class Trainer:
             self.records.append(StageRecord(stage.task, stage.kind))
         rec = self.records[self.stage_index]
         cap = cfg.max_episodes if stage.kind == "task" else cfg.rotation_max_episodes
-        env = WinWaypointEnv(stage.task, mode=cfg.mode, config=SimConfig(mode=cfg.mode, horizon=cfg.horizon))
+        envs = self._envs(stage.task)
         window = deque(rec.window, maxlen=cfg.window)
-        while rec.episodes < cap and sum(window) < cfg.min_successes:
-            if self._out_of_budget():
-                return False
+        slots: list = [None] * len(envs)
+        launched = saved_at = rec.episodes
+        stopped = False
+        while True:
+            if rec.criterion_episodes is None and sum(window) >= cfg.min_successes:
+                rec.criterion_episodes = rec.episodes
+            stopped = stopped or self._out_of_budget()
+            more = rec.criterion_episodes is None and not stopped and launched < cap
+            if more and launched == rec.episodes != saved_at and rec.episodes % cfg.checkpoint_every == 0:
+                self._save()  # every running episode has ended: a clean point to checkpoint
+                saved_at = rec.episodes
+            for i, slot in enumerate(slots):
+                # a checkpoint boundary waits until every running episode has ended
+                boundary = launched % cfg.checkpoint_every == 0 and launched > rec.episodes
+                if slot is None and more and launched < cap and not boundary:
+                    order = self.episode + launched - rec.episodes  # this episode's place in the whole run
+                    seed = int(np.random.SeedSequence([cfg.learner.seed, order]).generate_state(1)[0])
+                    slots[i] = self.learner.begin(envs[i], seed)
+                    launched += 1
+            running = [i for i, s in enumerate(slots) if s is not None]
+            if not running:  # nothing left to run in this stage, or the run's budget is spent
+                break
             t0 = time.perf_counter()
-            seed = int(np.random.SeedSequence([cfg.learner.seed, self.episode]).generate_state(1)[0])
             updates = self.learner.updates
-            log = self.learner.run_episode(env, seed)
+            logs = self.learner.advance([slots[i] for i in running])
             rec.seconds += time.perf_counter() - t0
-            window.append(bool(log.success))
-            self._count(rec, log, window)
-            self._log(writer, log, updates != self.learner.updates)
-            self.episode += 1
-            bar.set_postfix_str(f"{stage.task}{'*' if stage.kind == 'rotation' else ''} ep {rec.episodes} "
-                                f"win {sum(window)}/{len(window)}")
-            if rec.episodes % cfg.checkpoint_every == 0:
-                self._save()
-        rec.solved = sum(window) >= cfg.min_successes
-        writer.add_scalar("task/episodes", rec.episodes, self.stage_index)
+            for i, log in zip(running, logs, strict=True):
+                if log is None:
+                    continue
+                slots[i] = None
+                window.append(bool(log.success))
+                self._count(rec, log, window)
+                self._log(writer, log, updates != self.learner.updates)
+                updates = self.learner.updates
+                self.episode += 1
+                bar.set_postfix_str(f"{stage.task}{'*' if stage.kind == 'rotation' else ''} ep {rec.episodes} "
+                                    f"win {sum(window)}/{len(window)}")
+        if rec.criterion_episodes is None and rec.episodes < cap:
+            return False  # the run's budget stopped it inside this stage
+        rec.solved = rec.criterion_episodes is not None
+        writer.add_scalar("task/episodes", rec.criterion_episodes or rec.episodes, self.stage_index)
         writer.add_scalar("task/seconds", rec.seconds, self.stage_index)
         writer.add_scalar("task/solved", float(rec.solved), self.stage_index)
         return True
+
+    def _envs(self, task: str) -> list[WinOptionEnv]:
+        """``num_envs`` environments of one task, sharing its radio map, distances and Option outcomes."""
+        cfg = self.config
+        envs = [WinOptionEnv(task, mode=cfg.mode, config=SimConfig(mode=cfg.mode, horizon=cfg.horizon))
+                for _ in range(cfg.num_envs)]
+        for env in envs[1:]:
+            env.sim.share_task_caches(envs[0].sim)
+        return envs
 
     @staticmethod
     def _count(rec: StageRecord, log: EpisodeLog, window: deque) -> None:
@@ -285,7 +328,8 @@ def config_with(base: TrainConfig, **changes) -> TrainConfig:
 def episodes_table(run_dirs: list[str | Path]) -> str:
     """A Markdown table of episodes and seconds per task for training runs side by side (from ``training.json``).
 
-    Each task's row counts its own stage; NPRL's rotation revisits are totalled in the last row.
+    Each task's row counts its own stage: the episodes that had ended when its criterion was met (or all of
+    them, if it never was); NPRL's rotation revisits are totalled in the last row.
     """
     runs = []
     for d in run_dirs:
@@ -304,9 +348,10 @@ def episodes_table(run_dirs: list[str | Path]) -> str:
             if own is None:
                 cells += ["-", "-"]
                 continue
-            mark = "" if own["solved"] else " (not solved)"
-            cells += [f"{own['episodes']}{mark}", f"{own['seconds']:.0f}"]
-            tot[0] += own["episodes"]
+            to_solve = own.get("criterion_episodes")
+            n = to_solve if to_solve is not None else own["episodes"]
+            cells += [f"{n}" + ("" if own["solved"] else " (not solved)"), f"{own['seconds']:.0f}"]
+            tot[0] += n
             tot[1] += own["seconds"]
         lines.append(f"| {t} | " + " | ".join(cells) + " |")
     for (_, recs), tot in zip(runs, totals, strict=True):

@@ -1,4 +1,5 @@
-"""Gymnasium environments of the WIN task: low-level F/L/R actions, and waypoint angles executed by the Option."""
+"""Gymnasium environments of the WIN task: low-level F/L/R actions; waypoint angles, waypoints and exploration
+executed by the Option."""
 
 from __future__ import annotations
 
@@ -11,11 +12,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from piprl.navigation.exploration import frontier_waypoint
 from piprl.navigation.npl import npl
 from piprl.navigation.simulator import Mode, SimConfig, WinSimulator
 from piprl.navigation.tasks import Task, task_by_id
+from piprl.perception.detector import Detector
 from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
-from piprl.radio.features import NUM_FEATURES
+from piprl.radio.features import AOA, AOD, LINK_STATE, MISSING_SNR_DB, NUM_FEATURES, PATH_SNR, TOTAL_SNR
 from piprl.world.floorplan import FloorPlan
 from piprl.world.robot import Action, wrap_deg
 
@@ -37,11 +40,35 @@ class _WinEnv(gym.Env):
         self.task = task_by_id(task) if isinstance(task, str) else task
         cfg = replace(config or SimConfig(), mode=mode)
         self.sim = WinSimulator(self.task, cfg, Path(cache_dir) if cache_dir else None, classifier, plan)
+        self.detector = Detector(self.sim.plan, self.sim.target_xy, cfg.detector) if cfg.detector is not None else None
 
-    def _episode_info(self) -> dict[str, Any]:
+    def _start_episode(self, options: dict | None) -> None:
+        options = dict(options or {})
+        unknown = set(options) - {"reveal_target", "option_actions"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; this environment takes 'reveal_target' "
+                             "(bool) and 'option_actions' (int)")
+        budget = options.get("option_actions")
+        if budget is not None and (isinstance(budget, bool) or not isinstance(budget, int | np.integer)
+                                   or budget < 1):
+            raise ValueError(f"option_actions must be a positive whole number of actions, got {budget!r}")
+        self._reveal = bool(options.get("reveal_target", False))
+        self._option_actions = int(budget) if budget is not None else None
+        self.sim.reset(self.np_random)
+        # the detector's misses and the explorer's ties draw from their own streams, so adding a look or an
+        # exploration never shifts the robot's noise
+        self._look_rng, self._explore_rng = self.np_random.spawn(2)
+
+    def _episode_info(self, since: int | None = None) -> dict[str, Any]:
         sim = self.sim
         info: dict[str, Any] = {"success": sim.success, "actions": sim.actions, "fewest_actions": sim.fewest_actions,
-                                "pose": tuple(sim.robot.pose.as_array()), "link_state": self._state}
+                                "true_pose": tuple(sim.robot.pose.as_array()), "link_state": self._state}
+        if since is not None:
+            info["path_estimate_m"] = np.array(sim.estimates[since + 1:], dtype=float).reshape(-1, 3)[:, :2]
+        if self.detector is not None:
+            info["detection"] = self.detector.look(sim.robot.pose, self._look_rng)
+        if self._reveal:
+            info["target_xy_m"] = sim.target_xy
         if sim.done:
             taken = sim.actions if sim.success else sim.config.horizon
             info["npl"] = npl(taken, sim.fewest_actions)
@@ -54,11 +81,18 @@ class WinWaypointEnv(_WinEnv):
 
     Action: ``Discrete(36)``, index k → angle ``-170 + 10 k`` degrees in the world frame; the waypoint lies
     ``waypoint_m`` (2.5 m) along it from the pose estimate. Observation: the 17 wireless features
-    (``Box(17,)``: 5 AoA and 5 AoD in degrees, 5 SNR and the total in dB with -250 for missing paths, the
-    link-state estimate). Reward: ``-c``, the geodesic distance (m) on the true map from the waypoint to
-    the target. Terminates on success (within 0.5 m); truncates at 1000 low-level actions. ``info`` holds
-    the low-level actions of the step, how the Option ended, the values programs read
-    (``program_state``) and, at the end, ``npl`` and the path.
+    (``Box(17,)``, :data:`~piprl.radio.features.FEATURE_NAMES`: 5 AoA and 5 AoD in degrees, 5 SNR and the
+    total in dB with -250 for missing paths, the link-state estimate). Reward: ``-c``, the geodesic distance
+    (m) on the true map from the waypoint to the target. Terminates on success (within 0.5 m); truncates at
+    1000 low-level actions.
+
+    ``info`` holds what the robot knows: the values programs read (``program_state``, with the pose estimate),
+    the estimated positions after each low-level action of the step (``path_estimate_m``, ``(k, 2)`` m), the
+    detector's sighting of the transmitter (``detection``: ``(forward_m, left_m)`` from the camera, or None),
+    the low-level actions and how the Option ended; and, for records and scoring only, the true pose
+    (``true_pose``), the episode's ``npl`` and true path at the end. Reset options: ``reveal_target`` puts
+    the transmitter's position in every ``info`` (``target_xy_m``, for the known-target oracle);
+    ``option_actions`` caps each Option at that many low-level actions (default 40).
     """
 
     def __init__(self, task: str | Task = "P7", mode: Mode = "full", waypoint_m: float = 2.5,
@@ -71,34 +105,35 @@ class WinWaypointEnv(_WinEnv):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        self.sim.reset(self.np_random)
+        self._start_episode(options)
         feats, _, self._state = self.sim.sense()
-        self._last = {"pose": self.sim.pose_estimate, "snr": float(feats[15]), "state": self._state}
+        self._last = {"pose": self.sim.pose_estimate, "state": self._state}
         self._feats = feats
-        return _features(feats), {**self._episode_info(), "program_state": self.program_state(feats, feats)}
+        return _features(feats), {**self._episode_info(0), "program_state": self.program_state(feats, feats)}
 
     def waypoint(self, angle_deg: float) -> tuple[float, float]:
+        """The waypoint ``waypoint_m`` along ``angle_deg`` (world frame) from the pose estimate, m."""
         p = self.sim.pose_estimate
         th = math.radians(angle_deg)
         return p.x_m + self.waypoint_m * math.cos(th), p.y_m + self.waypoint_m * math.sin(th)
 
     def step(self, action):
         angle = float(WAYPOINT_ANGLES_DEG[int(action)])
-        return self.step_to(self.waypoint(angle), angle=angle)
+        return self._drive(self.waypoint(angle), angle=angle)
 
-    def step_to(self, waypoint_xy: tuple[float, float], angle: float | None = None):
-        """Drive to any waypoint (used by symbolic policies such as reverse AoA)."""
+    def _drive(self, waypoint_xy: tuple[float, float], angle: float | None = None):
         before = self._feats
         start = self.sim.pose_estimate
-        self._last = {"pose": start, "snr": float(before[15]), "state": self._state}
-        result = self.sim.drive_to(waypoint_xy)
+        since = self.sim.actions
+        self._last = {"pose": start, "state": self._state}
+        result = self.sim.drive_to(waypoint_xy, self._option_actions)
         end = self.sim.pose_estimate
         blocked = result.reason != "success" and math.hypot(end.x_m - start.x_m, end.y_m - start.y_m) < 0.1
         cost = self.sim.distance_to_target_m(*waypoint_xy)
         feats, _, self._state = self.sim.sense()
         self._feats = feats
-        info = {**self._episode_info(), "low_level_actions": [a.code for a in result.actions],
-                "option_end": result.reason, "waypoint_xy_m": waypoint_xy, "cost_m": cost,
+        info = {**self._episode_info(since), "low_level_actions": [a.code for a in result.actions],
+                "option_end": result.reason, "waypoint_xy_m": tuple(map(float, waypoint_xy)), "cost_m": cost,
                 "program_state": self.program_state(feats, before, angle=angle, cost=cost, blocked=blocked)}
         terminated = self.sim.success
         truncated = not terminated and self.sim.actions >= self.sim.config.horizon
@@ -111,16 +146,61 @@ class WinWaypointEnv(_WinEnv):
         moved = math.degrees(math.atan2(p.y_m - last.y_m, p.x_m - last.x_m)) if (p.x_m, p.y_m) != (last.x_m, last.y_m) \
             else p.heading_deg
         feats = feats.copy()  # every info owns its arrays (Gymnasium's rule)
-        clearance = self.sim.clearance_m(float(feats[0])) if feats[10] > -250 else 0.0
+        detected = feats[PATH_SNR][0] > MISSING_SNR_DB
+        clearance = self.sim.clearance_m(float(feats[AOA][0])) if detected else 0.0
         return {"S": feats, "pose_estimate": p.as_array(), "last_pose_estimate": last.as_array(),
-                "aoa": feats[0:5].copy(), "aod": feats[5:10].copy(), "path_snr": feats[10:15].copy(),
-                "snr": float(feats[15]),
-                "last_snr": float(before[15]),
-                "link_state_estimate": int(feats[16]), "last_link_state_estimate": int(self._last["state"]),
+                "aoa": feats[AOA].copy(), "aod": feats[AOD].copy(), "path_snr": feats[PATH_SNR].copy(),
+                "snr": float(feats[TOTAL_SNR]),
+                "last_snr": float(before[TOTAL_SNR]),
+                "link_state_estimate": int(feats[LINK_STATE]), "last_link_state_estimate": int(self._last["state"]),
                 "movement_angle": float(wrap_deg(moved)), "goal_reached": self.sim.success,
                 "waypoint_reached": True, "option_blocked": blocked, "aoa_clearance": clearance,
                 "Pi": WAYPOINT_ANGLES_DEG.copy(), "angle": angle,
                 "cost": cost, "replaced": False}
+
+
+ANGLE, WAYPOINT, EXPLORE = 0, 1, 2  # the kinds of WinOptionEnv actions
+
+
+class WinOptionEnv(WinWaypointEnv):
+    """The waypoint environment with every Option an agent calls, as one action space.
+
+    Action: ``OneOf((Discrete(36), Box(2,), Discrete(1)))``, a pair ``(kind, value)``:
+
+    - ``(0, k)`` (:data:`ANGLE`): the waypoint angle index ``k``, exactly :class:`WinWaypointEnv`'s action;
+    - ``(1, [x_m, y_m])`` (:data:`WAYPOINT`): drive to a waypoint in world metres (reverse AoA, an approach);
+    - ``(2, 0)`` (:data:`EXPLORE`): drive to the nearest frontier of the robot's map (SLAM's in full mode;
+      a random angle when no frontier is left).
+
+    Observation, reward, ``info`` and reset options are :class:`WinWaypointEnv`'s; the reward is ``-c`` for
+    whatever waypoint the Option drove to (``info["waypoint_xy_m"]``).
+    """
+
+    def __init__(self, task: str | Task = "P7", mode: Mode = "full", waypoint_m: float = 2.5,
+                 cache_dir: str | Path | None = None, config: SimConfig | None = None, classifier=None,
+                 plan: FloorPlan | None = None):
+        super().__init__(task, mode, waypoint_m, cache_dir, config, classifier, plan)
+        x0, x1, y0, y1 = self.sim.plan.extent_m
+        self.action_space = spaces.OneOf((
+            spaces.Discrete(len(WAYPOINT_ANGLES_DEG)),
+            spaces.Box(np.array([x0, y0]), np.array([x1, y1]), (2,), np.float64),
+            spaces.Discrete(1)))
+
+    def step(self, action):
+        kind, value = action
+        kind = int(kind)
+        if kind == ANGLE:
+            return super().step(int(value))
+        if kind == WAYPOINT:
+            xy = np.asarray(value, dtype=float).reshape(-1)
+            if xy.shape != (2,) or not np.isfinite(xy).all():
+                raise ValueError(f"a waypoint action needs two finite coordinates in metres, got {value!r}")
+            return self._drive((float(xy[0]), float(xy[1])))
+        if kind == EXPLORE:
+            rng = self._explore_rng
+            goal = frontier_waypoint(self.sim, rng=rng) or self.waypoint(float(rng.choice(WAYPOINT_ANGLES_DEG)))
+            return self._drive(goal)
+        raise ValueError(f"unknown action kind {kind}; 0 angle, 1 waypoint, 2 explore")
 
 
 class WinLowLevelEnv(_WinEnv):
@@ -130,7 +210,8 @@ class WinLowLevelEnv(_WinEnv):
     ``pose_estimate`` (``Box(3,)``: x_m, y_m, heading_deg), ``depth`` (``Box(91,)`` metres over the 90°
     view, left to right) and ``wireless`` (the 17 features). Reward: progress along the floor towards the
     target (m, geodesic on the true map) minus 0.01 per action. Terminates on success, truncates at 1000
-    actions.
+    actions. ``info``: ``detection``, ``true_pose`` and ``collided``; the reset option ``reveal_target`` as for
+    :class:`WinWaypointEnv`.
     """
 
     def __init__(self, task: str | Task = "P7", mode: Mode = "full", cache_dir: str | Path | None = None,
@@ -152,7 +233,9 @@ class WinLowLevelEnv(_WinEnv):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        self.sim.reset(self.np_random)
+        if options and "option_actions" in options:
+            raise ValueError("option_actions caps the waypoint Option; the low-level environment has none")
+        self._start_episode(options)
         p = self.sim.robot.pose
         self._dist = self.sim.distance_to_target_m(p.x_m, p.y_m)
         return self._obs(), self._episode_info()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -187,15 +188,23 @@ class _Evaluation:
     def leave(self) -> None:
         self.stack.pop()
 
-    def guard(self, fn, *args):
-        """Run ``fn`` turning arithmetic and indexing failures into located ProgramErrors."""
+    def run(self, fn, decl: Declaration, *args):
+        """Run ``fn(decl, *args)`` turning arithmetic and indexing failures into ProgramErrors located at
+        ``decl`` (the stack has unwound by the time they arrive here)."""
         try:
             with np.errstate(all="ignore"):
-                return fn(*args)
+                return fn(decl, *args)
         except ProgramError:
             raise
         except RecursionError:
-            raise self.error("the program is nested too deeply to evaluate", self.decl.node) from None
+            raise decl.error("the program is nested too deeply to evaluate", decl.node) from None
+        except (ValueError, TypeError, IndexError, ZeroDivisionError, OverflowError, KeyError) as e:
+            raise decl.error(f"cannot evaluate: {e}", decl.node) from None
+
+    def guard(self, fn, *args):
+        """``fn(*args)``, its arithmetic and indexing failures located at the declaration being evaluated."""
+        try:
+            return fn(*args)
         except (ValueError, TypeError, IndexError, ZeroDivisionError, OverflowError, KeyError) as e:
             raise self.error(f"cannot evaluate: {e}", self.decl.node) from None
 
@@ -228,18 +237,10 @@ class _Evaluation:
         return value
 
     def truth(self, value: Any, node) -> bool:
-        if isinstance(value, np.ndarray):
-            if value.size != 1:
-                raise self.error("a vector is not a truth value; compare its elements instead", node)
-            value = value.item()
-        return bool(value)
+        return truth(value, node, self.decl)
 
     def number(self, value: Any, node) -> float:
-        if isinstance(value, np.ndarray) and value.size == 1:
-            value = value.item()
-        if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating):
-            raise self.error(f"expected a number, got {_show(value)}", node)
-        return float(value)
+        return number(value, node, self.decl)
 
     def expr(self, node, env: dict) -> Any:
         what = node.data
@@ -305,37 +306,13 @@ class _Evaluation:
         raise self.error(f"cannot evaluate {what}", node)  # pragma: no cover - the grammar has no other nodes
 
     def finite(self, v: Any, node) -> Any:
-        """``v`` if every number in it is finite (NaN and infinity never enter a decision silently)."""
-        if isinstance(v, bool | np.bool_):
-            return v
-        arr = np.asarray(v)
-        if arr.dtype.kind in "fc" and not np.isfinite(arr).all():
-            raise self.error(f"the result is not a finite number ({_show(v)})", node)
-        return v
+        return finite(v, node, self.decl)
 
     def arith(self, v: Any, node) -> Any:
-        if isinstance(v, bool | np.bool_):
-            raise self.error("arithmetic on a truth value", node)
-        return v
+        return arith(v, node, self.decl)
 
     def compare(self, op: str, a: Any, b: Any, node) -> bool:
-        if op == "in":
-            container = np.asarray(b, dtype=float)
-            item = np.asarray(a, dtype=float)
-            if container.ndim == 1 and item.ndim == 0:
-                return bool(np.isclose(container, item).any())
-            if container.ndim == 2 and item.ndim == 1 and container.shape[1] == item.size:
-                return bool(np.isclose(container, item).all(axis=1).any())
-            raise self.error(f"cannot test {_show(a)} in {_show(b)}", node)
-        x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        if x.shape != y.shape and x.size != 1 and y.size != 1:
-            raise self.error(f"cannot compare {_show(a)} with {_show(b)}: sizes differ", node)
-        if op in ("==", "!="):
-            same = bool(np.isclose(x, y).all())
-            return same if op == "==" else not same
-        if x.size != 1 or y.size != 1:
-            raise self.error(f"'{op}' compares numbers, not vectors", node)
-        return bool(_ORDER[op](float(x), float(y)))
+        return compare(op, a, b, node, self.decl)
 
     def policy_probability(self, name: str, angle: Any, node) -> float:
         probs = np.asarray(self.lookup(name, node, {}), dtype=float)
@@ -449,12 +426,12 @@ class _Evaluation:
         key = f"#{decl.name}"
         if key in self.memo:
             return self.memo[key]
-        actions = np.asarray(self.lookup("Pi", decl.node, {}), dtype=float)
-        if actions.ndim != 1 or actions.size > MAX_ACTIONS:
-            raise self.error(f"the action set Pi must be a vector of at most {MAX_ACTIONS} actions, "
-                             f"got shape {actions.shape}", decl.node)
-        self.enter(decl)
+        self.enter(decl)  # before reading Pi, so a bad Pi is reported in the restriction's own file
         try:
+            actions = np.asarray(self.lookup("Pi", decl.node, {}), dtype=float)
+            if actions.ndim != 1 or actions.size > MAX_ACTIONS:
+                raise self.error(f"the action set Pi must be a vector of at most {MAX_ACTIONS} actions, "
+                                 f"got shape {actions.shape}", decl.node)
             removed: list[float] = []
             result = self.restriction_block(decl.node.children[1], {}, actions, removed)
             if result is None:
@@ -519,12 +496,79 @@ class _Evaluation:
                 self.note(st, f"Terminate {st.children[0]!s}" + (" and reset" if len(st.children) > 1 else ""))
 
 
+# ------------------------------------------------------------ value semantics (shared with compiled programs)
+def arith(v: Any, node, decl: Declaration) -> Any:
+    """``v`` if it may take part in arithmetic (truth values may not)."""
+    if isinstance(v, bool | np.bool_):
+        raise decl.error("arithmetic on a truth value", node)
+    return v
+
+
+def finite(v: Any, node, decl: Declaration) -> Any:
+    """``v`` if every number in it is finite (NaN and infinity never enter a decision silently)."""
+    if type(v) is float or type(v) is np.float64:  # the common case, without building an array
+        if math.isfinite(v):
+            return v
+        raise decl.error(f"the result is not a finite number ({_show(v)})", node)
+    if isinstance(v, bool | np.bool_):
+        return v
+    arr = np.asarray(v)
+    if arr.dtype.kind in "fc" and not np.isfinite(arr).all():
+        raise decl.error(f"the result is not a finite number ({_show(v)})", node)
+    return v
+
+
+def truth(value: Any, node, decl: Declaration) -> bool:
+    """A truth value (a one-element vector counts as its element)."""
+    if isinstance(value, np.ndarray):
+        if value.size != 1:
+            raise decl.error("a vector is not a truth value; compare its elements instead", node)
+        value = value.item()
+    return bool(value)
+
+
+def number(value: Any, node, decl: Declaration) -> float:
+    """A number (a one-element vector counts as its element; truth values are not numbers)."""
+    if isinstance(value, np.ndarray) and value.size == 1:
+        value = value.item()
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating):
+        raise decl.error(f"expected a number, got {_show(value)}", node)
+    return float(value)
+
+
+def compare(op: str, a: Any, b: Any, node, decl: Declaration) -> bool:
+    """``a op b``: ``in`` tests membership (to 1e-8), ``==``/``!=`` compare element-wise, the rest numbers."""
+    if _SCALAR.get(type(a)) and _SCALAR.get(type(b)) and op != "in":  # two plain numbers: no arrays needed
+        if op in ("==", "!="):
+            same = abs(float(a) - float(b)) <= 1e-08 + 1e-05 * abs(float(b))  # numpy.isclose's tolerance
+            return same if op == "==" else not same
+        return bool(_ORDER[op](float(a), float(b)))
+    if op == "in":
+        container = np.asarray(b, dtype=float)
+        item = np.asarray(a, dtype=float)
+        if container.ndim == 1 and item.ndim == 0:  # numpy.isclose's tolerance, without its overhead
+            return bool((np.abs(container - item) <= 1e-08 + 1e-05 * np.abs(item)).any())
+        if container.ndim == 2 and item.ndim == 1 and container.shape[1] == item.size:
+            return bool(np.isclose(container, item).all(axis=1).any())
+        raise decl.error(f"cannot test {_show(a)} in {_show(b)}", node)
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if x.shape != y.shape and x.size != 1 and y.size != 1:
+        raise decl.error(f"cannot compare {_show(a)} with {_show(b)}: sizes differ", node)
+    if op in ("==", "!="):
+        same = bool(np.isclose(x, y).all())
+        return same if op == "==" else not same
+    if x.size != 1 or y.size != 1:
+        raise decl.error(f"'{op}' compares numbers, not vectors", node)
+    return bool(_ORDER[op](float(x.reshape(-1)[0]), float(y.reshape(-1)[0])))  # a one-element vector is its element
+
+
 def _as_index(v: float) -> int:
     if not np.isfinite(v) or v != int(v):
         raise IndexError(f"index {v:g} is not a whole number")
     return int(v)
 
 
+_SCALAR = {float: True, int: True, np.float64: True}  # types compare() takes as plain numbers
 _ARITH = {"+": np.add, "-": np.subtract, "*": np.multiply, "/": np.true_divide, "%": np.mod}
 _ORDER = {"<": float.__lt__, "<=": float.__le__, ">": float.__gt__, ">=": float.__ge__}
 
@@ -536,25 +580,25 @@ def evaluate_policy(program: Program, name: str, state: Mapping[str, Any]) -> Po
     decl = program.declarations.get(name)
     if decl is None or decl.kind not in ("policy", "option"):
         program.get(name, "policy")
-    outcomes = ev.guard(ev.policy, decl, {})
+    outcomes = ev.run(ev.policy, decl, {})
     return PolicyResult(tuple(outcomes), tuple(ev.trace))
 
 
 def option_initiates(program: Program, name: str, state: Mapping[str, Any], bindings: dict | None = None) -> bool:
     ev = _Evaluation(program, state)
-    return ev.guard(ev.option_condition, program.get(name, "option"), "init", dict(bindings or {}))
+    return ev.run(ev.option_condition, program.get(name, "option"), "init", dict(bindings or {}))
 
 
 def option_terminates(program: Program, name: str, state: Mapping[str, Any], bindings: dict | None = None) -> bool:
     ev = _Evaluation(program, state)
-    return ev.guard(ev.option_condition, program.get(name, "option"), "until", dict(bindings or {}))
+    return ev.run(ev.option_condition, program.get(name, "option"), "until", dict(bindings or {}))
 
 
 def allowed_actions(program: Program, name: str, state: Mapping[str, Any]) -> RestrictionResult:
     """The subset of ``Pi`` an ActionRestriction allows in ``state`` (all of ``Pi`` if nothing fires)."""
     ev = _Evaluation(program, state)
     decl = program.get(name, "restriction")
-    allowed = ev.guard(ev.restriction, decl)
+    allowed = ev.run(ev.restriction, decl)
     return RestrictionResult(allowed, tuple(ev.trace))
 
 
@@ -571,6 +615,6 @@ def apply_effects(program: Program, names: tuple[str, ...] | list[str], state: M
             raise ev.root.error(f"state value 'cost' must be a number, got {_show(cost)}")
     acc = {"cost": cost, "reward": 0.0, "predictions": {}, "terminate": [], "reset": False}
     for name in names:
-        ev.guard(ev.effect, program.get(name, "effect"), acc)
+        ev.run(ev.effect, program.get(name, "effect"), acc)
     return EffectResult(acc["cost"], acc["reward"], acc["predictions"], tuple(acc["terminate"]), acc["reset"],
                         tuple(ev.trace))

@@ -7,7 +7,7 @@ import io
 import torch
 
 from piprl.agents.learner import Learner, LearnerConfig
-from piprl.navigation.envs import WinWaypointEnv
+from piprl.navigation.envs import ANGLE, WinOptionEnv
 from piprl.navigation.simulator import SimConfig
 from piprl.programs.program import load_bundled_program
 from piprl.programs.runtime import allowed_actions
@@ -17,8 +17,8 @@ NLOS_TASK = "U7"  # second-order NLOS on Hometown, the smallest bundled map: the
 META = load_bundled_program("meta.rlang")
 
 
-class RecordingEnv(WinWaypointEnv):
-    """The real waypoint environment, remembering the program state each neural step was decided in."""
+class RecordingEnv(WinOptionEnv):
+    """The real Option environment, remembering the program state each neural step was decided in."""
 
     def reset(self, **kw):
         obs, info = super().reset(**kw)
@@ -26,18 +26,14 @@ class RecordingEnv(WinWaypointEnv):
         return obs, info
 
     def step(self, action):
-        self.steps.append((self.state, int(action)))
-        return self._remember(super().step(action))
-
-    def step_to(self, waypoint_xy, angle=None):
-        return self._remember(super().step_to(waypoint_xy, angle))
-
-    def _remember(self, out):
+        if action[0] == ANGLE:
+            self.steps.append((self.state, int(action[1])))
+        out = super().step(action)
         self.state = out[4]["program_state"]
         return out
 
 
-def short_env(task: str = NLOS_TASK, cls=WinWaypointEnv, horizon: int = 150):
+def short_env(task: str = NLOS_TASK, cls=WinOptionEnv, horizon: int = 150):
     return cls(task, mode="fast", config=SimConfig(mode="fast", horizon=horizon))
 
 
@@ -65,7 +61,7 @@ def test_update_runs_when_the_rollout_is_full():
     env, learner = short_env(horizon=60), Learner(LearnerConfig(agent="nprl", rollout_steps=1))
     before = [p.clone() for p in learner.model.parameters()]
     learner.run_episode(env, 0)
-    assert learner.updates == 1 and not learner.buffer.rewards
+    assert learner.updates == 1 and not len(learner.buffer)
     assert any(not torch.equal(a, b) for a, b in zip(before, learner.model.parameters(), strict=True))
 
 
@@ -92,5 +88,34 @@ def test_unknown_agent_or_ablation_is_refused():
     with pytest.raises(ValueError, match="NPRL has none"):
         Learner(LearnerConfig(agent="nprl", ablate="snr"))
     ablated = Learner(LearnerConfig(agent="piprl", ablate="snr"))
-    assert "snr_prior" not in ablated.driver.program.declarations
+    assert "snr_prior" not in ablated.decider.program.program.declarations
     assert torch.isfinite(ablated.model.obs_scale).all()
+
+
+def test_a_batch_of_episodes_stores_each_as_one_segment():
+    learner = Learner(LearnerConfig(agent="piprl", rollout_steps=10_000))
+    envs = [short_env(horizon=80) for _ in range(3)]
+    for env in envs[1:]:
+        env.sim.share_task_caches(envs[0].sim)
+    slots = [learner.begin(env, seed) for env, seed in zip(envs, (0, 1, 2), strict=True)]
+    logs = [None] * 3
+    while any(log is None for log in logs):
+        running = [i for i in range(3) if logs[i] is None]
+        for i, log in zip(running, learner.advance([slots[i] for i in running]), strict=True):
+            logs[i] = log
+    b = learner.buffer
+    assert len(b.ends) == sum(log.neural_decisions > 0 for log in logs) and b.ends[-1] == len(b)
+    assert sum(log.neural_decisions for log in logs) == len(b)
+    begins = [0, *b.ends[:-1]]
+    assert [i for i, s in enumerate(b.starts) if s] == begins  # each segment starts an episode's memory
+    cut = sum(log.ended_by != "success" for log in logs if log.neural_decisions)
+    assert sum(bs != 0.0 for bs in b.bootstraps) == cut  # only a cut episode bootstraps from a value
+    # the same batch again gives the same episodes
+    again = Learner(LearnerConfig(agent="piprl", rollout_steps=10_000))
+    slots = [again.begin(env, seed) for env, seed in zip(envs, (0, 1, 2), strict=True)]
+    logs2 = [None] * 3
+    while any(log is None for log in logs2):
+        running = [i for i in range(3) if logs2[i] is None]
+        for i, log in zip(running, again.advance([slots[i] for i in running]), strict=True):
+            logs2[i] = log
+    assert logs == logs2

@@ -10,22 +10,36 @@ from piprl.agents.guidance import corrected_cost, guide
 from piprl.agents.ppo import PPOConfig, RecurrentActorCritic, act, compute_gae
 
 
-def test_gae_matches_closed_form_and_cuts_at_episode_starts():
+def test_gae_matches_closed_form_and_bootstraps_explicitly():
     rng = np.random.default_rng(0)
-    r, v = rng.normal(size=6), rng.normal(size=6)
-    dones = np.array([1, 0, 0, 1, 0, 0], dtype=float)  # episodes start at steps 0 and 3
-    gamma, lam, nv = 0.9, 0.8, 0.5
-    adv, ret = compute_gae(r, v, dones, nv, False, gamma, lam)
-    # closed form: A_t = sum_k (γλ)^k δ_{t+k}, within the episode
-    nxt = np.array([v[1], v[2], 0.0, v[4], v[5], nv])
-    mask = np.array([1, 1, 0, 1, 1, 1.0])
-    delta = r + gamma * nxt * mask - v
-    expected = np.zeros(6)
-    for t in range(6):
-        end = 3 if t < 3 else 6
-        expected[t] = sum((gamma * lam) ** (k - t) * delta[k] for k in range(t, end))
-    np.testing.assert_allclose(adv, expected)
-    np.testing.assert_allclose(ret, adv + v)
+    r, v = rng.normal(size=4), rng.normal(size=4)
+    gamma, lam = 0.9, 0.8
+    for bootstrap in (0.0, 0.7):  # a terminal end, then a cut one
+        adv, ret = compute_gae(r, v, bootstrap, gamma, lam)
+        # closed form: A_t = sum_k (γλ)^k δ_{t+k}, δ_t = r_t + γ V_{t+1} - V_t with V_4 the bootstrap
+        delta = r + gamma * np.append(v[1:], bootstrap) - v
+        expected = [sum((gamma * lam) ** (k - t) * delta[k] for k in range(t, 4)) for t in range(4)]
+        np.testing.assert_allclose(adv, expected)
+        np.testing.assert_allclose(ret, adv + v)
+
+
+def test_targets_cut_between_segments():
+    from piprl.agents.ppo import Rollout, targets
+
+    rng = np.random.default_rng(1)
+    ro = Rollout()
+    for t in range(7):
+        ro.add(np.zeros(3), t in (0, 3), 0, 0.0, rng.normal(), rng.normal(), rng.normal())
+        if t in (2, 6):
+            ro.end_segment(0.0 if t == 2 else 1.5)
+    cfg = PPOConfig(reward_scale=0.5)
+    adv, ret = targets(cfg, ro)
+    v, k = np.array(ro.values), 0.5
+    for seg, boot in ((slice(0, 3), 0.0), (slice(3, 7), 1.5)):
+        a, _ = compute_gae(k * np.array(ro.policy_rewards)[seg], v[seg], boot, cfg.gamma, cfg.gae_lambda)
+        _, rt = compute_gae(k * np.array(ro.rewards)[seg], v[seg], boot, cfg.gamma, cfg.gae_lambda)
+        np.testing.assert_allclose(adv[seg], a)
+        np.testing.assert_allclose(ret[seg], rt)
 
 
 def test_guidance_keeps_allowed_and_replaces_uniformly():
@@ -125,8 +139,8 @@ def test_value_target_ignores_the_weights():
     assert all(a == 0 for a in ro.actions) and ro.policy_rewards != ro.rewards  # weights were applied
     unweighted = dataclasses.replace(ro, policy_rewards=list(ro.rewards))
     cfg = PPOConfig()
-    adv_w, ret_w = targets(cfg, ro, 0.0, False)
-    adv_u, ret_u = targets(cfg, unweighted, 0.0, False)
+    adv_w, ret_w = targets(cfg, ro)
+    adv_u, ret_u = targets(cfg, unweighted)
     np.testing.assert_array_equal(ret_w, ret_u)  # the value target does not see the weights
     assert not np.allclose(adv_w, adv_u)  # the policy's advantage does
 
@@ -136,12 +150,47 @@ def test_update_trains_on_a_short_last_sequence_too():
 
     rng = np.random.default_rng(0)
     T = 17  # one whole 16-step sequence and a 1-step tail, which once normalised to NaN
-    ro = Rollout(list(rng.normal(size=(T, 4)).astype(np.float32)), [1.0] + [0.0] * (T - 1),
-                 list(rng.integers(0, 3, T)), list(np.log(np.full(T, 1 / 3))), list(rng.normal(size=T)),
-                 list(rng.normal(size=T)), list(rng.normal(size=T)))
+    ro = Rollout()
+    for t in range(T):
+        ro.add(rng.normal(size=4), t == 0, int(rng.integers(0, 3)), float(np.log(1 / 3)), rng.normal(), rng.normal(),
+               rng.normal())
+    ro.end_segment(0.0)
     torch.manual_seed(0)
     model = RecurrentActorCritic(4, 3, 8)
     before = model.actor.weight.detach().clone()
-    update(model, torch.optim.Adam(model.parameters(), lr=1e-2), PPOConfig(), ro, 0.0, True, model.initial_state(1))
+    stats = update(model, torch.optim.Adam(model.parameters(), lr=1e-2), PPOConfig(), ro, model.initial_state(1),
+                   torch.Generator().manual_seed(0))
     assert all(torch.isfinite(p).all() for p in model.parameters())
     assert not torch.equal(before, model.actor.weight)
+    assert set(stats) == {"policy_loss", "value_loss", "entropy", "clip_fraction"}
+
+
+def test_update_refuses_an_open_segment():
+    from piprl.agents.ppo import Rollout, update
+
+    ro = Rollout()
+    ro.add(np.zeros(4), True, 0, 0.0, 0.0, 0.0, 0.0)
+    model = RecurrentActorCritic(4, 3, 8)
+    with pytest.raises(ValueError, match="closed"):
+        update(model, torch.optim.Adam(model.parameters()), PPOConfig(), ro, model.initial_state(1),
+               torch.Generator())
+
+
+def test_minibatch_order_comes_from_the_generator():
+    from piprl.agents.ppo import Rollout, update
+
+    def run(seed):
+        rng = np.random.default_rng(0)
+        ro = Rollout()
+        for t in range(64):
+            ro.add(rng.normal(size=4), t == 0, int(rng.integers(0, 3)), float(np.log(1 / 3)), rng.normal(),
+                   rng.normal(), rng.normal())
+        ro.end_segment(0.3)
+        torch.manual_seed(0)
+        model = RecurrentActorCritic(4, 3, 8)
+        update(model, torch.optim.Adam(model.parameters(), lr=1e-2), PPOConfig(minibatch_size=16), ro,
+               model.initial_state(1), torch.Generator().manual_seed(seed))
+        return model.actor.weight.detach()
+
+    torch.testing.assert_close(run(1), run(1), rtol=0, atol=0)
+    assert not torch.equal(run(1), run(2))

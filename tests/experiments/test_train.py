@@ -11,7 +11,7 @@ from piprl.agents.learner import LearnerConfig
 from piprl.agents.policy_agent import PolicyAgent, load_policy
 from piprl.experiments.evaluate import run_episode
 from piprl.experiments.train import Stage, TrainConfig, Trainer, episodes_table, plan_stages, select_tasks
-from piprl.navigation.envs import WinWaypointEnv
+from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import SimConfig
 
 SMALL = TrainConfig(learner=LearnerConfig(agent="nprl", rollout_steps=8), tasks="U1,U7", max_episodes=3,
@@ -76,7 +76,7 @@ def test_policy_file_loads_safely_and_drives(tmp_path):
     _, config, meta = load_policy(tmp_path / "policy.pt")
     assert config.agent == "piprl" and meta["command"] == "piprl train (test)"
     assert json.loads((tmp_path / "policy.json").read_text())["config"]["tasks"] == "U7"
-    env = WinWaypointEnv("U7", mode="fast", config=SimConfig(mode="fast", horizon=60))
+    env = WinOptionEnv("U7", mode="fast", config=SimConfig(mode="fast", horizon=60))
     ep = run_episode(env, PolicyAgent(tmp_path / "policy.pt"), seed=0)
     assert (ep.actions <= 60 and ep.npl >= 1.0) or not ep.success
 
@@ -90,11 +90,11 @@ def test_nothing_is_overwritten_and_a_different_config_does_not_resume(tmp_path)
 
 
 def test_a_corrupt_checkpoint_falls_back_to_the_previous_one(tmp_path):
-    Trainer(SMALL, tmp_path).run(progress=False, max_episodes=2)  # the last two saves are both after episode 2
+    Trainer(SMALL, tmp_path).run(progress=False, max_episodes=2)  # saves after episode 1, then 2
     (tmp_path / "checkpoint.pt").write_bytes(b"not a checkpoint")
     with pytest.warns(UserWarning, match="not readable"):
         t = Trainer(SMALL, tmp_path, resume=True)
-    assert t.episode == 2
+    assert t.episode == 1
     (tmp_path / "checkpoint.prev.pt").write_bytes(b"")
     with pytest.raises(FileNotFoundError, match="no readable checkpoint"):
         Trainer(SMALL, tmp_path, resume=True)

@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env
 import piprl  # noqa: F401  (registers the environments)
 from piprl.agents.baselines import WanAgent
 from piprl.experiments.evaluate import run_episode
-from piprl.navigation.envs import WinLowLevelEnv, WinWaypointEnv
+from piprl.navigation.envs import EXPLORE, WAYPOINT, WinLowLevelEnv, WinOptionEnv, WinWaypointEnv
 from piprl.navigation.tasks import Target, Task
 from piprl.world import CellClass, FloorPlan, Pose
 from tests.conftest import box_room
@@ -19,7 +19,7 @@ SMALL_TASK = "U1"  # Hometown, the smallest bundled map
 
 
 @pytest.mark.parametrize("mode", ["full", "fast"])
-@pytest.mark.parametrize("env_id", ["piprl/WinWaypoint-v0", "piprl/WinLowLevel-v0"])
+@pytest.mark.parametrize("env_id", ["piprl/WinWaypoint-v0", "piprl/WinOption-v0", "piprl/WinLowLevel-v0"])
 def test_check_env(env_id, mode):
     env = gym.make(env_id, task=SMALL_TASK, mode=mode)
     check_env(env.unwrapped, skip_render_check=True)
@@ -34,7 +34,7 @@ def test_same_seed_same_episode(mode):
         out = [obs]
         for a in [3, 20, 35, 10]:
             obs, r, term, trunc, info = env.step(a)
-            out += [obs, np.array([r]), np.array(info["pose"])]
+            out += [obs, np.array([r]), np.array(info["true_pose"])]
             if term or trunc:
                 break
         return np.concatenate([np.ravel(o) for o in out])
@@ -51,7 +51,7 @@ def corridor_task(plan: FloorPlan, start: Pose, target_xy) -> Task:
 def test_ideal_los_corridor_has_npl_one():
     plan = box_room(221, 41)  # an 11 m × 2 m corridor
     plan = FloorPlan(plan.cells, 0.05, (0.0, 0.0), "corridor")
-    env = WinWaypointEnv(corridor_task(plan, Pose(1.0, -1.0, 0.0), (9.5, -1.0)), mode="fast", plan=plan)
+    env = WinOptionEnv(corridor_task(plan, Pose(1.0, -1.0, 0.0), (9.5, -1.0)), mode="fast", plan=plan)
     ep = run_episode(env, WanAgent(), seed=0)
     assert ep.success and ep.fewest_actions == 32
     assert ep.npl == pytest.approx(1.0)
@@ -93,11 +93,53 @@ def test_clearance_along_a_ray_stops_a_robot_radius_before_the_wall():
 
 def test_exploring_baselines_run_an_episode():
     # WAN explores outside LOS/1-NLOS and V-SLAM until it sees the target: both plan frontiers on the map
-    from piprl.agents.baselines import VSlamAgent
+    from piprl.agents.baselines import VSlamAgent, WanConfig
     from piprl.navigation.simulator import SimConfig
 
     for mode in ("fast", "full"):
-        env = WinWaypointEnv("U7", mode=mode, config=SimConfig(mode=mode, horizon=120))
-        for agent in (WanAgent(), VSlamAgent()):
+        env = WinOptionEnv("U7", mode=mode, config=SimConfig(mode=mode, horizon=120))
+        for agent in (WanAgent(), WanAgent(WanConfig(replan_actions=None)), VSlamAgent()):
             ep = run_episode(env, agent, seed=0)
             assert ep.actions <= 120 and (ep.success or ep.actions == 120)
+
+
+def test_option_actions_and_what_info_tells_the_agent():
+    env = WinOptionEnv(SMALL_TASK, mode="full")
+    _, info = env.reset(seed=1)
+    assert "target_xy_m" not in info and info["path_estimate_m"].shape == (0, 2)
+    x, y, _ = info["program_state"]["pose_estimate"]
+    _, r, _, _, info = env.step((WAYPOINT, np.array([x + 0.6, y])))
+    k = len(info["low_level_actions"])
+    assert info["path_estimate_m"].shape == (k, 2) and k == info["actions"]
+    np.testing.assert_allclose(info["path_estimate_m"][-1], info["program_state"]["pose_estimate"][:2])
+    assert info["waypoint_xy_m"] == pytest.approx((x + 0.6, y))
+    assert r == pytest.approx(-env.sim.distance_to_target_m(x + 0.6, y))
+    *_, info = env.step((EXPLORE, 0))
+    assert info["option_end"] in ("arrived", "budget", "unreachable", "success", "horizon")
+    assert "detection" in info and (info["detection"] is None or len(info["detection"]) == 2)
+
+
+def test_reset_options_reveal_the_target_and_cap_the_option():
+    env = WinOptionEnv(SMALL_TASK, mode="fast")
+    _, info = env.reset(seed=0, options={"reveal_target": True, "option_actions": 3})
+    assert info["target_xy_m"] == env.sim.target_xy
+    _, _, _, _, info = env.step((WAYPOINT, np.asarray(info["target_xy_m"])))
+    assert len(info["low_level_actions"]) <= 3 and info["target_xy_m"] == env.sim.target_xy
+    _, info = env.reset(seed=0)
+    assert "target_xy_m" not in info  # options hold for one episode
+    for bad in ({"reveal": True}, {"option_actions": 0}, {"option_actions": 2.5}):
+        with pytest.raises(ValueError):
+            env.reset(seed=0, options=bad)
+    with pytest.raises(ValueError, match="two finite coordinates"):
+        env.step((WAYPOINT, np.array([np.nan, 1.0])))
+
+
+def test_the_detector_sees_a_target_in_view_and_places_it():
+    plan = box_room(121, 61)
+    env = WinOptionEnv(corridor_task(plan, Pose(1.0, -1.5, 0.0), (4.0, -1.0)), mode="fast", plan=plan)
+    seen = [env.reset(seed=s)[1]["detection"] for s in range(40)]
+    hits = [d for d in seen if d is not None]
+    assert 25 <= len(hits) < 40  # in view and in range; missed about one look in ten
+    assert hits[0] == pytest.approx((3.0, 0.5))  # forward, left of the camera, m
+    behind = WinOptionEnv(corridor_task(plan, Pose(1.0, -1.5, 180.0), (4.0, -1.0)), mode="fast", plan=plan)
+    assert all(behind.reset(seed=s)[1]["detection"] is None for s in range(10))

@@ -39,10 +39,3 @@ def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.ra
     i = int(best[rng.integers(len(best))]) if rng is not None else int(best[0])
     x, y = sim.plan.cell_to_world(*np.unravel_index(i, d.shape))
     return float(x), float(y)
-
-
-def explore_waypoint(env, rng: np.random.Generator) -> tuple[float, float]:
-    """The nearest frontier, or, when none is left, a waypoint along a random one of the 36 angles."""
-    from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
-
-    return frontier_waypoint(env.sim, rng=rng) or env.waypoint(float(rng.choice(WAYPOINT_ANGLES_DEG)))

@@ -1,0 +1,141 @@
+"""One decision of a PiPRL or NPRL agent, the same in training and in evaluation.
+
+For ``B`` environments at once: one batched forward of the recurrent actor-critic, a sample per environment
+(ε-greedy when exploring), then the meta-program (compiled once) picks a symbolic Option (reverse AoA: a
+waypoint, not a PPO transition, and the GRU memory does not advance) or the neural policy, whose sample the SNR
+prior's ActionRestriction may replace by a uniform draw from the allowed set. After the environment's step,
+:meth:`Decider.judge` applies the decision's Effects to the transition: the cost the policy loss sees
+(ĉ = #allowed · π(Ω′) · c when replaced) and whether the link-state prior ends the episode. NPRL has no program:
+every decision is neural and unguided.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from piprl.agents.guidance import Guided, guide
+from piprl.agents.ppo import RecurrentActorCritic
+from piprl.navigation.envs import ANGLE, WAYPOINT
+from piprl.programs.compiled import CompiledProgram
+from piprl.programs.program import Program
+from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
+
+NEURAL_POLICY = "neural_policy"
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What the agent decided for one environment.
+
+    Attributes:
+        action: the :class:`~piprl.navigation.envs.WinOptionEnv` action: ``(0, k)`` the angle index ``k``,
+            ``(1, [x, y])`` a waypoint in world metres.
+        symbolic: a symbolic Option drives (reverse AoA): not a PPO transition; the GRU state stays.
+        why: a short reason for records and figures.
+        probs: ``(36,)`` the policy's distribution at this decision.
+        value: the critic's value of the decision's state.
+        sampled: the index π (ε-greedy) sampled; ``executed`` the one the environment runs (guided).
+        logprob: ``log π(executed)``.
+        guided: what the guidance did (None for symbolic decisions).
+        effects: the Effects that judge the transition (PiPRL's neural decisions).
+        state: the program state the decision was made in.
+    """
+
+    action: tuple[int, Any]
+    symbolic: bool
+    why: str
+    probs: np.ndarray
+    value: float
+    sampled: int
+    executed: int
+    logprob: float
+    guided: Guided | None
+    effects: tuple[str, ...]
+    state: Mapping[str, Any]
+
+    @property
+    def weight(self) -> float:
+        """The importance weight on the policy loss's cost (1 unless the guidance replaced the sample)."""
+        return self.guided.weight if self.guided is not None else 1.0
+
+
+class Decider:
+    """The decision step: the network, the compiled meta-program (``None`` for NPRL) and ε."""
+
+    def __init__(self, model: RecurrentActorCritic, program: Program | None, epsilon: float,
+                 policy: str = "main"):
+        self.model, self.epsilon, self.policy = model, epsilon, policy
+        self.program = CompiledProgram(program) if program is not None else None
+
+    def decide(self, obs: np.ndarray, infos: Sequence[Mapping], starts: np.ndarray, hidden: torch.Tensor,
+               rng: np.random.Generator, explore: bool) -> tuple[list[Decision], torch.Tensor]:
+        """Decisions for ``B`` environments and the GRU state after them.
+
+        ``obs`` is ``(B, 17)``, ``starts`` ``(B,)`` (a new episode of neural decisions), ``hidden``
+        ``(1, B, H)``. Exploring draws ε-greedy samples; evaluating samples π. Random numbers come from ``rng``
+        in environment order: the sample (and the ε draw when exploring), then the program's choices.
+        """
+        with torch.no_grad():
+            logits, values, new_hidden = self.model(torch.as_tensor(obs, dtype=torch.float32)[None],
+                                                     torch.as_tensor(starts, dtype=torch.float32)[None], hidden)
+        probs = torch.softmax(logits[0].double(), -1).numpy()
+        probs /= probs.sum(axis=1, keepdims=True)
+        decisions = []
+        for b, info in enumerate(infos):
+            p = probs[b]
+            if explore and rng.random() < self.epsilon:
+                sampled = int(rng.integers(len(p)))
+            else:
+                sampled = int(rng.choice(len(p), p=p))
+            decisions.append(self._decide_one(p, float(values[0, b]), sampled, info["program_state"], rng))
+        keep = torch.as_tensor([d.symbolic for d in decisions]).view(1, -1, 1)
+        return decisions, torch.where(keep, hidden, new_hidden)
+
+    def _decide_one(self, probs: np.ndarray, value: float, sampled: int, state: Mapping, rng: np.random.Generator
+                    ) -> Decision:
+        if self.program is None:  # NPRL: the network alone
+            return Decision((ANGLE, sampled), False, "neural policy", probs, value, sampled, sampled,
+                            float(np.log(max(probs[sampled], 1e-12))), None, (), state)
+        state = {**state, NEURAL_POLICY: probs}
+        outcomes = self.program.policy(self.policy, state)
+        if not outcomes:
+            raise ValueError("the meta-program chose no action in this state")
+        weights = np.array([o.probability for o in outcomes])
+        outcome = outcomes[int(rng.choice(len(outcomes), p=weights / weights.sum()))] if len(outcomes) > 1 \
+            else outcomes[0]
+        if outcome.kind == "option":
+            w = np.asarray(outcome.bindings["waypoint"], dtype=float)
+            return Decision((WAYPOINT, w), True, f"{outcome.name} (program)", probs, value, sampled, sampled, 0.0, None,
+                            (), state)
+        if outcome.kind == "external" and outcome.name == NEURAL_POLICY:
+            mask = np.ones(len(WAYPOINT_ANGLES_DEG), dtype=bool)
+            if outcome.restriction is not None:
+                mask = np.isin(WAYPOINT_ANGLES_DEG, self.program.allowed(outcome.restriction, state))
+            g = guide(sampled, probs, mask, rng)
+            why = "neural policy" + (" (guided)" if g.replaced else "")
+            return Decision((ANGLE, g.action), False, why, probs, value, sampled, g.action,
+                            float(np.log(max(probs[g.action], 1e-12))), g, outcome.effects, state)
+        raise ValueError(f"the meta-program chose {outcome.kind} {outcome.name!r}, which the agent cannot run")
+
+    def judge(self, decision: Decision, cost: float, link_state_after: int) -> tuple[float, bool]:
+        """``(cost for the policy loss, whether the link-state prior ends the episode)`` for the transition a
+        neural decision caused.
+
+        The Effects see the state the decision was made in (the cost correction counts the allowed set the
+        guidance drew from and reads π there) and the transition's own link states: the estimate before the
+        step as ``last_link_state_estimate``, ``link_state_after`` as ``link_state_estimate``.
+        """
+        if self.program is None or not decision.effects:
+            return cost * decision.weight, False
+        angle = float(WAYPOINT_ANGLES_DEG[decision.executed])
+        before = decision.state["link_state_estimate"]
+        replaced = bool(decision.guided and decision.guided.replaced)
+        result = self.program.effects(decision.effects, {
+            **decision.state, "cost": cost, "angle": angle, "replaced": replaced,
+            "last_link_state_estimate": before, "link_state_estimate": int(link_state_after)})
+        return (cost if result.cost is None else float(result.cost)), bool(result.terminate)
