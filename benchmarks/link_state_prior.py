@@ -4,8 +4,9 @@ Runs PiPRL's decisions with an untrained network (ε-greedy, as training starts)
 prior, over the first episodes of every training task in fast mode, and records each neural transition's
 link-state estimates before and after. For every rule it counts the transitions that rule would have ended:
 
-- ``outage worst`` (piprl's): the rank rises (LOS 1 … 2+-NLOS 3, outage 4);
-- ``outage ignored``: a step into or out of outage never fires; otherwise the state rises;
+- ``outage worst`` (piprl's first reading): the rank rises (LOS 1 … 2+-NLOS 3, outage 4);
+- ``outage ignored`` (piprl's since this measurement): a step into or out of outage never fires; otherwise
+  the state rises;
 - ``outage best``: outage ranks 0, so only LOS → NLOS and 1-NLOS → 2+-NLOS fire.
 
 For steps into outage it also reports how often the robot was back at its earlier state (or better) within

@@ -27,7 +27,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ProgramError as e:
         print(e, file=sys.stderr)
         return 1
-    except (KeyError, ValueError, FileNotFoundError, FileExistsError) as e:
+    except (KeyError, ValueError, FileNotFoundError, FileExistsError, ImportError) as e:
         # user errors (unknown map, malformed file) end with one clear line, not a traceback
         msg = e.args[0] if isinstance(e, KeyError) and e.args else str(e)
         print(f"piprl: error: {msg}", file=sys.stderr)

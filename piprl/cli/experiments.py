@@ -1,24 +1,26 @@
-"""``piprl evaluate`` and ``piprl demo``: NPL tables over the tasks, and the main job's picture."""
+"""``piprl evaluate``, ``demo`` and ``reproduce``: NPL tables, the main job's picture, the whole experiment."""
 
 from __future__ import annotations
 
 import argparse
+import time
 from pathlib import Path
 
-from piprl.cli.args import maps, positive_int
+from piprl.cli.args import maps, positive_float, positive_int
+from piprl.experiments.parallel import BACKENDS
 
 AGENT_NAMES = ("piprl", "nprl", "wan", "wan-arrival", "vslam", "oracle")
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from piprl.experiments.evaluate import evaluate, write_reports
+    from piprl.experiments.evaluate import evaluate, evaluation_folder, write_reports
+    from piprl.experiments.parallel import Backend
 
     out = Path(args.out or f"runs/eval_{args.agent}_{args.mode}_{args.maps.replace(',', '')}")
-    if out.exists() and not out.is_dir():  # find out now, not after every episode has run
-        raise ValueError(f"--out {out} is a file; give a folder for the reports")
-    out.mkdir(parents=True, exist_ok=True)
-    episodes = evaluate(args.agent, args.maps, args.repeats, args.mode, args.seed, args.jobs,
-                        Path(args.cache_dir) if args.cache_dir else None, args.checkpoint)
+    store = evaluation_folder(out, args.agent, args.mode, args.checkpoint)  # refuses a folder of another run
+    backend = Backend(args.backend, args.jobs, args.address)
+    episodes = evaluate(args.agent, args.maps, args.repeats, args.mode, args.seed, backend,
+                        Path(args.cache_dir) if args.cache_dir else None, args.checkpoint, store=store)
     keys = ("agent", "checkpoint", "maps", "repeats", "mode", "seed")
     given = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
     config = {**{k: getattr(args, k) for k in keys}, "seeds": list(range(args.seed, args.seed + args.repeats)),
@@ -43,17 +45,42 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce(args: argparse.Namespace) -> int:
+    import torch
+
+    from piprl.experiments.parallel import Backend
+    from piprl.experiments.reproduce import ReproduceConfig, reproduce
+
+    torch.set_num_threads(1)
+    config = ReproduceConfig.quick() if args.quick else ReproduceConfig()
+    out = Path(args.out or ("runs/reproduce_quick" if args.quick else "runs/reproduce"))
+    t0 = time.monotonic()
+    res = reproduce(config, out, Backend(args.backend, args.jobs, args.address), args.max_minutes)
+    for o in res["orderings"]:
+        print(f"{o['verdict']:>15}: {o['claim']}: {o['estimate']:.2f} [{o['low']:.2f}, {o['high']:.2f}]")
+    if res["missing"]:
+        print("not complete: " + "; ".join(res["missing"]))
+        print(f"continue with: piprl reproduce --out {out}" + (" --quick" if args.quick else ""))
+    print(f"wrote {out / 'report' / 'report.md'} ({(time.monotonic() - t0) / 60:.1f} min)")
+    return 0
+
+
 def register(groups) -> None:
     e = groups.add_parser("evaluate", help="NPL of an agent on every target of some maps")
     e.add_argument("--agent", default="piprl", choices=AGENT_NAMES,
-                   help="piprl, nprl (shipped policies or --checkpoint), wan, vslam or oracle (knows the target)")
+                   help="piprl, nprl (shipped policies or --checkpoint), wan (as its code runs it), wan-arrival, "
+                        "vslam or oracle (knows the target)")
     e.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
     e.add_argument("--maps", type=maps, default="P-U")
     e.add_argument("--repeats", type=positive_int, default=20)
     e.add_argument("--mode", choices=["full", "fast"], default="full")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--jobs", type=positive_int, default=None, help="parallel processes (default: all cores)")
-    e.add_argument("--out", help="report folder (default runs/eval_AGENT_MODE_MAPS)")
+    e.add_argument("--backend", choices=BACKENDS, default="process",
+                   help="where tasks run: local processes (default) or Ray (pip install -e '.[ray]')")
+    e.add_argument("--address", help="with --backend ray: the cluster to join (default: start a local Ray)")
+    e.add_argument("--out", help="report folder (default runs/eval_AGENT_MODE_MAPS); episodes already in its "
+                                 "episodes.jsonl are kept, so a stopped evaluation continues where it was")
     e.set_defaults(func=_evaluate)
     d = groups.add_parser("demo", help="the main job: find a transmitter on a test map and draw it")
     d.add_argument("--task", default="R4", help="task id, A1 … U10 (default R4, first-order NLOS on Dunmor)")
@@ -66,3 +93,12 @@ def register(groups) -> None:
     d.set_defaults(func=_demo)
     for p in (e, d):
         p.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")
+    r = groups.add_parser("reproduce", help="the paper's experiment end to end: trainings, evaluations, report")
+    r.add_argument("--out", help="run folder (default runs/reproduce, or runs/reproduce_quick); run the same "
+                                 "command again to continue a stopped run")
+    r.add_argument("--quick", action="store_true", help="a small subset end to end, in minutes")
+    r.add_argument("--max-minutes", type=positive_float, help="stop after this long (resume later)")
+    r.add_argument("--jobs", type=positive_int, default=None, help="parallel processes (default: all cores)")
+    r.add_argument("--backend", choices=BACKENDS, default="process", help="local processes (default) or Ray")
+    r.add_argument("--address", help="with --backend ray: the cluster to join (default: start a local Ray)")
+    r.set_defaults(func=_reproduce)

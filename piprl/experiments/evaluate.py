@@ -8,13 +8,13 @@ import json
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
+from piprl.experiments.parallel import Backend, run_jobs
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import Task, load_tasks
@@ -83,14 +83,15 @@ def run_episode(env: WinOptionEnv, agent, seed: int, record: list | None = None)
                    int(info["fewest_actions"]), float(info["npl"]), time.perf_counter() - t0)
 
 
-def with_oracle(episode: Episode, oracle: Episode) -> Episode:
+def with_oracle(episode: Episode, oracle_actions: int) -> Episode:
     """``episode`` with the oracle's actions on the same task and seed, and the NPL against them."""
-    return dataclasses.replace(episode, oracle_actions=oracle.actions,
-                               oracle_npl=round(episode.actions / max(oracle.actions, 1), 4))
+    return dataclasses.replace(episode, oracle_actions=int(oracle_actions),
+                               oracle_npl=round(episode.actions / max(int(oracle_actions), 1), 4))
 
 
 def _run_task(agent_name: str, task: Task, seeds: list[int], mode: Mode, cache_dir: str | None,
-              checkpoint: str | None = None) -> list[Episode]:
+              checkpoint: str | None = None, oracle_actions: dict[int, int] | None = None) -> list[Episode]:
+    """One task's episodes, each with the oracle's actions on the same seed (run here unless given)."""
     import torch
 
     from piprl.agents.baselines import OracleAgent
@@ -98,37 +99,102 @@ def _run_task(agent_name: str, task: Task, seeds: list[int], mode: Mode, cache_d
     torch.set_num_threads(1)  # one process per core
     env = WinOptionEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode))
     agent = make_agent(agent_name, checkpoint)
+    known = oracle_actions or {}
     out = []
     for s in seeds:
         episode = run_episode(env, agent, s)
-        oracle = episode if agent_name == "oracle" else run_episode(env, OracleAgent(), s)
+        if agent_name == "oracle":
+            oracle = episode.actions
+        elif s in known:
+            oracle = known[s]
+        else:
+            oracle = run_episode(env, OracleAgent(), s).actions
         out.append(with_oracle(episode, oracle))
     return out
 
 
+def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path | None) -> Path:
+    """The episode store of an evaluation folder (``out/episodes.jsonl``), after checking that the folder holds
+    episodes of this agent, mode and policy only (``out/run.json`` says which)."""
+    from piprl.files import read_json
+
+    if out.exists() and not out.is_dir():  # find out now, not after every episode has run
+        raise ValueError(f"--out {out} is a file; give a folder for the reports")
+    who = {"agent": agent, "mode": mode, "checkpoint": str(Path(checkpoint).resolve()) if checkpoint else None}
+    stamp = out / "run.json"
+    if stamp.exists():
+        held = read_json(stamp)
+        if held != who:
+            raise ValueError(f"{out} holds episodes of {held.get('agent')} ({held.get('mode')} mode, policy "
+                             f"{held.get('checkpoint')}); evaluate into another --out")
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(json.dumps(who, indent=1) + "\n")
+    return out / "episodes.jsonl"
+
+
+def read_store(path: Path) -> list[Episode]:
+    """The episodes an evaluation store (JSON lines, one episode each) holds. A last line cut short by a crash
+    is dropped (its task runs again); anything else unreadable is an error naming the line."""
+    from piprl.files import InputFileError, read_text
+
+    if not path.exists():
+        return []
+    lines = read_text(path, max_bytes=1 << 30).splitlines()
+    names = {f.name for f in dataclasses.fields(Episode)}
+    out = []
+    for i, line in enumerate(lines, 1):
+        try:
+            d = json.loads(line)
+            if not isinstance(d, dict) or set(d) != names:
+                raise ValueError("not an episode record")
+            out.append(Episode(**d))
+        except (ValueError, TypeError):
+            if i == len(lines):
+                break
+            raise InputFileError(path, f"line {i} is not an episode record of this piprl") from None
+    return out
+
+
 def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode = "full", seed: int = 0,
-             processes: int | None = None, cache_dir: Path | None = None,
-             checkpoint: str | Path | None = None) -> list[Episode]:
-    """Every target of ``maps`` × ``repeats`` episodes (seeds ``seed … seed + repeats - 1``), in parallel."""
+             backend: Backend = Backend(), cache_dir: Path | None = None, checkpoint: str | Path | None = None,
+             store: Path | None = None, oracle: list[Episode] | None = None, progress: bool = True,
+             deadline: float | None = None) -> list[Episode]:
+    """Every target of ``maps`` × ``repeats`` episodes (seeds ``seed … seed + repeats - 1``), tasks in parallel.
+
+    ``store`` (a JSON-lines file) makes the run resumable: the episodes it already holds are not run again,
+    and each task's episodes are appended as soon as the task finishes. ``oracle`` supplies the known-target
+    oracle's episodes on the same tasks and seeds, so it is not run again for every agent. Past ``deadline``
+    (``time.monotonic()``) no new task starts; the result then holds the tasks that finished.
+    """
     make_agent(agent, checkpoint)  # fail here, before any worker starts, if the agent cannot be made
     ck = str(checkpoint) if checkpoint else None
     all_tasks = load_tasks()
     tasks = [t for e in parse_map_range(maps) for t in all_tasks[e.label].tasks()]
     seeds = list(range(seed, seed + repeats))
-    workers = processes or min(len(tasks), os.cpu_count() or 1)
-    out: list[Episode] = []
-    with tqdm(total=len(tasks) * repeats, unit="episode", desc=f"{agent} on {maps}") as bar:
-        if workers == 1:
-            for t in tasks:
-                out += _run_task(agent, t, seeds, mode, str(cache_dir) if cache_dir else None, ck)
-                bar.update(repeats)
-        else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = [pool.submit(_run_task, agent, t, seeds, mode, str(cache_dir) if cache_dir else None, ck)
-                           for t in tasks]
-                for f in as_completed(futures):
-                    out += f.result()
-                    bar.update(repeats)
+    have = {(e.task, e.seed): e for e in read_store(store)} if store is not None else {}
+    known: dict[str, dict[int, int]] = {}
+    for e in oracle or []:
+        known.setdefault(e.task, {})[e.seed] = e.actions
+    jobs = []
+    for t in tasks:
+        todo = [s for s in seeds if (t.id, s) not in have]
+        if todo:
+            jobs.append((agent, t, todo, mode, str(cache_dir) if cache_dir else None, ck, known.get(t.id)))
+    out = [have[(t.id, s)] for t in tasks for s in seeds if (t.id, s) in have]
+    with tqdm(total=len(tasks) * repeats, initial=len(out), unit="episode", desc=f"{agent} on {maps}",
+              disable=not progress) as bar:
+        for _, episodes in run_jobs(_run_task, jobs, backend):
+            if store is not None:
+                store.parent.mkdir(parents=True, exist_ok=True)
+                with open(store, "a") as f:  # one write per task: a crash loses at most the task being written
+                    f.write("".join(json.dumps(dataclasses.asdict(e)) + "\n" for e in episodes))
+                    f.flush()
+                    os.fsync(f.fileno())
+            out += episodes
+            bar.update(len(episodes))
+            if deadline is not None and time.monotonic() >= deadline:
+                break  # the tasks not started are cancelled; a later run with the same store does them
     return sorted(out, key=lambda e: (e.map, int(e.task[1:]), e.seed))
 
 

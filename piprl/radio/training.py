@@ -15,7 +15,7 @@ from piprl.radio.radiomap import RadioMap
 
 @dataclass(frozen=True)
 class ClassifierData:
-    """``(N, 15)`` classifier inputs and ``(N,)`` true link states."""
+    """``(N, 43)`` classifier inputs (:func:`~piprl.radio.classifier.classifier_inputs`), ``(N,)`` link states."""
 
     x: np.ndarray
     y: np.ndarray

@@ -55,7 +55,9 @@ def test_link_state_prior_judges_the_decisions_own_transition():
     (d,), _ = decide(PIPRL, [win_state(link_state_estimate=3, last_link_state_estimate=2)])
     assert not PIPRL.judge(d, cost=3.0, link_state_after=3)[1]
     assert not PIPRL.judge(d, cost=3.0, link_state_after=2)[1]
-    assert PIPRL.judge(d, cost=3.0, link_state_after=0)[1]  # every path lost
+    assert not PIPRL.judge(d, cost=3.0, link_state_after=0)[1]  # into outage: patchy, no rise
+    (blocked,), _ = decide(PIPRL, [win_state(link_state_estimate=2, last_link_state_estimate=2, option_blocked=True)])
+    assert not blocked.symbolic and PIPRL.judge(blocked, cost=3.0, link_state_after=3)[1]  # 1-NLOS → 2+-NLOS
     (from_outage,), _ = decide(PIPRL, [win_state(link_state_estimate=0)])
     assert not PIPRL.judge(from_outage, cost=3.0, link_state_after=3)[1]
 

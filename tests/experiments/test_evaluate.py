@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 from piprl.experiments.evaluate import Episode, summarise, write_reports
@@ -43,3 +44,32 @@ def test_shipped_policies_drive_the_default_agents():
         assert isinstance(agent, PolicyAgent) and agent.config.agent == name
         meta = json.loads(shipped_policy(name).with_suffix(".json").read_text())
         assert meta["command"].startswith(f"piprl train --agent {name}")  # how it was trained sits beside it
+
+
+def test_a_stored_evaluation_continues_where_it_stopped(tmp_path):
+    import pytest
+
+    from piprl.experiments.evaluate import evaluate, evaluation_folder, read_store
+    from piprl.experiments.parallel import Backend
+    from piprl.files import InputFileError
+
+    store = evaluation_folder(tmp_path, "wan", "fast", None)
+    one = Backend(workers=1)
+    first = evaluate("wan", "U", 1, "fast", backend=one, store=store, progress=False)
+    assert len(first) == 10 and len(read_store(store)) == 10
+    lines = store.read_text().splitlines()
+    store.write_text("\n".join(lines[:7]) + "\n" + lines[7][:20])  # a crash cut the last write short
+    kept = read_store(store)
+    assert len(kept) == 7
+    again = evaluate("wan", "U", 1, "fast", backend=one, store=store, progress=False)
+
+    def untimed(eps):
+        return [dataclasses.replace(e, seconds=0.0) for e in eps]
+
+    assert untimed(again) == untimed(first)  # the same seeds give the same episodes; only the missing ones ran
+    assert all(e in again for e in kept)  # the stored ones were read back, not run again (same timings)
+    store.write_text("not json\n" + store.read_text())
+    with pytest.raises(InputFileError, match="line 1"):
+        read_store(store)
+    with pytest.raises(ValueError, match="holds episodes of wan"):
+        evaluation_folder(tmp_path, "vslam", "fast", None)

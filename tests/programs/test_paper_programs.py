@@ -83,10 +83,12 @@ def test_link_state_prior():
     assert rose.terminate == ("neural_policy",) and rose.reset
     fell = apply_effects(META, ["link_state_prior"], win_state(link_state_estimate=2, last_link_state_estimate=3))
     assert fell.terminate == () and not fell.reset
-    # outage is the worst link: reaching any path from outage is no rise, losing every path is one
+    # a step into or out of outage is no rise: outage is patchy where walls let 28 GHz through
     found = apply_effects(META, ["link_state_prior"], win_state(link_state_estimate=3, last_link_state_estimate=0))
     lost = apply_effects(META, ["link_state_prior"], win_state(link_state_estimate=0, last_link_state_estimate=3))
-    assert found.terminate == () and lost.terminate == ("neural_policy",)
+    assert found.terminate == () and lost.terminate == ()
+    worse = apply_effects(META, ["link_state_prior"], win_state(link_state_estimate=2, last_link_state_estimate=1))
+    assert worse.terminate == ("neural_policy",)
 
 
 def test_snr_prior_allows_everything_in_lasting_outage():

@@ -14,13 +14,29 @@ from piprl.radio.training import evaluate, fit, sample_estimates
 from tests.radio.test_tracing import two_rooms
 
 
-def test_inputs_follow_wan_normalisation():
-    x = classifier_inputs(np.array([90.0, -45.0, np.nan, np.nan, np.nan]), np.array([180.0, 0.0, *[np.nan] * 3]),
+def test_inputs_follow_wan_normalisation_then_add_geometry():
+    # path 1 arrives from 90° and left the transmitter at -90°: the LOS geometry; path 2 bounced
+    x = classifier_inputs(np.array([90.0, -45.0, np.nan, np.nan, np.nan]), np.array([-90.0, 0.0, *[np.nan] * 3]),
                           np.array([40.0, 20.0, *[np.nan] * 3]))
-    assert x.shape == (1, 15)
+    assert x.shape == (1, 43) and x.dtype == np.float32
     np.testing.assert_allclose(x[0, :2], [0.5, -0.25])
     np.testing.assert_allclose(x[0, 10:12], [1.0, 0.5])
     assert (x[0, [2, 3, 4, 7, 8, 9, 12, 13, 14]] == 0).all()
+    np.testing.assert_allclose(x[0, 15:17], [1.0, np.cos(np.radians(-225))], atol=1e-6)  # cos(AoA − AoD − 180°)
+    np.testing.assert_allclose(x[0, 20:22], [0.0, np.sin(np.radians(-225))], atol=1e-6)
+    np.testing.assert_allclose(x[0, 25:27], [0.8, 0.4])  # SNR / 50 dB
+    np.testing.assert_allclose(x[0, 30:35], [1, 1, 0, 0, 0])  # detected
+    np.testing.assert_allclose(x[0, [35, 39]], [np.cos(np.radians(-135)), np.sin(np.radians(-135))], atol=1e-6)
+    assert (x[0, [17, 18, 19, 22, 23, 24, 27, 28, 29, 36, 37, 38, 40, 41, 42]] == 0).all()
+
+
+def test_weights_of_another_input_size_are_refused(tmp_path):
+    import torch
+
+    torch.save({"state": {f"layer{i}.{n}": torch.zeros(*s) for i, (a, b) in enumerate([(15, 10), (10, 6), (6, 4)])
+                          for n, s in (("weight", (b, a)), ("bias", (b,)))}, "info": "{}"}, tmp_path / "old.pt")
+    with pytest.raises(ValueError, match=r"15 inputs.*retrain"):
+        LinkStateClassifier.load(tmp_path / "old.pt")
 
 
 def test_features_mark_missing_paths():
@@ -40,7 +56,7 @@ def test_trains_on_real_estimates_and_round_trips(tmp_path):
     test_data = type(data)(data.x[400:], data.y[400:])
     clf = fit(train_data, test_data, seed=0, info={"note": "test"})
     report = evaluate(clf, test_data)
-    # the loss is class-balanced, so it is the mean recall that must beat guessing among the classes present
+    # a small map's classes are far from balanced, so it is the mean recall that must beat guessing
     recalls = [r for r in report["recall"].values() if r is not None]
     assert np.mean(recalls) > 1 / len(recalls) + 0.15
     clf.save(tmp_path / "c.pt")

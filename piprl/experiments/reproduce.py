@@ -1,0 +1,408 @@
+"""The paper's experiment end to end: the trainings, the evaluations, Tables 1–3, figures and the orderings.
+
+``reproduce(config, out)`` runs (or reuses) everything into one folder and can be stopped and run again at
+any time: trainings resume from their checkpoints, evaluations keep the episodes they stored.
+
+    out/config.json            the configuration (a run continues only with the same one)
+    out/train/VARIANT/         piprl train folders: piprl, nprl, piprl-no-snr, piprl-no-link-state
+    out/eval/AGENT/            piprl evaluate folders: oracle, wan, vslam and the trained variants
+    out/report/report.md       Tables 1–3, the paper's numbers beside them, each ordering with its interval
+    out/report/*.png           training curves, NPL per class with intervals
+    out/report/results.json    every figure of the report
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from piprl.experiments.parallel import Backend, run_jobs
+from piprl.files import read_json
+
+VARIANTS = {"piprl": ("piprl", None), "nprl": ("nprl", None), "piprl-no-snr": ("piprl", "snr"),
+            "piprl-no-link-state": ("piprl", "link-state")}
+BASELINES = ("oracle", "wan", "vslam")
+CLASSES = ("LOS", "1-NLOS", "2+-NLOS")
+
+
+@dataclass(frozen=True)
+class ReproduceConfig:
+    """What ``piprl reproduce`` runs: the paper's protocol by default, :meth:`quick` for a few minutes.
+
+    Attributes:
+        train_tasks, max_episodes, horizon, rotation_tasks, rotation_max_episodes, num_envs: the training
+            protocol (:class:`~piprl.experiments.train.TrainConfig`), the same for every variant.
+        eval_maps, repeats, eval_mode: the evaluation protocol (P–U, 20 repeats, full mode).
+        variants: trained agents (keys of :data:`VARIANTS`); baselines: the untrained ones.
+        seed: training seed of every variant, first evaluation seed.
+    """
+
+    train_tasks: str = "A-O"
+    max_episodes: int = 1000
+    horizon: int = 1000
+    rotation_tasks: int = 2
+    rotation_max_episodes: int = 100
+    num_envs: int = 4
+    eval_maps: str = "P-U"
+    repeats: int = 20
+    eval_mode: str = "full"
+    variants: tuple[str, ...] = tuple(VARIANTS)
+    baselines: tuple[str, ...] = BASELINES
+    seed: int = 0
+
+    def __post_init__(self):
+        unknown = [v for v in self.variants if v not in VARIANTS] + [b for b in self.baselines if b not in BASELINES]
+        if unknown:
+            raise ValueError(f"unknown agents {unknown}; trained: {', '.join(VARIANTS)}; baselines: "
+                             f"{', '.join(BASELINES)}")
+
+    @classmethod
+    def quick(cls) -> ReproduceConfig:
+        """A small subset end to end (minutes on 2 cores): one LOS, one first-order and two higher-order
+        NLOS training tasks with a low cap, two repeats on one test map in fast mode."""
+        return cls(train_tasks="A1,A4,A7,A8", max_episodes=12, horizon=300, rotation_tasks=1,
+                   rotation_max_episodes=4, eval_maps="U", repeats=2, eval_mode="fast")
+
+    def to_dict(self) -> dict:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ReproduceConfig:
+        names = {f.name for f in fields(cls)}
+        if not isinstance(d, dict) or set(d) != names:
+            raise ValueError("not a reproduce configuration of this piprl")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+
+    def train_config(self, variant: str):
+        from piprl.agents.learner import LearnerConfig
+        from piprl.experiments.train import TrainConfig
+
+        agent, ablate = VARIANTS[variant]
+        return TrainConfig(learner=LearnerConfig(agent=agent, ablate=ablate, seed=self.seed), tasks=self.train_tasks,
+                           max_episodes=self.max_episodes, horizon=self.horizon, rotation_tasks=self.rotation_tasks,
+                           rotation_max_episodes=self.rotation_max_episodes, num_envs=self.num_envs)
+
+
+def _train(variant: str, config: dict, out_dir: str, stop_at_unix_s: float | None) -> dict:
+    """Worker: train (or continue) one variant until ``stop_at_unix_s`` (wall clock: a job may start late, when
+    a worker frees up, or on another machine of a Ray cluster); how far it got."""
+    import torch
+
+    from piprl.experiments.train import Trainer
+
+    torch.set_num_threads(1)
+    cfg = ReproduceConfig.from_dict(config).train_config(variant)
+    out = Path(out_dir)
+    trainer = Trainer(cfg, out, command=f"piprl reproduce ({variant})", resume=(out / "checkpoint.pt").exists())
+    max_seconds = None if stop_at_unix_s is None else stop_at_unix_s - time.time()
+    if trainer.stage_index < len(trainer.stages) and (max_seconds is None or max_seconds > 0):
+        trainer.run(progress=False, max_seconds=max_seconds)
+    return {"variant": variant, "stages_done": trainer.stage_index, "stages": len(trainer.stages)}
+
+
+def _status(out: Path, variant: str) -> tuple[int, int] | None:
+    doc = out / "train" / variant / "training.json"
+    if not doc.exists():
+        return None
+    d = read_json(doc)
+    return int(d["stages_done"]), int(d["stages"])
+
+
+def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), max_minutes: float | None = None,
+              progress: bool = True, log=print) -> dict:
+    """Run what is missing, then write the report; returns the report's figures (``results.json``)."""
+    from piprl.experiments.evaluate import evaluate, evaluation_folder, read_store
+
+    out = Path(out)
+    stamp = out / "config.json"
+    if stamp.exists():
+        held = ReproduceConfig.from_dict(read_json(stamp))
+        if held != config:
+            diff = [k for k, v in config.to_dict().items() if held.to_dict()[k] != v]
+            raise ValueError(f"{out} holds a reproduction with another configuration ({', '.join(diff)}); "
+                             "run it with the same options, or choose another --out")
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(json.dumps(config.to_dict(), indent=1) + "\n")
+    deadline = time.monotonic() + max_minutes * 60 if max_minutes else None
+
+    def left() -> float | None:
+        return None if deadline is None else max(0.0, deadline - time.monotonic())
+
+    # 1. trainings, side by side (one core each)
+    todo = [v for v in config.variants if (s := _status(out, v)) is None or s[0] < s[1]]
+    if todo:
+        log(f"training {', '.join(todo)} ({config.train_tasks}, at most {config.max_episodes} episodes per task)")
+        stop_at = None if deadline is None else time.time() + left()
+        jobs = [(v, config.to_dict(), str(out / "train" / v), stop_at) for v in todo]
+        for _, r in run_jobs(_train, jobs, backend):
+            log(f"  {r['variant']}: {r['stages_done']}/{r['stages']} stages")
+    trained = all((s := _status(out, v)) is not None and s[0] == s[1] for v in config.variants)
+
+    # 2. evaluations: the oracle first (every other agent is normalised by it), then the rest
+    if trained and (deadline is None or left() > 0):
+        agents = list(dict.fromkeys(("oracle", *config.baselines, *config.variants)))
+        oracle: list = []
+        for name in agents:
+            if deadline is not None and left() <= 0:
+                break
+            agent, checkpoint = (VARIANTS[name][0], out / "train" / name / "policy.pt") if name in VARIANTS \
+                else (name, None)
+            store = evaluation_folder(out / "eval" / name, agent, config.eval_mode, checkpoint)
+            episodes = evaluate(agent, config.eval_maps, config.repeats, config.eval_mode, config.seed, backend,
+                                checkpoint=checkpoint, store=store, oracle=oracle or None, progress=progress,
+                                deadline=deadline)
+            if name == "oracle":
+                oracle = episodes
+    results = collect_results(config, out, read_store)
+    write_report(results, out / "report")
+    return results
+
+
+# ------------------------------------------------------------------------------------------------ results
+def _npl_by_target(episodes, key: str = "npl") -> dict[str, dict[str, list[float]]]:
+    """class -> task -> NPL of each repeat."""
+    from piprl.radio.classifier import CLASS_NAMES
+
+    out: dict[str, dict[str, list[float]]] = {c: {} for c in CLASSES}
+    for e in episodes:
+        v = getattr(e, key)
+        if v is not None:
+            out[CLASS_NAMES[e.link_state]].setdefault(e.task, []).append(float(v))
+    return out
+
+
+def collect_results(config: ReproduceConfig, out: Path, read_store) -> dict:
+    """Everything the report shows, from the run folders as they are (a partial run gives a partial report)."""
+    from piprl.experiments.evaluate import summarise
+    from piprl.experiments.stats import difference_interval, mean_interval, per_target_means
+
+    res: dict = {"config": config.to_dict(), "training": {}, "evaluation": {}, "orderings": [], "missing": []}
+    for v in config.variants:
+        doc = out / "train" / v / "training.json"
+        if not doc.exists():
+            res["missing"].append(f"training of {v}")
+            continue
+        d = read_json(doc)
+        res["training"][v] = {"stages_done": d["stages_done"], "stages": d["stages"], "records": d["records"]}
+        if d["stages_done"] < d["stages"]:
+            res["missing"].append(f"training of {v} ({d['stages_done']}/{d['stages']} stages)")
+    expected = None
+    for name in ("oracle", *config.baselines, *config.variants):
+        if name in res["evaluation"]:
+            continue
+        store = out / "eval" / name / "episodes.jsonl"
+        episodes = [e for e in read_store(store) if e.seed < config.seed + config.repeats] if store.exists() else []
+        if expected is None:
+            from piprl.navigation.tasks import load_tasks
+            from piprl.world.maps import parse_map_range
+
+            all_tasks = load_tasks()
+            expected = sum(len(all_tasks[e.label].targets) for e in parse_map_range(config.eval_maps)) * config.repeats
+        if len(episodes) < expected:
+            res["missing"].append(f"evaluation of {name} ({len(episodes)}/{expected} episodes)")
+        if not episodes:
+            continue
+        means = {c: per_target_means(t) for c, t in _npl_by_target(episodes).items()}
+        oracle_means = {c: per_target_means(t) for c, t in _npl_by_target(episodes, "oracle_npl").items()}
+        res["evaluation"][name] = {
+            "episodes": len(episodes), "successes": sum(e.success for e in episodes),
+            "summary": summarise(episodes), "per_target": means, "per_target_oracle": oracle_means,
+            "class_mean": {c: asdict(mean_interval(m)) for c, m in means.items() if m},
+            "class_mean_oracle": {c: asdict(mean_interval(m)) for c, m in oracle_means.items() if m}}
+    ev, tr = res["evaluation"], res["training"]
+
+    def ordering(claim: str, interval, want_below: float = 0.0) -> None:
+        lo, hi = interval.low, interval.high
+        verdict = "holds" if hi < want_below else "does not hold" if lo > want_below else "not told apart"
+        res["orderings"].append({"claim": claim, **asdict(interval), "verdict": verdict})
+
+    def pair(a: str, b: str, cls: str, ratio: float = 1.0):
+        if a in ev and b in ev and ev[a]["per_target"].get(cls) and ev[b]["per_target"].get(cls):
+            return difference_interval(ev[a]["per_target"][cls], ev[b]["per_target"][cls], ratio)
+        return None
+
+    for a, b, ratio, claim in (("piprl", "wan", 1.0, "PiPRL < WAN in 2+-NLOS (NPL difference)"),
+                               ("wan", "nprl", 1.0, "WAN < NPRL in 2+-NLOS (NPL difference)"),
+                               ("piprl", "nprl", 0.6, "PiPRL ≤ 0.6 × NPRL in 2+-NLOS (PiPRL − 0.6 · NPRL)")):
+        if (d := pair(a, b, "2+-NLOS", ratio)) is not None:
+            ordering(claim, d)
+    for abl in ("piprl-no-snr", "piprl-no-link-state"):
+        if (d := pair("piprl", abl, "2+-NLOS")) is not None:
+            ordering(f"PiPRL < {abl} in 2+-NLOS (NPL difference)", d)
+    if "piprl" in ev and "LOS" in ev["piprl"]["class_mean"]:
+        m = ev["piprl"]["class_mean"]["LOS"]
+        from piprl.experiments.stats import Interval
+
+        ordering("PiPRL's LOS NPL ≤ 1.15 (mean − 1.15)", Interval(m["estimate"] - 1.15, m["low"] - 1.15,
+                                                                  m["high"] - 1.15, m["n"]))
+        if "LOS" in ev["piprl"]["class_mean_oracle"]:
+            m = ev["piprl"]["class_mean_oracle"]["LOS"]
+            ordering("PiPRL's LOS NPL over the oracle's ≤ 1.05 (mean − 1.05)",
+                     Interval(m["estimate"] - 1.05, m["low"] - 1.05, m["high"] - 1.05, m["n"]))
+    if "piprl" in tr and "nprl" in tr:
+        a, b = _episodes_per_task(tr["piprl"]["records"]), _episodes_per_task(tr["nprl"]["records"])
+        if set(a) & set(b):
+            ordering("PiPRL needs ≤ 0.5 × NPRL's episodes per task (PiPRL − 0.5 · NPRL)",
+                     difference_interval(a, b, 0.5))
+    return res
+
+
+def _episodes_per_task(records: list[dict]) -> dict[str, float]:
+    """Each task's own stage: episodes to the criterion (the cap's count when never met)."""
+    return {r["task"]: float(r["criterion_episodes"] if r.get("criterion_episodes") is not None else r["episodes"])
+            for r in records if r["kind"] == "task"}
+
+
+# ------------------------------------------------------------------------------------------------- report
+def write_report(res: dict, folder: Path) -> Path:
+    """``report.md``, the figures and ``results.json`` into ``folder``."""
+    from piprl.experiments import paper
+
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "results.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
+    figures = _figures(res, folder)
+    cfg = res["config"]
+    lines = ["# Reproduction of the paper's experiment", "",
+             f"Training: tasks {cfg['train_tasks']}, at most {cfg['max_episodes']} episodes per task, horizon "
+             f"{cfg['horizon']}, fast mode, {cfg['num_envs']} episodes side by side, seed {cfg['seed']}. "
+             f"Evaluation: maps {cfg['eval_maps']}, {cfg['repeats']} repeats per target, {cfg['eval_mode']} mode. "
+             "Intervals are 95 % bootstrap intervals over targets (tasks, for episode counts).", ""]
+    if res["missing"]:
+        lines += ["**Not complete yet** (run the same command again to continue): " + "; ".join(res["missing"]) + ".",
+                  ""]
+    # Table 1
+    tr = res["training"]
+    if tr:
+        lines += ["## Table 1: training cost per map", "",
+                  "Episodes to the criterion, averaged over the map's tasks (a task never solved counts its cap), "
+                  "and CPU-hours of the map's own tasks (one core each; NPRL's rotation revisits in the last "
+                  "row). Paper: GPU hours on a Threadripper 3990X with an RTX 8000.", ""]
+        names = [v for v in ("piprl", "nprl") if v in tr]
+        head = "| map | " + " | ".join(f"{n} episodes | {n} CPU-h" for n in names) + \
+               " | paper PiPRL episodes | paper NPRL episodes |"
+        lines += [head, "|---|" + "---|---|" * len(names) + "---|---|"]
+        maps = list(dict.fromkeys(r["task"][0] for n in names for r in tr[n]["records"] if r["kind"] == "task"))
+        for m in maps:
+            cells = []
+            for n in names:
+                recs = [r for r in tr[n]["records"] if r["kind"] == "task" and r["task"][0] == m]
+                eps = _episodes_per_task(recs)
+                cells += [f"{np.mean(list(eps.values())):.0f}", f"{sum(r['seconds'] for r in recs) / 3600:.2f}"]
+            p = paper.TRAINING.get(m)
+            lines.append(f"| {m} | " + " | ".join(cells) + (f" | {p[1]} | {p[3]} |" if p else " | - | - |"))
+        tot = []
+        for n in names:
+            recs = [r for r in tr[n]["records"] if r["kind"] == "task"]
+            tot += [f"{sum(_episodes_per_task(recs).values()):.0f} in all",
+                    f"{sum(r['seconds'] for r in recs) / 3600:.2f}"]
+        lines.append("| all | " + " | ".join(tot) + " | | |")
+        rot = [f"{sum(r['episodes'] for r in tr[n]['records'] if r['kind'] == 'rotation')} | "
+               f"{sum(r['seconds'] for r in tr[n]['records'] if r['kind'] == 'rotation') / 3600:.2f}" for n in names]
+        lines += ["| rotation | " + " | ".join(rot) + " | | |", ""]
+        for v, d in tr.items():
+            lines.append(f"- {v}: {d['stages_done']}/{d['stages']} stages, "
+                         f"{sum(r['seconds'] for r in d['records']) / 3600:.2f} CPU-hours in all")
+        lines += ["", f"![training]({figures['training'].name})", ""]
+    # Table 2
+    ev = res["evaluation"]
+    if ev:
+        lines += ["## Table 2: NPL per test map and link-state class", "",
+                  "Mean ± standard deviation over every episode (a failure counts the horizon); in brackets the "
+                  "paper's mean.", ""]
+        for name, d in ev.items():
+            lines += [f"### {name}: {d['successes']}/{d['episodes']} episodes found the transmitter", "",
+                      "| map | " + " | ".join(CLASSES) + " |", "|---|---|---|---|"]
+            for m in sorted({r["map"] for r in d["summary"]}):
+                cells = []
+                for k, c in enumerate(CLASSES):
+                    r = next((r for r in d["summary"] if r["map"] == m and r["class"] == c), None)
+                    pp = paper.NPL.get(name, {}).get(m)
+                    cells.append((f"{r['npl_mean']:.2f} ± {r['npl_std']:.2f}" if r else "-")
+                                 + (f" ({pp[k]:.2f})" if pp else ""))
+                lines.append(f"| {m} | " + " | ".join(cells) + " |")
+            lines.append("| all targets | " + " | ".join(
+                str(_interval(d["class_mean"][c])) if c in d["class_mean"] else "-" for c in CLASSES) + " |")
+            lines.append("| over the oracle | " + " | ".join(
+                str(_interval(d["class_mean_oracle"][c])) if c in d["class_mean_oracle"] else "-"
+                for c in CLASSES) + " |")
+            lines.append("")
+        lines += [f"![NPL per class]({figures['npl'].name})", ""]
+        # Table 3
+        rows = [n for n in ("wan", "piprl", "piprl-no-snr", "piprl-no-link-state") if n in ev]
+        if rows:
+            lines += ["## Table 3: ablations, NPL over all test targets", "",
+                      "| agent | " + " | ".join(CLASSES) + " | paper |", "|---|---|---|---|---|"]
+            for n in rows:
+                cm = ev[n]["class_mean"]
+                lines.append(f"| {n} | " + " | ".join(str(_interval(cm[c])) if c in cm else "-" for c in CLASSES)
+                             + " | " + " / ".join(f"{x:.2f}" for x in paper.ABLATION[n]) + " |")
+            lines.append("")
+    if res["orderings"]:
+        lines += ["## The orderings the paper's claims rest on", "",
+                  "A claim *holds* when its whole interval lies below 0, *does not hold* when it lies above, and "
+                  "is *not told apart* otherwise.", "", "| claim | estimate [95 % interval] | targets | verdict |",
+                  "|---|---|---|---|"]
+        for o in res["orderings"]:
+            lines.append(f"| {o['claim']} | {o['estimate']:.2f} [{o['low']:.2f}, {o['high']:.2f}] | {o['n']} | "
+                         f"{o['verdict']} |")
+        lines.append("")
+    path = folder / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _interval(d: dict):
+    from piprl.experiments.stats import Interval
+
+    return Interval(**d)
+
+
+def _figures(res: dict, folder: Path) -> dict[str, Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = {"training": folder / "training.png", "npl": folder / "npl.png"}
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 4.5))
+    for v, d in res["training"].items():
+        recs = [r for r in d["records"] if r["kind"] == "task"]
+        eps = list(_episodes_per_task(recs).values())
+        ax.plot(range(1, len(eps) + 1), eps, marker=".", lw=1, label=v)
+        ax2.plot(range(1, len(recs) + 1), np.cumsum([r["seconds"] for r in recs]) / 3600, lw=1.5, label=v)
+    ax.set_xlabel("task (A1 … O10, in training order)")
+    ax.set_ylabel("episodes to the criterion")
+    if any(line.get_ydata().size and min(line.get_ydata()) > 0 for line in ax.get_lines()):
+        ax.set_yscale("log")
+    ax2.set_xlabel("task")
+    ax2.set_ylabel("CPU-hours, cumulative")
+    for a in (ax, ax2):
+        if a.get_legend_handles_labels()[0]:
+            a.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(paths["training"], dpi=100)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    names = list(res["evaluation"])
+    width = 0.8 / max(len(names), 1)
+    for i, n in enumerate(names):
+        cm = res["evaluation"][n]["class_mean"]
+        x = [k + i * width for k, c in enumerate(CLASSES) if c in cm]
+        m = [cm[c]["estimate"] for c in CLASSES if c in cm]
+        err = [[cm[c]["estimate"] - cm[c]["low"] for c in CLASSES if c in cm],
+               [cm[c]["high"] - cm[c]["estimate"] for c in CLASSES if c in cm]]
+        ax.bar(x, m, width, yerr=err, capsize=2, label=n)
+    ax.set_xticks([k + 0.4 - width / 2 for k in range(len(CLASSES))], CLASSES)
+    ax.set_ylabel("NPL, mean over test targets (95 % interval)")
+    ax.axhline(1.0, color="#888888", lw=0.8)
+    if names:
+        ax.legend(fontsize=8, ncols=2)
+    fig.tight_layout()
+    fig.savefig(paths["npl"], dpi=100)
+    plt.close(fig)
+    return paths

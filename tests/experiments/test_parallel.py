@@ -1,0 +1,51 @@
+"""Parallel jobs: local processes and Ray give the same results for the same jobs; early stops cancel the rest."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+
+import pytest
+
+from piprl.experiments.parallel import Backend, run_jobs
+
+
+def square_plus(x: int, y: int) -> int:
+    return x * x + y
+
+
+JOBS = [(i, 10 * i) for i in range(6)]
+
+
+def test_process_backend_returns_every_job_once():
+    got = dict(run_jobs(square_plus, JOBS, Backend(workers=2)))
+    assert got == {i: square_plus(*j) for i, j in enumerate(JOBS)}
+    assert dict(run_jobs(square_plus, JOBS, Backend(workers=1))) == got
+
+
+def test_stopping_early_cancels_the_rest():
+    it = run_jobs(square_plus, JOBS * 20, Backend(workers=2))
+    first = next(it)
+    it.close()  # returns once the running jobs are done; the queued ones never start
+    assert first[1] == square_plus(*(JOBS * 20)[first[0]])
+
+
+def test_backend_options_are_checked():
+    with pytest.raises(ValueError, match="unknown backend"):
+        Backend("dask")
+    with pytest.raises(ValueError, match="needs --backend ray"):
+        Backend("process", address="auto")
+
+
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="Ray is an optional extra: pip install -e '.[ray]'")
+def test_ray_gives_what_processes_give():
+    from piprl.experiments.evaluate import evaluate
+
+    assert dict(run_jobs(square_plus, JOBS, Backend("ray", workers=2))) == dict(run_jobs(square_plus, JOBS))
+
+    def untimed(eps):
+        return [dataclasses.replace(e, seconds=0.0) for e in eps]
+
+    local = evaluate("wan", "U", 1, "fast", backend=Backend(workers=2), progress=False)
+    on_ray = evaluate("wan", "U", 1, "fast", backend=Backend("ray", workers=2), progress=False)
+    assert untimed(on_ray) == untimed(local)

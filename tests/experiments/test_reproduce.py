@@ -1,0 +1,50 @@
+"""``piprl reproduce`` on a tiny configuration: trainings, evaluations, the report, resuming, refusing a mix."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from piprl.experiments.evaluate import read_store
+from piprl.experiments.reproduce import ReproduceConfig, reproduce
+
+TINY = ReproduceConfig(train_tasks="U1,U7", max_episodes=2, horizon=80, rotation_tasks=1, rotation_max_episodes=1,
+                       num_envs=2, eval_maps="U", repeats=1, eval_mode="fast", variants=("piprl", "nprl"),
+                       baselines=("oracle", "wan"))
+
+
+def test_tiny_reproduction_runs_resumes_and_reports(tmp_path):
+    out = tmp_path / "run"
+    res = reproduce(TINY, out, progress=False, log=lambda s: None)
+    assert not res["missing"], res["missing"]
+    assert set(res["evaluation"]) == {"oracle", "wan", "piprl", "nprl"}
+    assert all(d["episodes"] == 10 for d in res["evaluation"].values())
+    # every normalised NPL divides by the oracle's actions on the same task and seed
+    oracle = {(e.task, e.seed): e.actions for e in read_store(out / "eval" / "oracle" / "episodes.jsonl")}
+    for e in read_store(out / "eval" / "wan" / "episodes.jsonl"):
+        assert e.oracle_actions == oracle[(e.task, e.seed)]
+    report = (out / "report" / "report.md").read_text()
+    for heading in ("Table 1", "Table 2", "Table 3", "orderings"):
+        assert heading in report
+    assert (out / "report" / "training.png").stat().st_size > 0 and (out / "report" / "npl.png").stat().st_size > 0
+    claims = {o["claim"] for o in res["orderings"]}
+    assert any(c.startswith("PiPRL < WAN") for c in claims) and any("episodes per task" in c for c in claims)
+    assert json.loads((out / "report" / "results.json").read_text())["config"]["train_tasks"] == "U1,U7"
+    # a second run finds everything done and changes nothing
+    before = (out / "eval" / "wan" / "episodes.jsonl").read_text()
+    again = reproduce(TINY, out, progress=False, log=lambda s: None)
+    assert (out / "eval" / "wan" / "episodes.jsonl").read_text() == before
+    assert again["orderings"] == res["orderings"]
+    with pytest.raises(ValueError, match="another configuration"):
+        reproduce(ReproduceConfig(**{**TINY.__dict__, "repeats": 2}), out, progress=False, log=lambda s: None)
+
+
+def test_a_stopped_reproduction_says_what_is_missing(tmp_path):
+    res = reproduce(TINY, tmp_path, max_minutes=1e-6, progress=False, log=lambda s: None)
+    assert res["missing"] and "Not complete yet" in (tmp_path / "report" / "report.md").read_text()
+
+
+def test_unknown_agents_are_refused():
+    with pytest.raises(ValueError, match="unknown agents"):
+        ReproduceConfig(variants=("pirl",))
