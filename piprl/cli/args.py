@@ -55,3 +55,16 @@ def maps(text: str) -> str:
     if not any(part.strip() for part in text.split(",")):
         raise argparse.ArgumentTypeError(f"names no map: {text!r}")
     return text
+
+
+def pose(text: str):
+    """``X,Y,HEADING``: metres and degrees, all finite."""
+    from piprl.world.robot import Pose
+
+    try:
+        x, y, h = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,HEADING (metres, degrees), got {text!r}") from None
+    if not all(math.isfinite(v) for v in (x, y, h)):
+        raise argparse.ArgumentTypeError(f"X, Y and HEADING must be finite numbers, got {text!r}")
+    return Pose(x, y, h)

@@ -16,12 +16,24 @@ def _evaluate(args: argparse.Namespace) -> int:
     from piprl.experiments.evaluate import evaluate, evaluation_folder, write_reports
     from piprl.experiments.parallel import Backend
 
+    args.maps = args.maps or ("all" if args.tasks else "P-U")
     out = Path(args.out or f"runs/eval_{args.agent}_{args.mode}_{args.maps.replace(',', '')}")
     store = evaluation_folder(out, args.agent, args.mode, args.checkpoint)  # refuses a folder of another run
     backend = Backend(args.backend, args.jobs, args.address)
+    oracle = None
+    if args.oracle_from:
+        from piprl.experiments.evaluate import read_store
+        from piprl.files import read_json
+
+        held = read_json(Path(args.oracle_from) / "run.json")
+        if held.get("agent") != "oracle" or held.get("mode") != args.mode:
+            raise ValueError(f"--oracle-from {args.oracle_from} holds {held.get('agent')} episodes in "
+                             f"{held.get('mode')} mode, not the oracle's in {args.mode} mode")
+        oracle = read_store(Path(args.oracle_from) / "episodes.jsonl")
     episodes = evaluate(args.agent, args.maps, args.repeats, args.mode, args.seed, backend,
-                        Path(args.cache_dir) if args.cache_dir else None, args.checkpoint, store=store)
-    keys = ("agent", "checkpoint", "maps", "repeats", "mode", "seed")
+                        Path(args.cache_dir) if args.cache_dir else None, args.checkpoint, store=store,
+                        oracle=oracle, tasks_file=args.tasks)
+    keys = ("agent", "checkpoint", "tasks", "maps", "repeats", "mode", "seed")
     given = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
     config = {**{k: getattr(args, k) for k in keys}, "seeds": list(range(args.seed, args.seed + args.repeats)),
               "command": "piprl evaluate " + " ".join(f"--{k} {v}" for k, v in given.items())}
@@ -37,7 +49,7 @@ def _demo(args: argparse.Namespace) -> int:
     from piprl.radio.classifier import CLASS_NAMES
 
     ep, out = run_demo(args.task, args.agent, args.mode, args.seed, args.out,
-                       Path(args.cache_dir) if args.cache_dir else None, args.checkpoint)
+                       Path(args.cache_dir) if args.cache_dir else None, args.checkpoint, args.tasks)
     print(f"{ep.task} ({CLASS_NAMES[ep.link_state]} from the start): {'found' if ep.success else 'not found'} "
           f"after {ep.actions} actions; fewest possible {ep.fewest_actions}; NPL {ep.npl:.2f} "
           f"({ep.seconds:.0f} s)")
@@ -71,7 +83,8 @@ def register(groups) -> None:
                    help="piprl, nprl (shipped policies or --checkpoint), wan (as its code runs it), wan-arrival, "
                         "vslam or oracle (knows the target)")
     e.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
-    e.add_argument("--maps", type=maps, default="P-U")
+    e.add_argument("--maps", type=maps, help="maps of the task file (default P-U; with --tasks: all of its maps)")
+    e.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
     e.add_argument("--repeats", type=positive_int, default=20)
     e.add_argument("--mode", choices=["full", "fast"], default="full")
     e.add_argument("--seed", type=int, default=0)
@@ -79,11 +92,15 @@ def register(groups) -> None:
     e.add_argument("--backend", choices=BACKENDS, default="process",
                    help="where tasks run: local processes (default) or Ray (pip install -e '.[ray]')")
     e.add_argument("--address", help="with --backend ray: the cluster to join (default: start a local Ray)")
+    e.add_argument("--oracle-from", help="an evaluation folder of the oracle (same mode): reuse its episodes for "
+                                         "the oracle-normalised NPL instead of running it again")
     e.add_argument("--out", help="report folder (default runs/eval_AGENT_MODE_MAPS); episodes already in its "
                                  "episodes.jsonl are kept, so a stopped evaluation continues where it was")
     e.set_defaults(func=_evaluate)
     d = groups.add_parser("demo", help="the main job: find a transmitter on a test map and draw it")
-    d.add_argument("--task", default="R4", help="task id, A1 … U10 (default R4, first-order NLOS on Dunmor)")
+    d.add_argument("--task", default="R4", help="task id, A1 … U10 (default R4, first-order NLOS on Dunmor); "
+                                                "with --tasks one of that file's")
+    d.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
     d.add_argument("--agent", default=None, choices=AGENT_NAMES,
                    help="piprl (default: the shipped policy), nprl, wan, vslam or oracle")
     d.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")

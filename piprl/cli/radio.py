@@ -15,12 +15,10 @@ def _plan(name: str):
     return load_floorplan(name) if Path(name).exists() else load_bundled(name)
 
 
-def _task_jobs(maps: str) -> dict[str, list[tuple[float, float]]]:
-    from piprl.navigation.tasks import load_tasks
-    from piprl.world import parse_map_range
+def _task_jobs(maps: str, tasks_file: str | None = None) -> dict[str, list[tuple[float, float]]]:
+    from piprl.navigation.tasks import load_tasks, select_maps
 
-    tasks = load_tasks()
-    return {e.scene: [(t.x_m, t.y_m) for t in tasks[e.label].targets] for e in parse_map_range(maps)}
+    return {m.scene: [(t.x_m, t.y_m) for t in m.targets] for m in select_maps(maps, load_tasks(tasks_file))}
 
 
 def _build(args: argparse.Namespace) -> int:
@@ -34,7 +32,7 @@ def _build(args: argparse.Namespace) -> int:
     config = RadioConfig()
     cache = Path(args.cache_dir) if args.cache_dir else None
     if args.all_tasks:
-        results = build_many(_task_jobs(args.maps), config, cache, processes=args.jobs)
+        results = build_many(_task_jobs(args.maps, args.tasks), config, cache, processes=args.jobs)
         built = [r for r in results if not r.cached]
         if built:
             secs = sorted(r.seconds for r in built)
@@ -42,6 +40,14 @@ def _build(args: argparse.Namespace) -> int:
                   f"{len(results) - len(built)} were cached")
         else:
             print(f"all {len(results)} radio maps were cached")
+        share: dict[str, list[float]] = {}
+        for r in results:
+            share.setdefault(r.scene, []).append(r.outage_share)
+        per_map = {scene: 100 * sum(v) / len(v) for scene, v in share.items()}
+        worst = max(per_map, key=per_map.get)
+        print(f"outage (receivers with no path above {config.outage_snr_db:g} dB), mean over each map's radio maps: "
+              f"{sum(per_map.values()) / len(per_map):.1f} % over {len(per_map)} maps, worst {per_map[worst]:.1f} % "
+              f"({Path(worst).name})")
         return 0
     if not args.map or args.tx is None:
         raise ValueError("give MAP and --tx X,Y, or --all-tasks")
@@ -126,6 +132,7 @@ def register(groups) -> None:
     b.add_argument("--tx", type=xy, help="transmitter X,Y in metres")
     b.add_argument("--all-tasks", action="store_true", help="every target of the task file")
     b.add_argument("--maps", type=maps, default="all", help="with --all-tasks: which maps (A-O, P-U, all)")
+    b.add_argument("--tasks", help="with --all-tasks: a task file of your own maps (default: the shipped one)")
     b.add_argument("--jobs", type=positive_int, default=2, help="parallel processes for --all-tasks")
     b.add_argument("--rebuild", action="store_true", help="trace again even if cached")
     b.set_defaults(func=_build)

@@ -1,49 +1,75 @@
-"""``piprl tasks``: the WIN tasks, listed or generated."""
+"""``piprl tasks``: the WIN tasks of bundled maps or of a user's floor plans, listed or generated."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from piprl.cli.args import maps, positive_int
+from piprl.cli.args import pose, positive_int
+
+
+def _entries(specs: list[str], label: str | None):
+    """Map entries from bundled labels/ranges and floor-plan files; a file's label is ``--label`` or its name."""
+    from piprl.navigation.tasks import check_label, label_for
+    from piprl.world import MapEntry, parse_map_range
+
+    files = [s for s in specs if Path(s).is_file()]
+    if label is not None and len(files) != 1:
+        raise ValueError("--label names the tasks of one floor-plan file")
+    out = []
+    for s in specs:
+        if Path(s).is_file():
+            out.append(MapEntry(check_label(label or label_for(s)), str(Path(s).resolve()), "test"))
+        else:
+            out += parse_map_range(s)
+    labels = [e.label for e in out]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"two maps share a label ({', '.join(labels)}); give one file with --label")
+    return out
 
 
 def _tasks_generate(args: argparse.Namespace) -> int:
     from piprl.navigation.tasks import TaskGenerator, generate_tasks, save_tasks
     from piprl.radio.config import RadioConfig
-    from piprl.world import parse_map_range
 
+    entries = _entries(args.maps or ["all"], args.label)
     radio, gen = RadioConfig(), TaskGenerator()
-    maps = generate_tasks(parse_map_range(args.maps), radio, gen, processes=args.jobs)
+    maps = generate_tasks(entries, radio, gen, Path(args.cache_dir) if args.cache_dir else None,
+                          processes=args.jobs, start=args.start)
     save_tasks(maps, args.out, radio, gen)
-    print(f"wrote {args.out}")
+    for m in maps:
+        print(f"{m.label}: start ({m.start.x_m:.2f}, {m.start.y_m:.2f}) m, {len(m.targets)} targets "
+              f"({', '.join(t.id for t in m.targets)})")
+    print(f"wrote {args.out}; use it with --tasks {args.out} (piprl tasks list, demo, evaluate, train)")
     return 0
 
 
 def _tasks_list(args: argparse.Namespace) -> int:
-    from piprl.navigation.tasks import load_tasks
+    from piprl.navigation.tasks import load_tasks, select_maps
     from piprl.radio.classifier import CLASS_NAMES
-    from piprl.world import parse_map_range
 
-    maps = load_tasks(args.file)
-    for e in parse_map_range(args.maps):
-        m = maps[e.label]
+    for m in select_maps(args.maps, load_tasks(args.tasks)):
         s = m.start
-        print(f"{e.label} {e.scene}: start ({s.x_m:.2f}, {s.y_m:.2f}) m, heading {s.heading_deg:.0f}°")
-        print(f"  {'task':<5}{'x (m)':>8}{'y (m)':>8}  {'link state':<10}{'geodesic (m)':>13}")
+        print(f"{m.label} {m.scene}: start ({s.x_m:.2f}, {s.y_m:.2f}) m, heading {s.heading_deg:.0f}°")
+        print(f"  {'task':<12}{'x (m)':>8}{'y (m)':>8}  {'link state':<10}{'geodesic (m)':>13}")
         for t in m.targets:
-            print(f"  {t.id:<5}{t.x_m:>8.2f}{t.y_m:>8.2f}  {CLASS_NAMES[t.link_state]:<10}{t.geodesic_m:>13.2f}")
+            print(f"  {t.id:<12}{t.x_m:>8.2f}{t.y_m:>8.2f}  {CLASS_NAMES[t.link_state]:<10}{t.geodesic_m:>13.2f}")
     return 0
 
 
 def register(groups) -> None:
     tasks = groups.add_parser("tasks", help="the WIN tasks: start poses and targets").add_subparsers(
         dest="cmd", required=True)
-    tl = tasks.add_parser("list", help="start pose and the 10 targets of bundled maps")
-    tl.add_argument("maps", nargs="?", default="all", help="labels or names: A, Bowlus, P-U, all (default)")
-    tl.add_argument("--file", help="task file (default: the shipped one)")
+    tl = tasks.add_parser("list", help="start pose and the 10 targets of maps of a task file")
+    tl.add_argument("maps", nargs="?", default="all",
+                    help="labels (or for bundled maps names and ranges: A, Bowlus, P-U), or all (default)")
+    tl.add_argument("--tasks", "--file", dest="tasks", help="task file (default: the shipped one)")
     tl.set_defaults(func=_tasks_list)
-    tg = tasks.add_parser("generate", help="choose starts and targets by ray tracing (developers)")
-    tg.add_argument("--maps", type=maps, default="all")
-    tg.add_argument("--jobs", type=positive_int, default=2, help="maps generated in parallel")
+    tg = tasks.add_parser("generate", help="choose a start and 10 targets per map by ray tracing, into a task file")
+    tg.add_argument("maps", nargs="*", help="floor-plan files (.out, .yaml, .json) or bundled maps (A-O, all)")
     tg.add_argument("--out", required=True, help="task file to write")
+    tg.add_argument("--label", help="the maps' label in task ids (one file; default: the file's name)")
+    tg.add_argument("--start", type=pose, help="fix the start: X,Y in metres and a heading in degrees")
+    tg.add_argument("--jobs", type=positive_int, default=2, help="maps generated in parallel")
+    tg.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")
     tg.set_defaults(func=_tasks_generate)

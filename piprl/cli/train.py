@@ -9,9 +9,10 @@ import sys
 from piprl.cli.args import maps, nonnegative_int, positive_float, positive_int
 
 # option -> (TrainConfig or LearnerConfig field); None means "not given", so --resume can keep the stored value
-_OPTIONS = {"agent": "agent", "ablate": "ablate", "maps": "tasks", "max_episodes": "max_episodes",
-            "rotation_tasks": "rotation_tasks", "rotation_max_episodes": "rotation_max_episodes", "mode": "mode",
-            "horizon": "horizon", "seed": "seed", "num_envs": "num_envs"}
+_OPTIONS = {"agent": "agent", "ablate": "ablate", "maps": "tasks", "tasks": "tasks_file",
+            "max_episodes": "max_episodes", "rotation_tasks": "rotation_tasks",
+            "rotation_max_episodes": "rotation_max_episodes", "mode": "mode", "horizon": "horizon", "seed": "seed",
+            "num_envs": "num_envs"}
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -20,6 +21,14 @@ def _train(args: argparse.Namespace) -> int:
     from piprl.experiments.train import TrainConfig, Trainer, config_with, load_checkpoint
 
     torch.set_num_threads(1)
+    if args.tasks is not None:
+        from pathlib import Path
+
+        args.tasks = str(Path(args.tasks).resolve())  # the run folder may be resumed from elsewhere
+        if args.maps is None:
+            from piprl.navigation.tasks import load_tasks
+
+            args.maps = ",".join(load_tasks(args.tasks))
     given = {field: getattr(args, opt) for opt, field in _OPTIONS.items() if getattr(args, opt) is not None}
     if args.resume:
         from pathlib import Path
@@ -58,7 +67,9 @@ def register(groups) -> None:
     t = groups.add_parser("train", help="train PiPRL (or an ablation, or NPRL) over the training tasks")
     t.add_argument("--agent", choices=["piprl", "nprl"], help="default piprl")
     t.add_argument("--ablate", choices=["snr", "link-state"], help="PiPRL without one of its programs")
-    t.add_argument("--maps", type=maps, help="maps and task ids in training order (default A-O)")
+    t.add_argument("--maps", type=maps, help="maps and task ids in training order (default A-O; with --tasks: all "
+                                             "of its maps)")
+    t.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
     t.add_argument("--out", required=True, help="run folder: checkpoint, policy, training.json, tensorboard/")
     t.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     t.add_argument("--max-episodes", type=positive_int, help="most episodes per task (default 1000)")

@@ -34,9 +34,9 @@ def best_agent() -> str:
 
 def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode = "full", seed: int = 0,
              out: str | Path = "demo.png", cache_dir: Path | None = None,
-             checkpoint: str | Path | None = None) -> tuple[Episode, Path]:
+             checkpoint: str | Path | None = None, tasks_file: str | Path | None = None) -> tuple[Episode, Path]:
     agent_name = agent or best_agent()
-    task = task_by_id(task_id)
+    task = task_by_id(task_id, tasks_file)
     env = WinOptionEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode))
     record: list[dict] = []
     episode = run_episode(env, make_agent(agent_name, checkpoint), seed, record)
@@ -57,22 +57,26 @@ def save_demo_figure(env: WinOptionEnv, ep: Episode, record: list[dict], agent: 
     fig.colorbar(sc, ax=ax, shrink=0.7, label="strongest-path SNR, beamformed (dB)")
     path = np.array([(p.x_m, p.y_m) for p in sim.path])
     ax.plot(path[:, 0], path[:, 1], color="#1f77b4", lw=1.6, label="path taken")
-    states = np.array([r["link_state"] for r in record])
-    wps = np.array([r["waypoint"] for r in record])
+    decisions = [r for r in record if r["waypoint"] is not None]
+    wps = np.array([r["waypoint"] for r in decisions])
     if len(wps):
-        ax.scatter(wps[:, 0], wps[:, 1], c=states, cmap=LINK_STATE_COLOURS, vmin=-0.5, vmax=3.5, s=28,
-                   edgecolors="white", linewidths=0.6, zorder=4, label="waypoints (colour: link-state estimate)")
+        ax.scatter(wps[:, 0], wps[:, 1], c=[r["link_state"] for r in decisions], cmap=LINK_STATE_COLOURS,
+                   vmin=-0.5, vmax=3.5, s=28, edgecolors="white", linewidths=0.6, zorder=4,
+                   label="waypoints (colour: link-state estimate)")
     ax.plot(task.start.x_m, task.start.y_m, "o", color="#2ca02c", ms=11, mec="white", label="start")
     ax.plot(*sim.target_xy, "*", color="#d62728", ms=18, mec="white", label="transmitter")
     add_scale_bar(ax)
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
+    # below the map, where it can cover neither the transmitter nor the path
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncols=4, fontsize=8, frameon=False)
     verdict = "found" if ep.success else "not found"
     ax.set_title(f"{AGENT_TITLES.get(agent, agent)} on {task.scene} ({task.label}), target {task.id} "
                  f"({CLASS_NAMES[task.target.link_state]} from the start): {verdict}, NPL {ep.npl:.2f}")
-    steps = [0] + [r["actions"] for r in record]
+    # the estimate from action 0 (the start's) and after each decision; distances at each decision's start
+    ax2.step([r["actions"] for r in record], [r["link_state"] for r in record], where="post", color="#444444",
+             lw=1.5)
+    steps = [0] + [r["actions"] for r in decisions]
     dists = [sim.distance_to_target_m(task.start.x_m, task.start.y_m)] + [
-        sim.distance_to_target_m(*r["from"]) for r in record[1:]] + [sim.distance_to_target_m(*path[-1])]
-    ax2.step(steps[1:], states, where="post", color="#444444", lw=1.5)
+        sim.distance_to_target_m(*r["from"]) for r in decisions[1:]] + [sim.distance_to_target_m(*path[-1])]
     ax2.set_yticks(range(4), CLASS_NAMES)
     ax2.set_ylim(-0.5, 3.5)
     ax2.set_xlabel("low-level actions")

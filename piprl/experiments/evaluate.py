@@ -17,10 +17,9 @@ from tqdm import tqdm
 from piprl.experiments.parallel import Backend, run_jobs
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
-from piprl.navigation.tasks import Task, load_tasks
+from piprl.navigation.tasks import Task, load_tasks, select_maps, split_task_id
 from piprl.radio.classifier import CLASS_NAMES
 from piprl.radio.features import LINK_STATE
-from piprl.world.maps import parse_map_range
 
 
 def make_agent(name: str, checkpoint: str | Path | None = None):
@@ -63,11 +62,16 @@ class Episode:
 
 
 def run_episode(env: WinOptionEnv, agent, seed: int, record: list | None = None) -> Episode:
-    """Run one episode to success or the horizon; ``record`` collects each decision's action, reason, link-state
-    estimate, starting pose estimate and the actions taken so far."""
+    """Run one episode to success or the horizon; ``record`` collects the start (``waypoint`` None, the link-state
+    estimate at action 0), then each decision's waypoint, reason, link-state estimate after it, starting pose
+    estimate and the actions taken so far."""
     t0 = time.perf_counter()
     obs, info = env.reset(seed=seed, options=dict(getattr(agent, "reset_options", None) or {}))
     agent.reset(np.random.default_rng(seed + 7919))
+    if record is not None:
+        x, y, _ = info["program_state"]["pose_estimate"]
+        record.append({"waypoint": None, "why": "start", "link_state": int(obs[LINK_STATE]),
+                       "from": (float(x), float(y)), "actions": 0})
     done = False
     while not done:
         action, why = agent.act(obs, info)
@@ -159,18 +163,19 @@ def read_store(path: Path) -> list[Episode]:
 def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode = "full", seed: int = 0,
              backend: Backend = Backend(), cache_dir: Path | None = None, checkpoint: str | Path | None = None,
              store: Path | None = None, oracle: list[Episode] | None = None, progress: bool = True,
-             deadline: float | None = None) -> list[Episode]:
+             deadline: float | None = None, tasks_file: str | Path | None = None) -> list[Episode]:
     """Every target of ``maps`` × ``repeats`` episodes (seeds ``seed … seed + repeats - 1``), tasks in parallel.
 
     ``store`` (a JSON-lines file) makes the run resumable: the episodes it already holds are not run again,
     and each task's episodes are appended as soon as the task finishes. ``oracle`` supplies the known-target
     oracle's episodes on the same tasks and seeds, so it is not run again for every agent. Past ``deadline``
-    (``time.monotonic()``) no new task starts; the result then holds the tasks that finished.
+    (``time.monotonic()``) no new task starts; the result then holds the tasks that finished. ``tasks_file``
+    is a task file of the user's maps (``piprl tasks generate``); ``maps`` then names its labels.
     """
     make_agent(agent, checkpoint)  # fail here, before any worker starts, if the agent cannot be made
     ck = str(checkpoint) if checkpoint else None
-    all_tasks = load_tasks()
-    tasks = [t for e in parse_map_range(maps) for t in all_tasks[e.label].tasks()]
+    all_tasks = load_tasks(tasks_file)
+    tasks = [t for m in select_maps(maps, all_tasks) for t in m.tasks()]
     seeds = list(range(seed, seed + repeats))
     have = {(e.task, e.seed): e for e in read_store(store)} if store is not None else {}
     known: dict[str, dict[int, int]] = {}
@@ -195,7 +200,7 @@ def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode = "full", seed
             bar.update(len(episodes))
             if deadline is not None and time.monotonic() >= deadline:
                 break  # the tasks not started are cancelled; a later run with the same store does them
-    return sorted(out, key=lambda e: (e.map, int(e.task[1:]), e.seed))
+    return sorted(out, key=lambda e: (e.map, split_task_id(e.task, [e.map])[1], e.seed))
 
 
 def summarise(episodes: list[Episode]) -> list[dict]:

@@ -292,21 +292,21 @@ def write_report(res: dict, folder: Path) -> Path:
             for n in names:
                 recs = [r for r in tr[n]["records"] if r["kind"] == "task" and r["task"][0] == m]
                 eps = _episodes_per_task(recs)
-                cells += [f"{np.mean(list(eps.values())):.0f}", f"{sum(r['seconds'] for r in recs) / 3600:.2f}"]
+                cells += [f"{np.mean(list(eps.values())):.0f}", f"{sum(r['seconds'] for r in recs) / 3600:.3g}"]
             p = paper.TRAINING.get(m)
             lines.append(f"| {m} | " + " | ".join(cells) + (f" | {p[1]} | {p[3]} |" if p else " | - | - |"))
         tot = []
         for n in names:
             recs = [r for r in tr[n]["records"] if r["kind"] == "task"]
             tot += [f"{sum(_episodes_per_task(recs).values()):.0f} in all",
-                    f"{sum(r['seconds'] for r in recs) / 3600:.2f}"]
+                    f"{sum(r['seconds'] for r in recs) / 3600:.3g}"]
         lines.append("| all | " + " | ".join(tot) + " | | |")
         rot = [f"{sum(r['episodes'] for r in tr[n]['records'] if r['kind'] == 'rotation')} | "
-               f"{sum(r['seconds'] for r in tr[n]['records'] if r['kind'] == 'rotation') / 3600:.2f}" for n in names]
+               f"{sum(r['seconds'] for r in tr[n]['records'] if r['kind'] == 'rotation') / 3600:.3g}" for n in names]
         lines += ["| rotation | " + " | ".join(rot) + " | | |", ""]
         for v, d in tr.items():
             lines.append(f"- {v}: {d['stages_done']}/{d['stages']} stages, "
-                         f"{sum(r['seconds'] for r in d['records']) / 3600:.2f} CPU-hours in all")
+                         f"{sum(r['seconds'] for r in d['records']) / 3600:.3g} CPU-hours in all")
         lines += ["", f"![training]({figures['training'].name})", ""]
     # Table 2
     ev = res["evaluation"]

@@ -16,8 +16,7 @@ from piprl.agents.policy_agent import CHECKPOINT_FORMAT, POLICY_FORMAT
 from piprl.experiments.checkpoints import atomic_save, atomic_write_text, load_latest
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
-from piprl.navigation.tasks import load_tasks
-from piprl.world.maps import parse_map_range
+from piprl.navigation.tasks import load_tasks, select_maps, task_by_id
 
 
 @dataclass(frozen=True)
@@ -27,6 +26,7 @@ class TrainConfig:
     Attributes:
         learner: the agent and its PPO.
         tasks: map labels and task ids in training order: ``"A-O"`` (A1…A10, B1…, O10), ``"A,B3"``, ``"U1,U2"``.
+        tasks_file: the task file they come from (``piprl tasks generate``; None: the shipped one).
         max_episodes: most episodes per task (paper: 1000).
         window, min_successes: a task ends once at least ``min_successes`` of the last ``window`` episodes
             succeeded (paper: more than 6 of the last 10; the window is a running deque, so seven successes in
@@ -45,6 +45,7 @@ class TrainConfig:
 
     learner: LearnerConfig = field(default_factory=LearnerConfig)
     tasks: str = "A-O"
+    tasks_file: str | None = None
     max_episodes: int = 1000
     window: int = 10
     min_successes: int = 7
@@ -93,21 +94,20 @@ class StageRecord:
     window: list = field(default_factory=list)
 
 
-def select_tasks(spec: str) -> list[str]:
-    """Task ids in order from map labels/ranges and task ids, comma-separated (``"A-O"``, ``"A,B3,U1"``)."""
-    all_tasks = load_tasks()
+def select_tasks(spec: str, tasks_file: str | Path | None = None) -> list[str]:
+    """Task ids in order from map labels/ranges and task ids, comma-separated (``"A-O"``, ``"A,B3,U1"``,
+    ``"willow"``)."""
+    all_tasks = load_tasks(tasks_file)
     out: list[str] = []
     for part in (p.strip() for p in spec.split(",")):
         if not part:
             continue
-        if len(part) >= 2 and part[0].isalpha() and part[1:].isdigit():
-            label = part[0].upper()
-            ids = [t.id for t in all_tasks[label].tasks()] if label in all_tasks else []
-            if part.upper() not in [i.upper() for i in ids]:
-                raise KeyError(f"no task {part!r} (task ids look like 'A1' … 'U10')")
-            out.append(next(i for i in ids if i.upper() == part.upper()))
-        else:
-            out += [t.id for e in parse_map_range(part) for t in all_tasks[e.label].tasks()]
+        try:
+            out += [t.id for m in select_maps(part, all_tasks) for t in m.tasks()]
+        except KeyError:
+            if not part[-1].isdigit():
+                raise
+            out.append(task_by_id(part, tasks_file).id)
     if not out:
         raise ValueError(f"no tasks in {spec!r}")
     return list(dict.fromkeys(out))
@@ -115,7 +115,7 @@ def select_tasks(spec: str) -> list[str]:
 
 def plan_stages(cfg: TrainConfig) -> list[Stage]:
     """The whole sequence, fixed by the configuration: tasks in order, NPRL's rotation after each one."""
-    tasks = select_tasks(cfg.tasks)
+    tasks = select_tasks(cfg.tasks, cfg.tasks_file)
     rng = np.random.default_rng([cfg.learner.seed, 1])  # its own stream: the plan never depends on training
     stages: list[Stage] = []
     for i, t in enumerate(tasks):
@@ -265,8 +265,8 @@ class Trainer:
     def _envs(self, task: str) -> list[WinOptionEnv]:
         """``num_envs`` environments of one task, sharing its radio map, distances and Option outcomes."""
         cfg = self.config
-        envs = [WinOptionEnv(task, mode=cfg.mode, config=SimConfig(mode=cfg.mode, horizon=cfg.horizon))
-                for _ in range(cfg.num_envs)]
+        envs = [WinOptionEnv(task, mode=cfg.mode, config=SimConfig(mode=cfg.mode, horizon=cfg.horizon),
+                             tasks_file=cfg.tasks_file) for _ in range(cfg.num_envs)]
         for env in envs[1:]:
             env.sim.share_task_caches(envs[0].sim)
         return envs

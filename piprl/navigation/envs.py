@@ -36,8 +36,9 @@ class _WinEnv(gym.Env):
     metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(self, task: str | Task = "P7", mode: Mode = "full", cache_dir: str | Path | None = None,
-                 config: SimConfig | None = None, classifier=None, plan: FloorPlan | None = None):
-        self.task = task_by_id(task) if isinstance(task, str) else task
+                 config: SimConfig | None = None, classifier=None, plan: FloorPlan | None = None,
+                 tasks_file: str | Path | None = None):
+        self.task = task_by_id(task, tasks_file) if isinstance(task, str) else task
         cfg = replace(config or SimConfig(), mode=mode)
         self.sim = WinSimulator(self.task, cfg, Path(cache_dir) if cache_dir else None, classifier, plan)
         self.detector = Detector(self.sim.plan, self.sim.target_xy, cfg.detector) if cfg.detector is not None else None
@@ -93,12 +94,15 @@ class WinWaypointEnv(_WinEnv):
     (``true_pose``), the episode's ``npl`` and true path at the end. Reset options: ``reveal_target`` puts
     the transmitter's position in every ``info`` (``target_xy_m``, for the known-target oracle);
     ``option_actions`` caps each Option at that many low-level actions (default 40).
+
+    ``task`` is a task id of the shipped task file, or of ``tasks_file`` (``piprl tasks generate``), or a
+    :class:`~piprl.navigation.tasks.Task`; ``plan`` overrides the task's floor plan.
     """
 
     def __init__(self, task: str | Task = "P7", mode: Mode = "full", waypoint_m: float = 2.5,
                  cache_dir: str | Path | None = None, config: SimConfig | None = None, classifier=None,
-                 plan: FloorPlan | None = None):
-        super().__init__(task, mode, cache_dir, config, classifier, plan)
+                 plan: FloorPlan | None = None, tasks_file: str | Path | None = None):
+        super().__init__(task, mode, cache_dir, config, classifier, plan, tasks_file)
         self.waypoint_m = waypoint_m
         self.action_space = spaces.Discrete(len(WAYPOINT_ANGLES_DEG))
         self.observation_space = WIRELESS_SPACE
@@ -178,8 +182,8 @@ class WinOptionEnv(WinWaypointEnv):
 
     def __init__(self, task: str | Task = "P7", mode: Mode = "full", waypoint_m: float = 2.5,
                  cache_dir: str | Path | None = None, config: SimConfig | None = None, classifier=None,
-                 plan: FloorPlan | None = None):
-        super().__init__(task, mode, waypoint_m, cache_dir, config, classifier, plan)
+                 plan: FloorPlan | None = None, tasks_file: str | Path | None = None):
+        super().__init__(task, mode, waypoint_m, cache_dir, config, classifier, plan, tasks_file)
         x0, x1, y0, y1 = self.sim.plan.extent_m
         self.action_space = spaces.OneOf((
             spaces.Discrete(len(WAYPOINT_ANGLES_DEG)),
@@ -215,8 +219,9 @@ class WinLowLevelEnv(_WinEnv):
     """
 
     def __init__(self, task: str | Task = "P7", mode: Mode = "full", cache_dir: str | Path | None = None,
-                 config: SimConfig | None = None, classifier=None, plan: FloorPlan | None = None):
-        super().__init__(task, mode, cache_dir, config, classifier, plan)
+                 config: SimConfig | None = None, classifier=None, plan: FloorPlan | None = None,
+                 tasks_file: str | Path | None = None):
+        super().__init__(task, mode, cache_dir, config, classifier, plan, tasks_file)
         x0, x1, y0, y1 = self.sim.plan.extent_m
         self.action_space = spaces.Discrete(3)
         self.observation_space = spaces.Dict({

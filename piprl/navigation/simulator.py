@@ -24,7 +24,7 @@ from piprl.radio.measurement import BeamSweep, PathEstimate
 from piprl.radio.radiomap import beamformed_snr_db
 from piprl.world.depth import DepthSensor, DepthSensorConfig
 from piprl.world.floorplan import FloorPlan
-from piprl.world.maps import load_bundled
+from piprl.world.maps import load_scene
 from piprl.world.robot import Action, Pose, Robot, RobotConfig, StepResult, wrap_deg
 
 Mode = Literal["full", "fast"]
@@ -103,7 +103,7 @@ class WinSimulator:
     def __init__(self, task: Task, config: SimConfig = SimConfig(), cache_dir: Path | None = None,
                  classifier: LinkStateClassifier | None = None, plan: FloorPlan | None = None):
         self.task, self.config = task, config
-        self.plan = plan if plan is not None else load_bundled(task.scene)
+        self.plan = plan if plan is not None else load_scene(task.scene)
         self.target_xy = (task.target.x_m, task.target.y_m)
         self.cache_dir = cache_dir
         self._classifier = classifier

@@ -1,11 +1,13 @@
-"""The WIN tasks: per bundled map a fixed start pose and 10 targets (3 LOS, 3 first-order NLOS, 4 higher-order)."""
+"""The WIN tasks: per map (bundled, or a user's floor-plan file) a start pose and 10 targets (3 LOS, 3 first-order
+NLOS, 4 higher-order), kept in a task file."""
 
 from __future__ import annotations
 
 import json
+import os
+import re
 import zlib
 from collections.abc import Callable
-from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass
 from importlib import resources
 from pathlib import Path
@@ -19,12 +21,28 @@ from piprl.radio.config import RadioConfig
 from piprl.radio.radiomap import LinkState, true_link_state
 from piprl.radio.tracer import receiver_grid, trace
 from piprl.world.floorplan import FloorPlan
-from piprl.world.maps import MapEntry
+from piprl.world.maps import MapEntry, is_bundled, load_scene, parse_map_range
 from piprl.world.robot import Pose
 
 TASKS_VERSION = 2  # 2: targets confirmed on radio maps whose walls let 28 GHz through
 TASK_FILE = f"tasks_v{TASKS_VERSION}.json"
 CLASS_QUOTA = {LinkState.LOS: 3, LinkState.NLOS1: 3, LinkState.NLOS2: 4}  # targets 1-3, 4-6, 7-10
+_LABEL = re.compile(r"[A-Za-z0-9_-]*[A-Za-z_-]")  # a task id is its map's label and a number
+
+
+def check_label(label: str) -> str:
+    """A map label of a task file: letters, digits, ``_`` and ``-``, not ending in a digit (task ids are the
+    label followed by the target's number: ``willow7``)."""
+    if not isinstance(label, str) or not _LABEL.fullmatch(label) or len(label) > 40:
+        raise ValueError(f"map label {label!r}: use up to 40 letters, digits, '_' or '-', not ending in a digit")
+    return label
+
+
+def label_for(path: str | Path) -> str:
+    """A default label for a floor-plan file: its name without suffixes, made a valid label."""
+    stem = Path(path).name.split(".")[0]
+    label = re.sub(r"[^A-Za-z0-9_-]", "_", stem)[:39] or "map"
+    return label if not label[-1].isdigit() else label + "_"
 
 
 @dataclass(frozen=True)
@@ -116,7 +134,7 @@ def _option_reaches(plan: FloorPlan, entry: MapEntry, start_xy: tuple[float, flo
 
 def generate_map_tasks(plan: FloorPlan, entry: MapEntry, radio: RadioConfig = RadioConfig(),
                        gen: TaskGenerator = TaskGenerator(), cache_dir: Path | None = None,
-                       log: Callable[[str], None] = lambda s: None) -> MapTasks:
+                       log: Callable[[str], None] = lambda s: None, start: Pose | None = None) -> MapTasks:
     """Choose a start and 10 targets for one map, reproducibly.
 
     Start and targets sit on the radio receiver lattice, in the largest region the robot can reach.
@@ -124,7 +142,8 @@ def generate_map_tasks(plan: FloorPlan, entry: MapEntry, radio: RadioConfig = Ra
     1.5 m high); each chosen target is then confirmed on its own radio map (transmitter at the target,
     cached for the environments), because shooting rays from either end finds slightly different paths.
     A candidate whose radio map disagrees is skipped for the next well-spread one, and so is one the
-    waypoint Option cannot reach.
+    waypoint Option cannot reach. ``start`` fixes the start pose (moved to the nearest receiver lattice point
+    of the largest open region); otherwise starts are drawn until every class can be filled.
     """
     rng = np.random.default_rng(gen.seed + zlib.crc32(entry.label.encode()))
     lattice = receiver_grid(plan, radio)
@@ -135,7 +154,17 @@ def generate_map_tasks(plan: FloorPlan, entry: MapEntry, radio: RadioConfig = Ra
     region = labels[rows, cols] == np.argmax(sizes)
     clearance = plan.clearance_m[rows, cols]
     starts = np.flatnonzero(region & (clearance >= gen.start_clearance_m))
-    for attempt, s in enumerate(rng.permutation(starts)[: gen.candidate_starts]):
+    if not len(starts):
+        raise RuntimeError(f"{entry.scene}: no open floor with {gen.start_clearance_m} m of clearance for a start")
+    candidates = rng.permutation(starts)[: gen.candidate_starts]
+    if start is not None:
+        nearest = starts[np.argmin(np.hypot(*(lattice[starts] - (start.x_m, start.y_m)).T))]
+        if np.hypot(*(lattice[nearest] - (start.x_m, start.y_m))) > 0.5:
+            raise ValueError(f"{entry.scene}: the start ({start.x_m:.2f}, {start.y_m:.2f}) is not on open floor "
+                             f"with {gen.start_clearance_m} m of clearance (nearest such point "
+                             f"({lattice[nearest][0]:.2f}, {lattice[nearest][1]:.2f}))")
+        candidates = np.array([nearest])
+    for attempt, s in enumerate(candidates):
         start_xy = tuple(lattice[s])
         geo = plan.geodesic_distance_m(*start_xy)[rows, cols]
         ok = region & (clearance >= gen.target_clearance_m) & (geo >= gen.min_geodesic_m) & np.isfinite(geo)
@@ -172,46 +201,60 @@ def generate_map_tasks(plan: FloorPlan, entry: MapEntry, radio: RadioConfig = Ra
                 break
         if len(targets) < sum(CLASS_QUOTA.values()):
             continue
-        heading = float(rng.integers(-17, 19) * 10)
+        heading = float(rng.integers(-17, 19) * 10) if start is None else float(start.heading_deg)
         return MapTasks(entry.label, entry.scene, Pose(*map(float, start_xy), heading), tuple(targets))
-    raise RuntimeError(f"{entry.scene}: no start among {gen.candidate_starts} candidates has enough targets "
-                       f"of every link state at {gen.min_geodesic_m} m or more")
+    tried = "the given start" if start is not None else f"no start among {len(candidates)} candidates"
+    raise RuntimeError(f"{entry.scene}: {tried} has enough targets of every link state (3 LOS, 3 first-order, "
+                       f"4 higher-order NLOS) at {gen.min_geodesic_m} m or more along the floor")
 
 
 def save_tasks(maps: list[MapTasks], path: str | Path, radio: RadioConfig, gen: TaskGenerator) -> None:
+    """Write a task file. A floor-plan file is stored relative to the task file's folder, so the two can move
+    together (:func:`load_tasks` resolves it the same way)."""
+    path = Path(path)
+
+    def scene(m: MapTasks) -> str:
+        if is_bundled(m.scene):
+            return m.scene
+        return os.path.relpath(Path(m.scene).resolve(), path.resolve().parent)
+
     doc = {
         "version": TASKS_VERSION,
         "generator": asdict(gen),
         "radio_config": radio.digest(),
-        "maps": {m.label: {"scene": m.scene, "start": [m.start.x_m, m.start.y_m, m.start.heading_deg],
-                           "targets": [asdict(t) for t in m.targets]} for m in maps},
+        "maps": {check_label(m.label): {"scene": scene(m), "start": [m.start.x_m, m.start.y_m, m.start.heading_deg],
+                                        "targets": [asdict(t) for t in m.targets]} for m in maps},
     }
-    Path(path).write_text(json.dumps(doc, indent=1) + "\n")
+    path.write_text(json.dumps(doc, indent=1) + "\n")
 
 
-def _generate_one(scene: str, label: str, radio: RadioConfig, gen: TaskGenerator, cache_dir: str | None) -> MapTasks:
-    """Worker: one bundled map's tasks (its radio maps traced into the cache on the way)."""
-    from piprl.world.maps import load_bundled, map_entry
-
-    return generate_map_tasks(load_bundled(scene), map_entry(label), radio, gen,
-                              Path(cache_dir) if cache_dir else None)
+def _generate_one(entry: MapEntry, radio: RadioConfig, gen: TaskGenerator, cache_dir: str | None,
+                  start: Pose | None) -> MapTasks:
+    """Worker: one map's tasks (its radio maps traced into the cache on the way)."""
+    return generate_map_tasks(load_scene(entry.scene), entry, radio, gen, Path(cache_dir) if cache_dir else None,
+                              start=start)
 
 
 def generate_tasks(entries: list[MapEntry], radio: RadioConfig = RadioConfig(), gen: TaskGenerator = TaskGenerator(),
-                   cache_dir: Path | None = None, processes: int = 2) -> list[MapTasks]:
-    """Every map's tasks, maps in parallel processes, with a progress bar; in the order of ``entries``."""
-    from concurrent.futures import ProcessPoolExecutor
+                   cache_dir: Path | None = None, processes: int = 2, start: Pose | None = None) -> list[MapTasks]:
+    """Every map's tasks, maps in parallel processes, with a progress bar; in the order of ``entries``.
 
+    An entry's ``scene`` is a bundled scene or a floor-plan file; ``start`` fixes the start of every map.
+    Each map traces about 11 radio maps (one from the start, one per target, more when a candidate is skipped).
+    """
     from tqdm import tqdm
 
+    from piprl.experiments.parallel import Backend, run_jobs
+
+    for e in entries:
+        check_label(e.label)
     out: dict[str, MapTasks] = {}
-    with ProcessPoolExecutor(max_workers=processes) as pool, tqdm(total=len(entries), unit="map", desc="tasks") as bar:
-        futures = {pool.submit(_generate_one, e.scene, e.label, radio, gen, str(cache_dir) if cache_dir else None):
-                   e.label for e in entries}
-        for f in as_completed(futures):
-            out[futures[f]] = f.result()
+    jobs = [(e, radio, gen, str(cache_dir) if cache_dir else None, start) for e in entries]
+    with tqdm(total=len(entries), unit="map", desc="tasks (ray tracing)") as bar:
+        for i, m in run_jobs(_generate_one, jobs, Backend(workers=processes)):
+            out[entries[i].label] = m
             bar.update(1)
-            bar.set_postfix_str(futures[f])
+            bar.set_postfix_str(entries[i].label)
     return [out[e.label] for e in entries]
 
 
@@ -232,6 +275,17 @@ def load_tasks(path: str | Path | None = None) -> dict[str, MapTasks]:
     return {str(label): _map_tasks(path, str(label), m) for label, m in doc["maps"].items()}
 
 
+def _scene(path, where: str, scene: str) -> str:
+    """A bundled scene name, or a floor-plan file resolved against the task file's folder."""
+    if is_bundled(scene):
+        return scene
+    p = Path(scene) if Path(scene).is_absolute() else Path(path).resolve().parent / scene
+    if not p.is_file():
+        raise InputFileError(path, f"{where}.scene {scene!r} is neither a bundled map nor a floor-plan file "
+                                   f"(looked for {p})")
+    return str(p)
+
+
 def _number(path, key: str, v) -> float:
     if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
         raise InputFileError(path, f"{key} must be a finite number, got {v!r}")
@@ -241,6 +295,10 @@ def _number(path, key: str, v) -> float:
 def _map_tasks(path, label: str, m) -> MapTasks:
     """One map's entry of a task file, every value checked."""
     where = f"maps.{label}"
+    try:
+        check_label(label)
+    except ValueError as e:
+        raise InputFileError(path, str(e)) from None
     if not isinstance(m, dict) or not isinstance(m.get("scene"), str):
         raise InputFileError(path, f"{where} must be an object with a 'scene' name, a 'start' and 'targets'")
     start = m.get("start")
@@ -262,16 +320,55 @@ def _map_tasks(path, label: str, m) -> MapTasks:
             raise InputFileError(path, f"{key}.link_state must be 0, 1, 2 or 3, got {state!r}")
         out.append(Target(t["id"], _number(path, f"{key}.x_m", t["x_m"]), _number(path, f"{key}.y_m", t["y_m"]),
                           state, _number(path, f"{key}.geodesic_m", t["geodesic_m"])))
-    return MapTasks(label, m["scene"], start_pose, tuple(out))
+    return MapTasks(label, _scene(path, where, m["scene"]), start_pose, tuple(out))
+
+
+def split_task_id(task_id: str, labels) -> tuple[str, int]:
+    """``("willow", 7)`` for ``"willow7"``: the longest known label (any case) followed by a number."""
+    m = re.fullmatch(r"(.+?)(\d+)", task_id.strip())
+    if m is None:
+        raise KeyError(f"{task_id!r} is not a task id (a map label and a number: 'A1' … 'U10', 'willow7')")
+    by_case = {str(label).upper(): label for label in labels}
+    if m.group(1).upper() not in by_case:
+        raise KeyError(f"no tasks for map {m.group(1)!r} in this task file (maps: {', '.join(labels)})")
+    return by_case[m.group(1).upper()], int(m.group(2))
 
 
 def task_by_id(task_id: str, path: str | Path | None = None) -> Task:
-    """A task by id (``"P7"``)."""
+    """A task by id (``"P7"``; ``"willow7"`` in a user's task file), in the task file ``path`` (default: the
+    shipped one)."""
     maps = load_tasks(path)
-    label = task_id[:1].upper()
-    if label not in maps:
-        raise KeyError(f"no tasks for map {label!r} (task ids look like 'A1' … 'U10')")
+    if Path(task_id).suffix or "/" in task_id:
+        raise KeyError(f"{task_id!r} is a file name, not a task id: make tasks for a floor plan with "
+                       "'piprl tasks generate FILE --out tasks.json', then pass --tasks tasks.json")
+    label, _ = split_task_id(task_id, list(maps))
     for t in maps[label].tasks():
-        if t.id.upper() == task_id.upper():
+        if t.id.upper() == task_id.strip().upper():
             return t
     raise KeyError(f"no task {task_id!r}; map {label} has {', '.join(t.id for t in maps[label].tasks())}")
+
+
+def select_maps(spec: str, maps: dict[str, MapTasks]) -> list[MapTasks]:
+    """The maps of a task file that ``spec`` names: ``"all"``, labels (any case), or for the bundled maps ranges
+    and scene names (``"A-O"``, ``"P,Bowlus"``), in the order given."""
+    if spec.strip().lower() == "all":
+        return list(maps.values())
+    by_case = {label.upper(): label for label in maps}
+    out: list[MapTasks] = []
+    for part in (p.strip() for p in spec.split(",")):
+        if not part:
+            continue
+        if part.upper() in by_case:
+            out.append(maps[by_case[part.upper()]])
+            continue
+        try:
+            entries = parse_map_range(part)
+        except KeyError:
+            entries = []
+        missing = [e.label for e in entries if e.label not in maps]
+        if not entries or missing:
+            raise KeyError(f"no map {part!r} in this task file (maps: {', '.join(maps)})")
+        out += [maps[e.label] for e in entries]
+    if not out:
+        raise KeyError(f"{spec!r} names no map")
+    return list(dict.fromkeys(out))

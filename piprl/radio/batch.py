@@ -22,20 +22,21 @@ class BuildResult:
     path: str
     seconds: float
     cached: bool
+    outage_share: float  # receivers with no detectable path, of all receivers
 
 
 def _build_plan(scene: str, txs: Sequence[tuple[float, float]], config: RadioConfig, cache_dir: str | None,
                 threads: int) -> list[BuildResult]:
-    """Worker: every transmitter of one bundled plan, reusing one Sionna scene."""
+    """Worker: every transmitter of one plan (bundled, or a floor-plan file), reusing one Sionna scene."""
     from piprl.radio.llvm import import_sionna
     from piprl.radio.scene import sionna_scene
-    from piprl.world.maps import load_bundled
+    from piprl.world.maps import load_scene
 
     import_sionna()
     import drjit as dr
 
     dr.set_thread_count(threads)
-    plan = load_bundled(scene)
+    plan = load_scene(scene)
     cdir = Path(cache_dir) if cache_dir else None
     scene_obj = None
     out = []
@@ -45,8 +46,9 @@ def _build_plan(scene: str, txs: Sequence[tuple[float, float]], config: RadioCon
         t0 = time.perf_counter()
         if not cached and scene_obj is None:
             scene_obj = sionna_scene(plan, config)
-        load_or_build(plan, tx, config, cdir, scene=scene_obj)
-        out.append(BuildResult(scene, tx, str(path), time.perf_counter() - t0, cached))
+        rm = load_or_build(plan, tx, config, cdir, scene=scene_obj)
+        out.append(BuildResult(scene, tx, str(path), time.perf_counter() - t0, cached,
+                               float((rm.link_state == 0).mean())))
     return out
 
 

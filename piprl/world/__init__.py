@@ -10,12 +10,12 @@ from piprl.world.io import (
     load_wall_json,
     save_ros_map,
 )
-from piprl.world.maps import BUNDLED_MAPS, MapEntry, load_bundled, map_entry, parse_map_range
+from piprl.world.maps import BUNDLED_MAPS, MapEntry, is_bundled, load_bundled, load_scene, map_entry, parse_map_range
 from piprl.world.robot import Action, Pose, Robot, RobotConfig, StepResult, wrap_deg
 
 __all__ = [
     "BUNDLED_MAPS", "ROBOT_RADIUS_M", "Action", "CellClass", "DepthSensor", "DepthSensorConfig", "FloorPlan",
-    "MapEntry", "MapFormatError", "Pose", "Robot", "RobotConfig", "StepResult", "classify_obstacles",
-    "load_bundled", "load_floorplan", "load_gibson_grid", "load_ros_map", "load_wall_json", "map_entry",
+    "MapEntry", "MapFormatError", "Pose", "Robot", "RobotConfig", "StepResult", "classify_obstacles", "is_bundled",
+    "load_bundled", "load_floorplan", "load_gibson_grid", "load_ros_map", "load_scene", "load_wall_json", "map_entry",
     "parse_map_range", "save_ros_map", "wrap_deg",
 ]

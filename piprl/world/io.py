@@ -149,6 +149,18 @@ def load_ros_map(yaml_path: str | Path, name: str | None = None) -> FloorPlan:
 
     p = pixels / 255.0 if negate else (255.0 - pixels) / 255.0
     occupied, free = p > occ, p < free_t
+    if not occupied.any():
+        # grey walls (e.g. 153, occupancy 0.40) read "unknown" by ROS's default thresholds: say so, rather than
+        # give a building without walls that every ray crosses
+        grey = ~occupied & ~free
+        hint = ""
+        if grey.any():
+            values, counts = np.unique(np.round(p[grey], 3), return_counts=True)
+            hint = (f"; {grey.mean():.0%} of the pixels are grey (occupancy between free_thresh and "
+                    f"occupied_thresh, most often {values[np.argmax(counts)]:.3f}): if those are walls, set "
+                    f"occupied_thresh below that in {yaml_path.name}")
+        raise MapFormatError(yaml_path, f"no pixel is occupied at occupied_thresh {occ}, so the map has no walls"
+                             + hint)
     cells = classify_obstacles(occupied)
     cells[free] = CellClass.NAVIGABLE
     cells[~occupied & ~free] = CellClass.UNKNOWN

@@ -1,4 +1,4 @@
-"""The 21 bundled Gibson scenes of the paper, registered by label (A–U) and scene name."""
+"""The 21 bundled Gibson scenes of the paper, registered by label (A–U) and scene name, and users' floor-plan files."""
 
 from __future__ import annotations
 
@@ -6,10 +6,11 @@ import difflib
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
+from pathlib import Path
 from typing import Literal
 
 from piprl.world.floorplan import FloorPlan
-from piprl.world.io import load_gibson_grid
+from piprl.world.io import load_floorplan, load_gibson_grid
 
 Split = Literal["train", "test"]
 
@@ -75,3 +76,29 @@ def load_bundled(name: str) -> FloorPlan:
 def _load_scene(scene: str) -> FloorPlan:
     with resources.as_file(resources.files("piprl.world") / "data" / "gibson" / f"{scene}.out.gz") as p:
         return load_gibson_grid(p, name=scene)
+
+
+def is_bundled(name: str) -> bool:
+    """Whether ``name`` is a bundled map's label or scene name."""
+    try:
+        map_entry(name)
+    except KeyError:
+        return False
+    return True
+
+
+def load_scene(scene: str) -> FloorPlan:
+    """A task's floor plan: a bundled scene (label or name), else a floor-plan file (any format of
+    :func:`~piprl.world.io.load_floorplan`). A file is read once per path and modification time."""
+    if is_bundled(scene):
+        return load_bundled(scene)
+    p = Path(scene)
+    if not p.is_file():
+        map_entry(scene)  # raises with the bundled names and a close match
+    st = p.resolve().stat()
+    return _load_file(str(p.resolve()), st.st_mtime_ns, st.st_size)
+
+
+@lru_cache(maxsize=8)
+def _load_file(path: str, mtime_ns: int, size: int) -> FloorPlan:
+    return load_floorplan(path)

@@ -88,6 +88,19 @@ def test_ros_negate_and_thresholds(tmp_path):
     assert plan.cells[0].tolist() == [CellClass.NAVIGABLE, CellClass.WALL, CellClass.UNKNOWN]
 
 
+def test_ros_map_with_grey_walls_says_which_threshold(tmp_path):
+    pixels = np.full((20, 30), 254, dtype=np.uint8)
+    pixels[[0, -1], :], pixels[:, [0, -1]] = 153, 153  # walls drawn grey: occupancy 0.40, "unknown" to ROS
+    Image.fromarray(pixels).save(tmp_path / "m.png")
+    write(tmp_path / "m.yaml", "image: m.png\nresolution: 0.1\norigin: [0, 0, 0]\nnegate: 0\n"
+          "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    with pytest.raises(MapFormatError, match=r"no walls; 16% of the pixels are grey .* most often 0\.400"):
+        load_ros_map(tmp_path / "m.yaml")
+    write(tmp_path / "m.yaml", "image: m.png\nresolution: 0.1\norigin: [0, 0, 0]\nnegate: 0\n"
+          "occupied_thresh: 0.35\nfree_thresh: 0.196\n")
+    assert (load_ros_map(tmp_path / "m.yaml").cells == CellClass.WALL).sum() == 96
+
+
 GOOD = {"image": "m.png", "resolution": 0.05, "origin": [0, 0, 0], "negate": 0,
         "occupied_thresh": 0.65, "free_thresh": 0.196}
 

@@ -1,0 +1,144 @@
+"""A user's own building: a ROS map that is not bundled, its task file, and every command taking it."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from piprl.cli import main
+from piprl.files import InputFileError
+from piprl.navigation.tasks import (
+    MapTasks,
+    Target,
+    TaskGenerator,
+    check_label,
+    label_for,
+    load_tasks,
+    save_tasks,
+    select_maps,
+    split_task_id,
+    task_by_id,
+)
+from piprl.radio.config import RadioConfig
+from piprl.world import CellClass, FloorPlan, Pose, save_ros_map
+
+
+def offices() -> FloorPlan:
+    """12 m × 7 m: three 4 m rooms above a 2 m corridor, each with a 1 m door; walls 10 cm."""
+    c = np.full((141, 241), CellClass.NAVIGABLE, dtype=np.int8)
+    c[:2], c[-2:], c[:, :2], c[:, -2:] = CellClass.WALL, CellClass.WALL, CellClass.WALL, CellClass.WALL
+    c[98:100, :] = CellClass.WALL
+    for x in (80, 160):
+        c[:100, x:x + 2] = CellClass.WALL
+    for x0 in (20, 100, 180):
+        c[98:100, x0:x0 + 20] = CellClass.NAVIGABLE
+    return FloorPlan(c, 0.05, (0.0, 0.0), "offices")
+
+
+# two of the ten targets `piprl tasks generate offices.yaml` chose (the whole run traces for minutes)
+START = Pose(6.65, -2.35, 50.0)
+TARGETS = (Target("offices1", 5.3, -5.2, 1, 3.151), Target("offices7", 1.25, -4.6, 3, 7.159))
+
+
+@pytest.fixture(scope="module")
+def building(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("building")
+    yaml = save_ros_map(offices(), folder / "offices.yaml")
+    save_tasks([MapTasks("offices", str(yaml), START, TARGETS)], folder / "tasks.json", RadioConfig(),
+               TaskGenerator())
+    return folder
+
+
+def test_a_task_file_names_its_floor_plan_relative_to_itself(building, tmp_path):
+    assert json.loads((building / "tasks.json").read_text())["maps"]["offices"]["scene"] == "offices.yaml"
+    moved = tmp_path / "moved"
+    shutil.copytree(building, moved)
+    maps = load_tasks(moved / "tasks.json")
+    assert maps["offices"].scene == str(moved / "offices.yaml")
+    assert select_maps("all", maps) == select_maps("OFFICES", maps) == [maps["offices"]]
+    task = task_by_id("Offices7", moved / "tasks.json")
+    assert task.id == "offices7" and task.target.link_state == 3
+    (moved / "offices.yaml").unlink()
+    with pytest.raises(InputFileError, match=r"maps\.offices\.scene 'offices\.yaml' is neither"):
+        load_tasks(moved / "tasks.json")
+
+
+def test_task_ids_and_labels_of_any_length():
+    assert split_task_id("willow10", ["A", "willow"]) == ("willow", 10)
+    assert split_task_id("p7", ["P"]) == ("P", 7)
+    with pytest.raises(KeyError, match="no tasks for map 'Crandon' in this task file \\(maps: A, willow\\)"):
+        split_task_id("Crandon1", ["A", "willow"])
+    with pytest.raises(KeyError, match="is a file name, not a task id"):
+        task_by_id("/data/lab.out")
+    assert label_for("/data/lab2.yaml") == "lab2_" and label_for("my lab.out.gz") == "my_lab"
+    assert check_label("wing-B") == "wing-B"
+    for bad in ("lab2", "", "a/b", "x" * 41):
+        with pytest.raises(ValueError, match="map label"):
+            check_label(bad)
+
+
+def test_a_label_that_ends_in_a_digit_is_refused_in_a_file(building, tmp_path):
+    doc = json.loads((building / "tasks.json").read_text())
+    doc["maps"] = {"lab2": doc["maps"]["offices"]}
+    (tmp_path / "t.json").write_text(json.dumps(doc))
+    with pytest.raises(InputFileError, match="map label 'lab2'"):
+        load_tasks(tmp_path / "t.json")
+
+
+def test_every_command_takes_the_task_file(building, tmp_path, capsys):
+    tasks = str(building / "tasks.json")
+    assert main(["tasks", "list", "--tasks", tasks]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("offices ") and out[2].split()[0] == "offices1" and len(out) == 4
+    assert main(["tasks", "list", "offices", "--file", tasks]) == 0  # the old spelling, a label of the file
+    capsys.readouterr()
+    png = tmp_path / "demo.png"
+    assert main(["demo", "--tasks", tasks, "--task", "offices1", "--agent", "oracle", "--mode", "fast",
+                 "--out", str(png)]) == 0
+    assert "offices1 (LOS from the start): found" in capsys.readouterr().out and png.stat().st_size > 10_000
+    assert main(["evaluate", "--tasks", tasks, "--agent", "oracle", "--mode", "fast", "--repeats", "1",
+                 "--jobs", "1", "--out", str(tmp_path / "eval")]) == 0
+    report = json.loads((tmp_path / "eval" / "npl.json").read_text())
+    assert [e["task"] for e in report["episodes"]] == ["offices1", "offices7"]
+    assert all(e["success"] for e in report["episodes"])
+    # another agent normalised by those oracle episodes, not by a second oracle run
+    assert main(["evaluate", "--tasks", tasks, "--agent", "wan", "--mode", "fast", "--repeats", "1", "--jobs", "1",
+                 "--oracle-from", str(tmp_path / "eval"), "--out", str(tmp_path / "wan")]) == 0
+    wan = json.loads((tmp_path / "wan" / "npl.json").read_text())["episodes"]
+    assert [e["oracle_actions"] for e in wan] == [e["actions"] for e in report["episodes"]]
+    assert main(["evaluate", "--tasks", tasks, "--agent", "wan", "--mode", "fast", "--repeats", "1",
+                 "--oracle-from", str(tmp_path / "wan"), "--out", str(tmp_path / "wan2")]) == 2
+    assert "holds wan episodes in fast mode, not the oracle's" in capsys.readouterr().err
+    assert main(["train", "--tasks", tasks, "--maps", "offices7", "--max-episodes", "1", "--horizon", "40",
+                 "--num-envs", "1", "--out", str(tmp_path / "train"), "--quiet"]) == 0
+    doc = json.loads((tmp_path / "train" / "training.json").read_text())
+    assert doc["config"]["tasks_file"] == str(building / "tasks.json") and doc["records"][0]["task"] == "offices7"
+
+
+def test_a_floor_plan_file_is_not_a_task_id(capsys):
+    assert main(["demo", "--task", "/data/lab.out"]) == 2
+    assert "is a file name, not a task id" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_generate_tasks_for_a_users_floor_plan(building, tmp_path, capsys):
+    """The whole generator on the user's ROS map with a fixed start (minutes: every target is traced)."""
+    out = tmp_path / "generated.json"
+    assert main(["tasks", "generate", str(building / "offices.yaml"), "--out", str(out), "--start",
+                 "6.65,-2.35,50", "--jobs", "1"]) == 0
+    m = load_tasks(out)["offices"]
+    assert (m.start.x_m, m.start.y_m, m.start.heading_deg) == (6.65, -2.35, 50.0)
+    assert [t.link_state for t in m.targets] == [1] * 3 + [2] * 3 + [3] * 4
+    assert [t.id for t in m.targets] == [f"offices{i}" for i in range(1, 11)]
+
+
+def test_gymnasium_makes_an_environment_of_a_users_task(building):
+    import gymnasium as gym
+
+    env = gym.make("piprl/WinOption-v0", task="offices1", tasks_file=str(building / "tasks.json"), mode="fast")
+    obs, _ = env.reset(seed=0)
+    assert env.unwrapped.task.scene == str(building / "offices.yaml") and obs is not None
+    env.close()
