@@ -68,3 +68,14 @@ def pose(text: str):
     if not all(math.isfinite(v) for v in (x, y, h)):
         raise argparse.ArgumentTypeError(f"X, Y and HEADING must be finite numbers, got {text!r}")
     return Pose(x, y, h)
+
+
+def box(text: str) -> tuple[float, float, float, float]:
+    """``X0,Y0,X1,Y1`` in metres, all finite, a box of some area."""
+    try:
+        x0, y0, x1, y1 = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X0,Y0,X1,Y1 in metres, got {text!r}") from None
+    if not all(math.isfinite(v) for v in (x0, y0, x1, y1)) or x0 == x1 or y0 == y1:
+        raise argparse.ArgumentTypeError(f"X0,Y0,X1,Y1 must be finite and span an area, got {text!r}")
+    return x0, y0, x1, y1

@@ -12,6 +12,14 @@ from piprl.experiments.parallel import BACKENDS
 AGENT_NAMES = ("piprl", "nprl", "wan", "wan-arrival", "vslam", "oracle")
 
 
+def agent_name(text: str) -> str:
+    """One of :data:`AGENT_NAMES`, or ``module:callable`` (imported when the agent is made)."""
+    if text in AGENT_NAMES or (":" in text and all(text.partition(":")[::2])):
+        return text
+    raise argparse.ArgumentTypeError(f"unknown agent {text!r}; choose one of {', '.join(AGENT_NAMES)}, or give "
+                                     "module:callable for your own")
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     from piprl.experiments.evaluate import evaluate, evaluation_folder, write_reports
     from piprl.experiments.parallel import Backend
@@ -49,11 +57,11 @@ def _demo(args: argparse.Namespace) -> int:
     from piprl.radio.classifier import CLASS_NAMES
 
     ep, out = run_demo(args.task, args.agent, args.mode, args.seed, args.out,
-                       Path(args.cache_dir) if args.cache_dir else None, args.checkpoint, args.tasks)
+                       Path(args.cache_dir) if args.cache_dir else None, args.checkpoint, args.tasks, args.animate)
     print(f"{ep.task} ({CLASS_NAMES[ep.link_state]} from the start): {'found' if ep.success else 'not found'} "
           f"after {ep.actions} actions; fewest possible {ep.fewest_actions}; NPL {ep.npl:.2f} "
           f"({ep.seconds:.0f} s)")
-    print(f"wrote {out}")
+    print(f"wrote {out}" + (f" and {args.animate}" if args.animate else ""))
     return 0
 
 
@@ -79,9 +87,9 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 def register(groups) -> None:
     e = groups.add_parser("evaluate", help="NPL of an agent on every target of some maps")
-    e.add_argument("--agent", default="piprl", choices=AGENT_NAMES,
+    e.add_argument("--agent", default="piprl", type=agent_name,
                    help="piprl, nprl (shipped policies or --checkpoint), wan (as its code runs it), wan-arrival, "
-                        "vslam or oracle (knows the target)")
+                        "vslam, oracle (knows the target), or module:callable for your own agent or policy")
     e.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
     e.add_argument("--maps", type=maps, help="maps of the task file (default P-U; with --tasks: all of its maps)")
     e.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
@@ -101,12 +109,13 @@ def register(groups) -> None:
     d.add_argument("--task", default="R4", help="task id, A1 … U10 (default R4, first-order NLOS on Dunmor); "
                                                 "with --tasks one of that file's")
     d.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
-    d.add_argument("--agent", default=None, choices=AGENT_NAMES,
+    d.add_argument("--agent", default=None, type=agent_name,
                    help="piprl (default: the shipped policy), nprl, wan, vslam or oracle")
     d.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
     d.add_argument("--mode", choices=["full", "fast"], default="full")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--out", default="demo.png")
+    d.add_argument("--animate", metavar="GIF", help="also play the episode decision by decision into a GIF")
     d.set_defaults(func=_demo)
     for p in (e, d):
         p.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")

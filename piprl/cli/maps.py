@@ -1,9 +1,11 @@
-"""``piprl maps``: list and draw the bundled floor plans."""
+"""``piprl maps``: list and draw floor plans (bundled or files), crop a part of a SLAM map."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+
+from piprl.cli.args import box, positive_float
 
 
 def _maps_list(args: argparse.Namespace) -> int:
@@ -35,7 +37,39 @@ def _maps_show(args: argparse.Namespace) -> int:
     print(f"{plan.name}: {plan.shape[0]} × {plan.shape[1]} cells of {plan.resolution_m * 100:g} cm, "
           f"navigable {plan.navigable_area_m2:.2f} m², {len(walls)} wall and {len(furniture)} furniture "
           f"polygons")
+    _warn(plan)
     print(f"wrote {out}")
+    return 0
+
+
+def _warn(plan) -> None:
+    import sys
+
+    from piprl.world.edit import inspect
+
+    for w in inspect(plan):
+        print(f"warning: {plan.name}: {w}", file=sys.stderr)
+
+
+def _maps_crop(args: argparse.Namespace) -> int:
+    from piprl.world import load_floorplan, save_ros_map
+    from piprl.world.edit import close_gaps, crop, drop_narrow_floor, drop_specks
+
+    plan = load_floorplan(args.file, name=Path(args.out).name.split(".")[0])
+    if args.crop is not None:
+        plan = crop(plan, *args.crop)
+    if args.close_gaps is not None:  # first, so the dots of a wall join before specks are dropped
+        plan = close_gaps(plan, args.close_gaps)
+    if args.drop_specks is not None:
+        plan = drop_specks(plan, args.drop_specks)
+    if args.min_width is not None:
+        plan = drop_narrow_floor(plan, args.min_width)
+    out = save_ros_map(plan, args.out)
+    x0, x1, y0, y1 = plan.extent_m
+    print(f"{out}: {plan.shape[0]} × {plan.shape[1]} cells, x {x0:.2f} to {x1:.2f} m, y {y0:.2f} to {y1:.2f} m, "
+          f"navigable {plan.navigable_area_m2:.2f} m², {len(plan.obstacle_polygons('wall'))} wall and "
+          f"{len(plan.obstacle_polygons('furniture'))} furniture polygons")
+    _warn(plan)
     return 0
 
 
@@ -47,4 +81,15 @@ def register(groups) -> None:
     show.add_argument("name", help="bundled map label or name (A, Bowlus) or a floor-plan file")
     show.add_argument("--out", help="PNG to write (default NAME.png)")
     show.set_defaults(func=_maps_show)
+    c = maps.add_parser("crop", help="cut a part out of a floor-plan file (and close dotted walls) into a ROS map")
+    c.add_argument("file", help="a floor-plan file (.out, .out.gz, .yaml, .json)")
+    c.add_argument("--crop", type=box, help="X0,Y0,X1,Y1: the part to keep, world metres")
+    c.add_argument("--close-gaps", type=positive_float, metavar="M",
+                   help="fill gaps up to M metres wide between obstacle cells (dotted laser walls)")
+    c.add_argument("--drop-specks", type=positive_float, metavar="M2",
+                   help="obstacle islands under M2 square metres become floor (laser speckle), after --close-gaps")
+    c.add_argument("--min-width", type=positive_float, metavar="M",
+                   help="floor narrower than M metres becomes unknown (laser streaks into unmapped space)")
+    c.add_argument("--out", required=True, help="ROS map to write (NAME.yaml and NAME.pgm)")
+    c.set_defaults(func=_maps_crop)
 

@@ -34,15 +34,32 @@ def best_agent() -> str:
 
 def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode = "full", seed: int = 0,
              out: str | Path = "demo.png", cache_dir: Path | None = None,
-             checkpoint: str | Path | None = None, tasks_file: str | Path | None = None) -> tuple[Episode, Path]:
+             checkpoint: str | Path | None = None, tasks_file: str | Path | None = None,
+             animate: str | Path | None = None) -> tuple[Episode, Path]:
+    """One episode, drawn into ``out`` (PNG); ``animate`` also writes it decision by decision as a GIF."""
     agent_name = agent or best_agent()
     task = task_by_id(task_id, tasks_file)
-    env = WinOptionEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode))
+    env = WinOptionEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode),
+                       render_mode="rgb_array" if animate else None)
     record: list[dict] = []
-    episode = run_episode(env, make_agent(agent_name, checkpoint), seed, record)
+    frames: list[np.ndarray] | None = [] if animate else None
+    episode = run_episode(env, make_agent(agent_name, checkpoint), seed, record, frames)
     path = Path(out)
     save_demo_figure(env, episode, record, agent_name, path)
+    if animate:
+        save_animation(frames, Path(animate))
     return episode, path
+
+
+def save_animation(frames: list[np.ndarray], out: Path, seconds_per_frame: float = 0.4) -> Path:
+    """A GIF of the frames (the last one held for two seconds), looping."""
+    from PIL import Image
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    images = [Image.fromarray(f) for f in frames]
+    durations = [int(seconds_per_frame * 1000)] * (len(images) - 1) + [2000]
+    images[0].save(out, save_all=True, append_images=images[1:], duration=durations, loop=0)
+    return out
 
 
 def save_demo_figure(env: WinOptionEnv, ep: Episode, record: list[dict], agent: str, out: Path) -> None:

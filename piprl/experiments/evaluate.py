@@ -24,7 +24,8 @@ from piprl.radio.features import LINK_STATE
 
 def make_agent(name: str, checkpoint: str | Path | None = None):
     """An agent by name: ``piprl`` or ``nprl`` (the shipped policy, or ``checkpoint``), ``wan`` (as its code
-    runs it), ``wan-arrival`` (goals re-set at each Option's end), ``vslam`` or ``oracle``."""
+    runs it), ``wan-arrival`` (goals re-set at each Option's end), ``vslam``, ``oracle``, or ``module:callable``
+    for an agent or policy of the user's (:func:`~piprl.agents.external.load_external_agent`)."""
     from piprl.agents.baselines import OracleAgent, VSlamAgent, WanAgent, WanConfig
     from piprl.agents.policy_agent import PolicyAgent, shipped_policy
 
@@ -32,8 +33,14 @@ def make_agent(name: str, checkpoint: str | Path | None = None):
                                    "vslam": VSlamAgent, "oracle": OracleAgent,
                                    "piprl": lambda: PolicyAgent(checkpoint or shipped_policy("piprl")),
                                    "nprl": lambda: PolicyAgent(checkpoint or shipped_policy("nprl"))}
+    if ":" in name:
+        from piprl.agents.external import load_external_agent
+
+        if checkpoint is not None:
+            raise ValueError("--checkpoint is for trained piprl and nprl policies; an outside agent loads its own")
+        return load_external_agent(name)
     if name not in agents:
-        raise KeyError(f"unknown agent {name!r}; choose one of {', '.join(agents)}")
+        raise KeyError(f"unknown agent {name!r}; choose one of {', '.join(agents)}, or module:callable")
     if checkpoint is not None and name not in ("piprl", "nprl"):
         raise ValueError(f"--checkpoint is for trained agents (piprl, nprl), not {name}")
     return agents[name]()
@@ -61,10 +68,12 @@ class Episode:
     oracle_npl: float | None = None
 
 
-def run_episode(env: WinOptionEnv, agent, seed: int, record: list | None = None) -> Episode:
+def run_episode(env: WinOptionEnv, agent, seed: int, record: list | None = None,
+                frames: list | None = None) -> Episode:
     """Run one episode to success or the horizon; ``record`` collects the start (``waypoint`` None, the link-state
     estimate at action 0), then each decision's waypoint, reason, link-state estimate after it, starting pose
-    estimate and the actions taken so far."""
+    estimate and the actions taken so far; ``frames`` the environment's ``render()`` at the start and after each
+    decision."""
     t0 = time.perf_counter()
     obs, info = env.reset(seed=seed, options=dict(getattr(agent, "reset_options", None) or {}))
     agent.reset(np.random.default_rng(seed + 7919))
@@ -72,6 +81,8 @@ def run_episode(env: WinOptionEnv, agent, seed: int, record: list | None = None)
         x, y, _ = info["program_state"]["pose_estimate"]
         record.append({"waypoint": None, "why": "start", "link_state": int(obs[LINK_STATE]),
                        "from": (float(x), float(y)), "actions": 0})
+    if frames is not None:
+        frames.append(env.render())
     done = False
     while not done:
         action, why = agent.act(obs, info)
@@ -81,6 +92,8 @@ def run_episode(env: WinOptionEnv, agent, seed: int, record: list | None = None)
             record.append({"waypoint": info["waypoint_xy_m"], "why": why, "link_state": int(obs[LINK_STATE]),
                            "from": (float(x), float(y)), "actions": info["actions"]})
         done = terminated or truncated
+        if frames is not None:
+            frames.append(env.render())
     t = env.task
     taken = int(info["actions"]) if info["success"] else env.sim.config.horizon
     return Episode(t.id, t.label, t.target.link_state, seed, bool(info["success"]), taken,

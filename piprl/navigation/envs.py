@@ -33,15 +33,27 @@ def _features(f: np.ndarray) -> np.ndarray:
 
 
 class _WinEnv(gym.Env):
-    metadata: ClassVar[dict] = {"render_modes": []}
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(self, task: str | Task = "P7", mode: Mode = "full", cache_dir: str | Path | None = None,
                  config: SimConfig | None = None, classifier=None, plan: FloorPlan | None = None,
-                 tasks_file: str | Path | None = None):
+                 tasks_file: str | Path | None = None, render_mode: str | None = None):
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode {render_mode!r}: this environment renders 'rgb_array' (or None)")
+        self.render_mode = render_mode
         self.task = task_by_id(task, tasks_file) if isinstance(task, str) else task
         cfg = replace(config or SimConfig(), mode=mode)
         self.sim = WinSimulator(self.task, cfg, Path(cache_dir) if cache_dir else None, classifier, plan)
         self.detector = Detector(self.sim.plan, self.sim.target_xy, cfg.detector) if cfg.detector is not None else None
+
+    def render(self):
+        """With ``render_mode="rgb_array"``: an ``(H, W, 3)`` uint8 picture of the episode so far (floor plan,
+        true path, robot, start, transmitter, the last waypoint; actions and link-state estimate above)."""
+        if self.render_mode != "rgb_array":
+            return None
+        from piprl.experiments.figures import episode_frame
+
+        return episode_frame(self.sim, getattr(self, "_state", 0), getattr(self, "_last_waypoint", None))
 
     def _start_episode(self, options: dict | None) -> None:
         options = dict(options or {})
@@ -54,6 +66,7 @@ class _WinEnv(gym.Env):
                                    or budget < 1):
             raise ValueError(f"option_actions must be a positive whole number of actions, got {budget!r}")
         self._reveal = bool(options.get("reveal_target", False))
+        self._last_waypoint = None
         self._option_actions = int(budget) if budget is not None else None
         self.sim.reset(self.np_random)
         # the detector's misses and the explorer's ties draw from their own streams, so adding a look or an
@@ -101,8 +114,9 @@ class WinWaypointEnv(_WinEnv):
 
     def __init__(self, task: str | Task = "P7", mode: Mode = "full", waypoint_m: float = 2.5,
                  cache_dir: str | Path | None = None, config: SimConfig | None = None, classifier=None,
-                 plan: FloorPlan | None = None, tasks_file: str | Path | None = None):
-        super().__init__(task, mode, cache_dir, config, classifier, plan, tasks_file)
+                 plan: FloorPlan | None = None, tasks_file: str | Path | None = None,
+                 render_mode: str | None = None):
+        super().__init__(task, mode, cache_dir, config, classifier, plan, tasks_file, render_mode)
         self.waypoint_m = waypoint_m
         self.action_space = spaces.Discrete(len(WAYPOINT_ANGLES_DEG))
         self.observation_space = WIRELESS_SPACE
@@ -130,6 +144,7 @@ class WinWaypointEnv(_WinEnv):
         start = self.sim.pose_estimate
         since = self.sim.actions
         self._last = {"pose": start, "state": self._state}
+        self._last_waypoint = waypoint_xy
         result = self.sim.drive_to(waypoint_xy, self._option_actions)
         end = self.sim.pose_estimate
         blocked = result.reason != "success" and math.hypot(end.x_m - start.x_m, end.y_m - start.y_m) < 0.1
@@ -182,8 +197,9 @@ class WinOptionEnv(WinWaypointEnv):
 
     def __init__(self, task: str | Task = "P7", mode: Mode = "full", waypoint_m: float = 2.5,
                  cache_dir: str | Path | None = None, config: SimConfig | None = None, classifier=None,
-                 plan: FloorPlan | None = None, tasks_file: str | Path | None = None):
-        super().__init__(task, mode, waypoint_m, cache_dir, config, classifier, plan, tasks_file)
+                 plan: FloorPlan | None = None, tasks_file: str | Path | None = None,
+                 render_mode: str | None = None):
+        super().__init__(task, mode, waypoint_m, cache_dir, config, classifier, plan, tasks_file, render_mode)
         x0, x1, y0, y1 = self.sim.plan.extent_m
         self.action_space = spaces.OneOf((
             spaces.Discrete(len(WAYPOINT_ANGLES_DEG)),
@@ -220,8 +236,8 @@ class WinLowLevelEnv(_WinEnv):
 
     def __init__(self, task: str | Task = "P7", mode: Mode = "full", cache_dir: str | Path | None = None,
                  config: SimConfig | None = None, classifier=None, plan: FloorPlan | None = None,
-                 tasks_file: str | Path | None = None):
-        super().__init__(task, mode, cache_dir, config, classifier, plan, tasks_file)
+                 tasks_file: str | Path | None = None, render_mode: str | None = None):
+        super().__init__(task, mode, cache_dir, config, classifier, plan, tasks_file, render_mode)
         x0, x1, y0, y1 = self.sim.plan.extent_m
         self.action_space = spaces.Discrete(3)
         self.observation_space = spaces.Dict({

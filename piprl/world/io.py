@@ -161,9 +161,11 @@ def load_ros_map(yaml_path: str | Path, name: str | None = None) -> FloorPlan:
                     f"occupied_thresh below that in {yaml_path.name}")
         raise MapFormatError(yaml_path, f"no pixel is occupied at occupied_thresh {occ}, so the map has no walls"
                              + hint)
-    cells = classify_obstacles(occupied)
+    # a SLAM map's outer walls meet unmapped space, not the image's edge: count that space as the outside
+    unknown = ~occupied & ~free
+    cells = classify_obstacles(occupied | unknown)
     cells[free] = CellClass.NAVIGABLE
-    cells[~occupied & ~free] = CellClass.UNKNOWN
+    cells[unknown] = CellClass.UNKNOWN
     h = cells.shape[0]
     origin_m = (origin[0] + resolution / 2, origin[1] + (h - 0.5) * resolution)
     return FloorPlan(cells, resolution, origin_m, name or yaml_path.stem)

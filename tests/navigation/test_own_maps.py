@@ -96,9 +96,14 @@ def test_every_command_takes_the_task_file(building, tmp_path, capsys):
     assert main(["tasks", "list", "offices", "--file", tasks]) == 0  # the old spelling, a label of the file
     capsys.readouterr()
     png = tmp_path / "demo.png"
+    gif = tmp_path / "demo.gif"
     assert main(["demo", "--tasks", tasks, "--task", "offices1", "--agent", "oracle", "--mode", "fast",
-                 "--out", str(png)]) == 0
+                 "--out", str(png), "--animate", str(gif)]) == 0
     assert "offices1 (LOS from the start): found" in capsys.readouterr().out and png.stat().st_size > 10_000
+    from PIL import Image
+
+    with Image.open(gif) as im:  # the start and one frame per decision
+        assert im.n_frames >= 2 and im.size == (640, 520)
     assert main(["evaluate", "--tasks", tasks, "--agent", "oracle", "--mode", "fast", "--repeats", "1",
                  "--jobs", "1", "--out", str(tmp_path / "eval")]) == 0
     report = json.loads((tmp_path / "eval" / "npl.json").read_text())
@@ -138,7 +143,16 @@ def test_generate_tasks_for_a_users_floor_plan(building, tmp_path, capsys):
 def test_gymnasium_makes_an_environment_of_a_users_task(building):
     import gymnasium as gym
 
-    env = gym.make("piprl/WinOption-v0", task="offices1", tasks_file=str(building / "tasks.json"), mode="fast")
+    env = gym.make("piprl/WinOption-v0", task="offices1", tasks_file=str(building / "tasks.json"), mode="fast",
+                   render_mode="rgb_array")
     obs, _ = env.reset(seed=0)
     assert env.unwrapped.task.scene == str(building / "offices.yaml") and obs is not None
+    frame = env.render()
+    assert frame.shape == (520, 640, 3) and frame.dtype == np.uint8 and frame.std() > 10
+    env.step((0, 17))
+    assert not np.array_equal(env.render(), frame)  # the robot moved
     env.close()
+    from piprl.navigation.envs import WinOptionEnv
+
+    with pytest.raises(ValueError, match="renders 'rgb_array'"):
+        WinOptionEnv("offices1", tasks_file=building / "tasks.json", render_mode="ansi")
