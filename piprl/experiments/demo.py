@@ -84,9 +84,11 @@ def save_demo_figure(env: WinOptionEnv, ep: Episode, record: list[dict], agent: 
     ax.plot(*sim.target_xy, "*", color="#d62728", ms=18, mec="white", label="transmitter")
     add_scale_bar(ax)
     # below the map, where it can cover neither the transmitter nor the path
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncols=4, fontsize=8, frameon=False)
+    # along the figure's foot, where it covers neither the transmitter nor the path on maps of any shape
+    fig.legend(*ax.get_legend_handles_labels(), loc="lower left", bbox_to_anchor=(0.02, 0.0), ncols=4, fontsize=8,
+               frameon=False)
     verdict = "found" if ep.success else "not found"
-    ax.set_title(f"{AGENT_TITLES.get(agent, agent)} on {task.scene} ({task.label}), target {task.id} "
+    ax.set_title(f"{AGENT_TITLES.get(agent, agent)} on {Path(task.scene).name} ({task.label})\ntarget {task.id} "
                  f"({CLASS_NAMES[task.target.link_state]} from the start): {verdict}, NPL {ep.npl:.2f}")
     # the estimate from action 0 (the start's) and after each decision; distances at each decision's start
     ax2.step([r["actions"] for r in record], [r["link_state"] for r in record], where="post", color="#444444",
@@ -102,7 +104,7 @@ def save_demo_figure(env: WinOptionEnv, ep: Episode, record: list[dict], agent: 
     twin.plot(steps[: len(dists)], dists[: len(steps)], color="#1f77b4", lw=1.2)
     twin.set_ylabel("geodesic distance to the transmitter (m)", color="#1f77b4")
     ax2.set_title(f"{ep.actions} actions, fewest possible {ep.fewest_actions}")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
     plt.close(fig)

@@ -97,11 +97,20 @@ def _train(variant: str, config: dict, out_dir: str, stop_at_unix_s: float | Non
     torch.set_num_threads(1)
     cfg = ReproduceConfig.from_dict(config).train_config(variant)
     out = Path(out_dir)
-    trainer = Trainer(cfg, out, command=f"piprl reproduce ({variant})", resume=(out / "checkpoint.pt").exists())
+    trainer = Trainer(cfg, out, command=train_command(cfg, out), resume=(out / "checkpoint.pt").exists())
     max_seconds = None if stop_at_unix_s is None else stop_at_unix_s - time.time()
     if trainer.stage_index < len(trainer.stages) and (max_seconds is None or max_seconds > 0):
         trainer.run(progress=False, max_seconds=max_seconds)
     return {"variant": variant, "stages_done": trainer.stage_index, "stages": len(trainer.stages)}
+
+
+def train_command(cfg, out: Path) -> str:
+    """The ``piprl train`` command that runs exactly this training (what ``piprl reproduce`` runs for a variant)."""
+    lc = cfg.learner
+    return (f"piprl train --agent {lc.agent}" + (f" --ablate {lc.ablate}" if lc.ablate else "")
+            + f" --maps {cfg.tasks} --max-episodes {cfg.max_episodes} --horizon {cfg.horizon} --rotation-tasks "
+              f"{cfg.rotation_tasks} --rotation-max-episodes {cfg.rotation_max_episodes} --num-envs {cfg.num_envs} "
+              f"--seed {lc.seed} --out {out}  # run by piprl reproduce")
 
 
 def _status(out: Path, variant: str) -> tuple[int, int] | None:
