@@ -17,10 +17,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _log_to_stderr() -> None:
+    """piprl's notices (a radio map being traced, a cache file rebuilt) as ``piprl: …`` lines on stderr."""
+    import logging
+
+    class Stderr(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            print(self.format(record), file=sys.stderr)  # whatever sys.stderr is now (progress bars, tests)
+
+    logger = logging.getLogger("piprl")
+    if not any(type(h).__name__ == "Stderr" for h in logger.handlers):
+        handler = Stderr()
+        handler.setFormatter(logging.Formatter("piprl: %(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from piprl.programs.errors import ProgramError
 
     args = build_parser().parse_args(argv)
+    _log_to_stderr()
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)

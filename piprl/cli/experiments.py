@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from piprl.cli.args import maps, positive_float, positive_int
+from piprl.cli.args import maps, pose, positive_float, positive_int, xy
 from piprl.experiments.parallel import BACKENDS
 
 AGENT_NAMES = ("piprl", "nprl", "wan", "wan-arrival", "vslam", "oracle")
@@ -53,11 +53,19 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from piprl.experiments.demo import run_demo
+    from piprl.experiments.demo import one_off_task, run_demo
     from piprl.radio.classifier import CLASS_NAMES
 
-    ep, out = run_demo(args.task, args.agent, args.mode, args.seed, args.out,
-                       Path(args.cache_dir) if args.cache_dir else None, args.checkpoint, args.tasks, args.animate)
+    cache = Path(args.cache_dir) if args.cache_dir else None
+    task = None
+    if args.map is not None or args.tx is not None or args.start is not None:
+        if args.map is None or args.tx is None:
+            raise ValueError("a one-off transmitter needs both --map FILE and --tx X,Y (--start is optional)")
+        if args.task is not None or args.tasks is not None:
+            raise ValueError("--map/--tx make their own task; leave out --task and --tasks")
+        task = one_off_task(args.map, args.tx, args.start, args.seed, cache)
+    ep, out = run_demo(args.task or "R4", args.agent, args.mode, args.seed, args.out, cache, args.checkpoint,
+                       args.tasks, args.animate, task)
     print(f"{ep.task} ({CLASS_NAMES[ep.link_state]} from the start): {'found' if ep.success else 'not found'} "
           f"after {ep.actions} actions; fewest possible {ep.fewest_actions}; NPL {ep.npl:.2f} "
           f"({ep.seconds:.0f} s)")
@@ -106,8 +114,8 @@ def register(groups) -> None:
                                  "episodes.jsonl are kept, so a stopped evaluation continues where it was")
     e.set_defaults(func=_evaluate)
     d = groups.add_parser("demo", help="the main job: find a transmitter on a test map and draw it")
-    d.add_argument("--task", default="R4", help="task id, A1 … U10 (default R4, first-order NLOS on Dunmor); "
-                                                "with --tasks one of that file's")
+    d.add_argument("--task", help="task id, A1 … U10 (default R4, first-order NLOS on Dunmor); with --tasks one "
+                                  "of that file's")
     d.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
     d.add_argument("--agent", default=None, type=agent_name,
                    help="piprl (default: the shipped policy), nprl, wan, vslam or oracle")
@@ -116,6 +124,10 @@ def register(groups) -> None:
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--out", default="demo.png")
     d.add_argument("--animate", metavar="GIF", help="also play the episode decision by decision into a GIF")
+    d.add_argument("--map", help="a one-off transmitter instead of a task: a floor-plan file (or bundled map)")
+    d.add_argument("--tx", type=xy, help="with --map: the transmitter X,Y in metres")
+    d.add_argument("--start", type=pose, help="with --map: the robot's start X,Y,HEADING (default: drawn with "
+                                              "--seed, 3 m or more along the floor from the transmitter)")
     d.set_defaults(func=_demo)
     for p in (e, d):
         p.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")

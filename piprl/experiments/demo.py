@@ -14,8 +14,9 @@ from piprl.experiments.evaluate import Episode, make_agent, run_episode
 from piprl.experiments.figures import LINK_STATE_COLOURS, add_scale_bar, crop_to_free, draw_floorplan
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
-from piprl.navigation.tasks import task_by_id
+from piprl.navigation.tasks import Task, task_by_id
 from piprl.radio.classifier import CLASS_NAMES
+from piprl.world.robot import Pose
 
 AGENT_TITLES = {"piprl": "PiPRL", "nprl": "NPRL", "wan": "WAN", "wan-arrival": "WAN (goal at each arrival)",
                 "vslam": "V-SLAM", "oracle": "Known-target oracle"}
@@ -35,10 +36,11 @@ def best_agent() -> str:
 def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode = "full", seed: int = 0,
              out: str | Path = "demo.png", cache_dir: Path | None = None,
              checkpoint: str | Path | None = None, tasks_file: str | Path | None = None,
-             animate: str | Path | None = None) -> tuple[Episode, Path]:
-    """One episode, drawn into ``out`` (PNG); ``animate`` also writes it decision by decision as a GIF."""
+             animate: str | Path | None = None, task: Task | None = None) -> tuple[Episode, Path]:
+    """One episode of ``task_id`` (or of ``task``, e.g. :func:`one_off_task`), drawn into ``out`` (PNG);
+    ``animate`` also writes it decision by decision as a GIF."""
     agent_name = agent or best_agent()
-    task = task_by_id(task_id, tasks_file)
+    task = task or task_by_id(task_id, tasks_file)
     env = WinOptionEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode),
                        render_mode="rgb_array" if animate else None)
     record: list[dict] = []
@@ -49,6 +51,39 @@ def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode = "full",
     if animate:
         save_animation(frames, Path(animate))
     return episode, path
+
+
+def one_off_task(floor_plan: str | Path, tx_xy_m: tuple[float, float], start: Pose | None = None, seed: int = 0,
+                 cache_dir: Path | None = None) -> Task:
+    """A task without a task file: a transmitter on a floor plan (a file, or a bundled map's name), and a start
+    (given, or drawn with ``seed`` among open-floor points at least 3 m along the floor from it). The link state
+    seen from the start is read off the transmitter's radio map, traced here if it is not cached."""
+    from piprl.navigation.tasks import Target, TaskGenerator, label_for
+    from piprl.radio.cache import check_transmitter, load_or_build
+    from piprl.radio.config import RadioConfig
+    from piprl.world.maps import is_bundled, load_scene, map_entry
+
+    scene = map_entry(str(floor_plan)).scene if is_bundled(str(floor_plan)) else str(Path(floor_plan).resolve())
+    plan = load_scene(scene)
+    tx = check_transmitter(plan, tx_xy_m)
+    gen = TaskGenerator()
+    geo = plan.geodesic_distance_m(*tx)  # raises when the transmitter stands too close to an obstacle
+    if start is None:
+        ok = plan.traversable(gen.start_clearance_m) & np.isfinite(geo) & (geo >= gen.min_geodesic_m)
+        if not ok.any():
+            raise ValueError(f"no open floor {gen.min_geodesic_m} m or more along the floor from the transmitter "
+                             f"({tx[0]:.2f}, {tx[1]:.2f}); give --start X,Y,HEADING")
+        rows, cols = np.nonzero(ok)
+        i = int(np.random.default_rng(seed).integers(len(rows)))
+        x, y = plan.cell_to_world(rows[i], cols[i])
+        start = Pose(float(x), float(y), float(np.random.default_rng(seed + 1).integers(-17, 19) * 10))
+    row, col = plan.world_to_cell(start.x_m, start.y_m)
+    if not (plan.inside(row, col) and plan.traversable()[row, col] and np.isfinite(geo[row, col])):
+        raise ValueError(f"the start ({start.x_m:.2f}, {start.y_m:.2f}) is not open floor the robot can drive "
+                         f"from to the transmitter")
+    state = load_or_build(plan, tx, RadioConfig(), cache_dir).link_state_at(start.x_m, start.y_m)
+    label = label_for(scene) if not is_bundled(scene) else map_entry(scene).label
+    return Task(label, scene, start, Target(f"{label}1", *tx, int(state), round(float(geo[row, col]), 3)))
 
 
 def save_animation(frames: list[np.ndarray], out: Path, seconds_per_frame: float = 0.4) -> Path:

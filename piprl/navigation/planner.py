@@ -137,6 +137,13 @@ class Planner:
         ox, oy = self.plan.origin_m
         return round((oy - y_m) / self.res), round((x_m - ox) / self.res)
 
+    def grid_cell(self, x_m: float, y_m: float) -> tuple[int, int]:
+        """:meth:`cell`, moved onto the grid: a pose estimate can drift past the edge of a map whose floor runs
+        off it (a cropped SLAM map), and the planner plans from the nearest cell it has."""
+        h, w = self.plan.shape
+        r, c = self.cell(x_m, y_m)
+        return min(max(r, 0), h - 1), min(max(c, 0), w - 1)
+
     def visit(self, x_m: float, y_m: float) -> None:
         """Record that the robot stood here; its cell stays traversable for the rest of the episode."""
         r, c = self.cell(x_m, y_m)
@@ -246,7 +253,7 @@ class Planner:
         """
         r0, _r1, c0, _c1 = f.window
         x_m, y_m = pose.x_m, pose.y_m
-        rr, cc = self.cell(x_m, y_m)
+        rr, cc = self.grid_cell(x_m, y_m)
         aim = self._aim
         if aim is not None and aim[0] == f.goal_rc and f.contains(aim[1]):
             ax, ay = self.plan.cell_to_world(*aim[1])
@@ -273,7 +280,7 @@ class Planner:
     def _visible(self, f: _Field, x_m: float, y_m: float, cells: np.ndarray) -> np.ndarray:
         """``(K,)`` whether the straight segment from the robot to each of ``cells`` (``(K, 2)``) stays clear."""
         r0, r1, c0, c1 = f.window
-        rr, cc = self.cell(x_m, y_m)
+        rr, cc = self.grid_cell(x_m, y_m)
         gx, gy = self.plan.cell_to_world(cells[:, 0], cells[:, 1])
         longest = float(np.max(np.hypot(gx - x_m, gy - y_m)))
         n = max(2, math.ceil(2 * longest / self.res))

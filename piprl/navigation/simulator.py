@@ -319,7 +319,7 @@ class WinSimulator:
                 return "arrived", taken
             if len(taken) >= steps:
                 return "budget", taken
-            robot_rc = self.planner.cell(pose.x_m, pose.y_m)
+            robot_rc = self.planner.grid_cell(pose.x_m, pose.y_m)
             if not self.fast and self.planner.goal_blocked(goal_rc):
                 goal_rc = self.planner.goal_cell(waypoint_xy)
                 gx, gy = (float(v) for v in self.plan.cell_to_world(*goal_rc))

@@ -165,6 +165,9 @@ def load_or_build(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioCo
             return read_radio_map(path, key, config)
         except ValueError as e:
             log.warning("%s; rebuilding it", e)
+    # the first run of any command traces its radio maps: say so, rather than sit silent for seconds
+    log.info("tracing the radio map of %s for a transmitter at (%.2f, %.2f) m with Sionna RT (seconds to a "
+             "minute; cached at %s)", plan.name or "the floor plan", *tx_xy_m, path)
     radio_map = build_radio_map(plan, tx_xy_m, config, progress, scene)
     try:
         save_radio_map(radio_map, path, key)

@@ -99,7 +99,9 @@ def test_every_command_takes_the_task_file(building, tmp_path, capsys):
     gif = tmp_path / "demo.gif"
     assert main(["demo", "--tasks", tasks, "--task", "offices1", "--agent", "oracle", "--mode", "fast",
                  "--out", str(png), "--animate", str(gif)]) == 0
-    assert "offices1 (LOS from the start): found" in capsys.readouterr().out and png.stat().st_size > 10_000
+    out = capsys.readouterr()
+    assert "offices1 (LOS from the start): found" in out.out and png.stat().st_size > 10_000
+    assert "piprl: tracing the radio map of offices for a transmitter at (5.30, -5.20) m" in out.err  # said once
     from PIL import Image
 
     with Image.open(gif) as im:  # the start and one frame per decision
@@ -121,6 +123,21 @@ def test_every_command_takes_the_task_file(building, tmp_path, capsys):
                  "--num-envs", "1", "--out", str(tmp_path / "train"), "--quiet"]) == 0
     doc = json.loads((tmp_path / "train" / "training.json").read_text())
     assert doc["config"]["tasks_file"] == str(building / "tasks.json") and doc["records"][0]["task"] == "offices7"
+
+
+def test_a_one_off_transmitter_needs_no_task_file(building, tmp_path, capsys):
+    png = tmp_path / "one.png"
+    assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "1.25,-4.6", "--agent", "oracle",
+                 "--mode", "fast", "--out", str(png)]) == 0
+    assert "offices1 (" in capsys.readouterr().out and png.exists()  # a start drawn with --seed
+    assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "1.25,-4.6", "--start", "6.65,-2.35,50",
+                 "--agent", "oracle", "--mode", "fast", "--out", str(png)]) == 0
+    assert "offices1 (2+-NLOS from the start): found" in capsys.readouterr().out  # as offices7 of the task file
+    assert main(["demo", "--map", str(building / "offices.yaml")]) == 2
+    assert "needs both --map FILE and --tx X,Y" in capsys.readouterr().err
+    assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "1.25,-4.6", "--start", "0.02,-0.02,0",
+                 "--out", str(png)]) == 2
+    assert "is not open floor" in capsys.readouterr().err
 
 
 def test_a_floor_plan_file_is_not_a_task_id(capsys):

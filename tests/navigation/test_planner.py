@@ -197,3 +197,15 @@ def test_an_option_caught_in_a_loop_ends_instead_of_spending_its_budget():
         result = sim.drive_to(sim.target_xy, max_steps=1000)
         # into the pocket and out again until a pose is held the third time, not 1000 actions of it
         assert result.reason == "unreachable" and len(result.actions) < 150, (batch, len(result.actions))
+
+
+def test_a_pose_estimate_past_the_edge_of_a_cropped_map_is_planned_from_the_nearest_cell():
+    # a cropped SLAM map's floor runs off the grid; SLAM's estimate of a robot at the edge can lie beyond it
+    cells = np.full((40, 120), CellClass.NAVIGABLE, dtype=np.int8)
+    cells[:2], cells[-2:] = CellClass.WALL, CellClass.WALL  # a corridor open at both ends
+    plan = FloorPlan(cells, 0.05, (0.0, 0.0), "open corridor")
+    planner = Planner(plan, InflatedMap(~plan.free, 0.10, 0.05))
+    outside = Pose(5.99, -1.0, 180.0)  # 0.04 m east of the last column's centre, rounds to column 120 of 120
+    assert planner.cell(outside.x_m, outside.y_m)[1] == 120 and planner.grid_cell(outside.x_m, outside.y_m)[1] == 119
+    f = planner.field((20, 10), planner.grid_cell(outside.x_m, outside.y_m), 0.25)
+    assert f is not None and planner.short_term_goal(f, outside) is not None
