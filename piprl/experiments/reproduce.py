@@ -254,17 +254,20 @@ def collect_results(config: ReproduceConfig, out: Path, read_store) -> dict:
             ordering("PiPRL's LOS NPL over the oracle's ≤ 1.05 (mean − 1.05)",
                      Interval(m["estimate"] - 1.05, m["low"] - 1.05, m["high"] - 1.05, m["n"]))
     if "piprl" in tr and "nprl" in tr:
-        a, b = _episodes_per_task(tr["piprl"]["records"]), _episodes_per_task(tr["nprl"]["records"])
+        cap = config.max_episodes
+        a, b = _episodes_per_task(tr["piprl"]["records"], cap), _episodes_per_task(tr["nprl"]["records"], cap)
         if set(a) & set(b):
             ordering("PiPRL needs ≤ 0.5 × NPRL's episodes per task (PiPRL − 0.5 · NPRL)",
                      difference_interval(a, b, 0.5))
     return res
 
 
-def _episodes_per_task(records: list[dict]) -> dict[str, float]:
-    """Each task's own stage: episodes to the criterion (the cap's count when never met)."""
+def _episodes_per_task(records: list[dict], cap: int) -> dict[str, float]:
+    """Each finished task's own stage: episodes to the criterion, or ``cap`` when it was never met. A task a
+    stopped run was inside (fewer episodes than the cap, criterion not met) is left out: its count is neither."""
     return {r["task"]: float(r["criterion_episodes"] if r.get("criterion_episodes") is not None else r["episodes"])
-            for r in records if r["kind"] == "task"}
+            for r in records if r["kind"] == "task" and (r.get("criterion_episodes") is not None
+                                                         or r["episodes"] >= cap)}
 
 
 # ------------------------------------------------------------------------------------------------- report
@@ -300,14 +303,15 @@ def write_report(res: dict, folder: Path) -> Path:
             cells = []
             for n in names:
                 recs = [r for r in tr[n]["records"] if r["kind"] == "task" and r["task"][0] == m]
-                eps = _episodes_per_task(recs)
-                cells += [f"{np.mean(list(eps.values())):.0f}", f"{sum(r['seconds'] for r in recs) / 3600:.3g}"]
+                eps = _episodes_per_task(recs, cfg["max_episodes"])
+                cells += [f"{np.mean(list(eps.values())):.0f}" if eps else "-",
+                          f"{sum(r['seconds'] for r in recs) / 3600:.3g}" if recs else "-"]
             p = paper.TRAINING.get(m)
             lines.append(f"| {m} | " + " | ".join(cells) + (f" | {p[1]} | {p[3]} |" if p else " | - | - |"))
         tot = []
         for n in names:
             recs = [r for r in tr[n]["records"] if r["kind"] == "task"]
-            tot += [f"{sum(_episodes_per_task(recs).values()):.0f} in all",
+            tot += [f"{sum(_episodes_per_task(recs, cfg['max_episodes']).values()):.0f} in all",
                     f"{sum(r['seconds'] for r in recs) / 3600:.3g}"]
         lines.append("| all | " + " | ".join(tot) + " | | |")
         rot = [f"{sum(r['episodes'] for r in tr[n]['records'] if r['kind'] == 'rotation')} | "
@@ -381,7 +385,7 @@ def _figures(res: dict, folder: Path) -> dict[str, Path]:
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 4.5))
     for v, d in res["training"].items():
         recs = [r for r in d["records"] if r["kind"] == "task"]
-        eps = list(_episodes_per_task(recs).values())
+        eps = list(_episodes_per_task(recs, res["config"]["max_episodes"]).values())
         ax.plot(range(1, len(eps) + 1), eps, marker=".", lw=1, label=v)
         ax2.plot(range(1, len(recs) + 1), np.cumsum([r["seconds"] for r in recs]) / 3600, lw=1.5, label=v)
     ax.set_xlabel("task (A1 … O10, in training order)")
