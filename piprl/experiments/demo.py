@@ -41,7 +41,7 @@ def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode = "full",
     ``animate`` also writes it decision by decision as a GIF."""
     agent_name = agent or best_agent()
     task = task or task_by_id(task_id, tasks_file)
-    env = WinOptionEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode),
+    env = WinOptionEnv(task, cache_dir=cache_dir, config=SimConfig(mode=mode),
                        render_mode="rgb_array" if animate else None)
     record: list[dict] = []
     frames: list[np.ndarray] | None = [] if animate else None

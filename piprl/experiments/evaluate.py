@@ -114,7 +114,7 @@ def _run_task(agent_name: str, task: Task, seeds: list[int], mode: Mode, cache_d
     from piprl.agents.baselines import OracleAgent
 
     torch.set_num_threads(1)  # one process per core
-    env = WinOptionEnv(task, mode=mode, cache_dir=cache_dir, config=SimConfig(mode=mode))
+    env = WinOptionEnv(task, cache_dir=cache_dir, config=SimConfig(mode=mode))
     agent = make_agent(agent_name, checkpoint)
     known = oracle_actions or {}
     out = []

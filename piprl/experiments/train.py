@@ -265,7 +265,7 @@ class Trainer:
     def _envs(self, task: str) -> list[WinOptionEnv]:
         """``num_envs`` environments of one task, sharing its radio map, distances and Option outcomes."""
         cfg = self.config
-        envs = [WinOptionEnv(task, mode=cfg.mode, config=SimConfig(mode=cfg.mode, horizon=cfg.horizon),
+        envs = [WinOptionEnv(task, config=SimConfig(mode=cfg.mode, horizon=cfg.horizon),
                              tasks_file=cfg.tasks_file) for _ in range(cfg.num_envs)]
         for env in envs[1:]:
             env.sim.share_task_caches(envs[0].sim)

@@ -35,14 +35,17 @@ def _features(f: np.ndarray) -> np.ndarray:
 class _WinEnv(gym.Env):
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, task: str | Task = "P7", mode: Mode = "full", cache_dir: str | Path | None = None,
+    def __init__(self, task: str | Task = "P7", mode: Mode | None = None, cache_dir: str | Path | None = None,
                  config: SimConfig | None = None, classifier=None, plan: FloorPlan | None = None,
                  tasks_file: str | Path | None = None, render_mode: str | None = None):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode {render_mode!r}: this environment renders 'rgb_array' (or None)")
         self.render_mode = render_mode
         self.task = task_by_id(task, tasks_file) if isinstance(task, str) else task
-        cfg = replace(config or SimConfig(), mode=mode)
+        # one source for the mode: the keyword when given (gym.make(..., mode="fast")), else the config's
+        cfg = config or SimConfig()
+        if mode is not None:
+            cfg = replace(cfg, mode=mode)
         self.sim = WinSimulator(self.task, cfg, Path(cache_dir) if cache_dir else None, classifier, plan)
         self.detector = Detector(self.sim.plan, self.sim.target_xy, cfg.detector) if cfg.detector is not None else None
 
@@ -112,7 +115,7 @@ class WinWaypointEnv(_WinEnv):
     :class:`~piprl.navigation.tasks.Task`; ``plan`` overrides the task's floor plan.
     """
 
-    def __init__(self, task: str | Task = "P7", mode: Mode = "full", waypoint_m: float = 2.5,
+    def __init__(self, task: str | Task = "P7", mode: Mode | None = None, waypoint_m: float = 2.5,
                  cache_dir: str | Path | None = None, config: SimConfig | None = None, classifier=None,
                  plan: FloorPlan | None = None, tasks_file: str | Path | None = None,
                  render_mode: str | None = None):
@@ -195,7 +198,7 @@ class WinOptionEnv(WinWaypointEnv):
     whatever waypoint the Option drove to (``info["waypoint_xy_m"]``).
     """
 
-    def __init__(self, task: str | Task = "P7", mode: Mode = "full", waypoint_m: float = 2.5,
+    def __init__(self, task: str | Task = "P7", mode: Mode | None = None, waypoint_m: float = 2.5,
                  cache_dir: str | Path | None = None, config: SimConfig | None = None, classifier=None,
                  plan: FloorPlan | None = None, tasks_file: str | Path | None = None,
                  render_mode: str | None = None):
@@ -234,7 +237,7 @@ class WinLowLevelEnv(_WinEnv):
     :class:`WinWaypointEnv`.
     """
 
-    def __init__(self, task: str | Task = "P7", mode: Mode = "full", cache_dir: str | Path | None = None,
+    def __init__(self, task: str | Task = "P7", mode: Mode | None = None, cache_dir: str | Path | None = None,
                  config: SimConfig | None = None, classifier=None, plan: FloorPlan | None = None,
                  tasks_file: str | Path | None = None, render_mode: str | None = None):
         super().__init__(task, mode, cache_dir, config, classifier, plan, tasks_file, render_mode)

@@ -143,3 +143,12 @@ def test_the_detector_sees_a_target_in_view_and_places_it():
     assert hits[0] == pytest.approx((3.0, 0.5))  # forward, left of the camera, m
     behind = WinOptionEnv(corridor_task(plan, Pose(1.0, -1.5, 180.0), (4.0, -1.0)), mode="fast", plan=plan)
     assert all(behind.reset(seed=s)[1]["detection"] is None for s in range(10))
+
+
+def test_the_mode_has_one_source():
+    from piprl.navigation.envs import WinWaypointEnv
+    from piprl.navigation.simulator import SimConfig
+
+    assert WinWaypointEnv("U1", config=SimConfig(mode="fast")).sim.config.mode == "fast"  # the config's
+    assert WinWaypointEnv("U1", mode="fast", config=SimConfig(horizon=50)).sim.config.horizon == 50
+    assert WinWaypointEnv("U1").sim.config.mode == "full"
