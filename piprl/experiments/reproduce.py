@@ -403,13 +403,15 @@ def _figures(res: dict, folder: Path) -> dict[str, Path]:
     fig, ax = plt.subplots(figsize=(10, 4.5))
     names = list(res["evaluation"])
     width = 0.8 / max(len(names), 1)
+    full = max((d["episodes"] for d in res["evaluation"].values()), default=0)
     for i, n in enumerate(names):
         cm = res["evaluation"][n]["class_mean"]
         x = [k + i * width for k, c in enumerate(CLASSES) if c in cm]
         m = [cm[c]["estimate"] for c in CLASSES if c in cm]
         err = [[cm[c]["estimate"] - cm[c]["low"] for c in CLASSES if c in cm],
                [cm[c]["high"] - cm[c]["estimate"] for c in CLASSES if c in cm]]
-        ax.bar(x, m, width, yerr=err, capsize=2, label=n)
+        done = res["evaluation"][n]["episodes"]
+        ax.bar(x, m, width, yerr=err, capsize=2, label=n if done == full else f"{n} ({done} of {full} episodes)")
     ax.set_xticks([k + 0.4 - width / 2 for k in range(len(CLASSES))], CLASSES)
     ax.set_ylabel("NPL, mean over test targets (95 % interval)")
     ax.axhline(1.0, color="#888888", lw=0.8)
