@@ -9,12 +9,6 @@ from pathlib import Path
 from piprl.cli.args import maps, positive_int, xy
 
 
-def _plan(name: str):
-    from piprl.world import load_bundled, load_floorplan
-
-    return load_floorplan(name) if Path(name).exists() else load_bundled(name)
-
-
 def _task_jobs(maps: str, tasks_file: str | None = None) -> dict[str, list[tuple[float, float]]]:
     from piprl.navigation.tasks import load_tasks, select_maps
 
@@ -28,6 +22,7 @@ def _build(args: argparse.Namespace) -> int:
     from piprl.radio.cache import load_or_build, radio_map_path
     from piprl.radio.config import RadioConfig
     from piprl.radio.tracer import receiver_grid
+    from piprl.world import load_scene
 
     config = RadioConfig()
     cache = Path(args.cache_dir) if args.cache_dir else None
@@ -51,7 +46,7 @@ def _build(args: argparse.Namespace) -> int:
         return 0
     if not args.map or args.tx is None:
         raise ValueError("give MAP and --tx X,Y, or --all-tasks")
-    plan = _plan(args.map)
+    plan = load_scene(args.map)
     with tqdm(total=len(receiver_grid(plan, config)), unit="rx", desc=plan.name) as bar:
         rm = load_or_build(plan, args.tx, config, cache, progress=bar.update, rebuild=args.rebuild)
     counts = [int((rm.link_state == c).sum()) for c in range(4)]
@@ -65,8 +60,9 @@ def _show(args: argparse.Namespace) -> int:
     from piprl.experiments.figures import save_radio_figure
     from piprl.radio.cache import load_or_build
     from piprl.radio.config import RadioConfig
+    from piprl.world import load_scene
 
-    plan = _plan(args.map)
+    plan = load_scene(args.map)
     rm = load_or_build(plan, args.tx, RadioConfig(), Path(args.cache_dir) if args.cache_dir else None)
     out = save_radio_figure(plan, rm, args.out or f"{plan.slug}_radio.png")
     print(f"wrote {out}")

@@ -16,7 +16,7 @@ from piprl.agents.policy_agent import CHECKPOINT_FORMAT, POLICY_FORMAT
 from piprl.experiments.checkpoints import atomic_save, atomic_write_text, load_latest
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
-from piprl.navigation.tasks import load_tasks, select_maps, task_by_id
+from piprl.navigation.tasks import find_task, load_tasks, select_maps
 
 
 @dataclass(frozen=True)
@@ -107,7 +107,7 @@ def select_tasks(spec: str, tasks_file: str | Path | None = None) -> list[str]:
         except KeyError:
             if not part[-1].isdigit():
                 raise
-            out.append(task_by_id(part, tasks_file).id)
+            out.append(find_task(part, all_tasks).id)
     if not out:
         raise ValueError(f"no tasks in {spec!r}")
     return list(dict.fromkeys(out))

@@ -337,7 +337,11 @@ def split_task_id(task_id: str, labels) -> tuple[str, int]:
 def task_by_id(task_id: str, path: str | Path | None = None) -> Task:
     """A task by id (``"P7"``; ``"willow7"`` in a user's task file), in the task file ``path`` (default: the
     shipped one)."""
-    maps = load_tasks(path)
+    return find_task(task_id, load_tasks(path))
+
+
+def find_task(task_id: str, maps: dict[str, MapTasks]) -> Task:
+    """A task by id among the maps of a loaded task file."""
     if Path(task_id).suffix or "/" in task_id:
         raise KeyError(f"{task_id!r} is a file name, not a task id: make tasks for a floor plan with "
                        "'piprl tasks generate FILE --out tasks.json', then pass --tasks tasks.json")

@@ -12,6 +12,7 @@ from PIL import Image, UnidentifiedImageError
 from skimage.draw import polygon as raster_polygon
 
 from piprl.files import MAX_TEXT_BYTES, InputFileError, parse_json, read_text
+from piprl.world.edit import reclassify
 from piprl.world.floorplan import CellClass, FloorPlan, classify_obstacles
 
 GIBSON_RESOLUTION_M = 0.05
@@ -90,7 +91,8 @@ def load_ros_map(yaml_path: str | Path, name: str | None = None) -> FloorPlan:
     (0 ≤ free < occupied ≤ 1), optional ``mode`` (``trinary`` or ``scale``; both are read trinary).
     A pixel's occupancy is ``p = (255 - v) / 255`` (or ``v / 255`` with ``negate: 1``): ``p >
     occupied_thresh`` occupied, ``p < free_thresh`` free, otherwise unknown. Free cells become
-    navigable; occupied cells become walls or furniture as in :func:`classify_obstacles`.
+    navigable; occupied cells become walls or furniture as in :func:`~piprl.world.edit.reclassify` (unmapped
+    space counts as the outside, so the building's outer walls are walls).
     """
     yaml_path = Path(yaml_path)
     try:
@@ -161,11 +163,10 @@ def load_ros_map(yaml_path: str | Path, name: str | None = None) -> FloorPlan:
                     f"occupied_thresh below that in {yaml_path.name}")
         raise MapFormatError(yaml_path, f"no pixel is occupied at occupied_thresh {occ}, so the map has no walls"
                              + hint)
-    # a SLAM map's outer walls meet unmapped space, not the image's edge: count that space as the outside
-    unknown = ~occupied & ~free
-    cells = classify_obstacles(occupied | unknown)
-    cells[free] = CellClass.NAVIGABLE
-    cells[unknown] = CellClass.UNKNOWN
+    # a SLAM map's outer walls meet unmapped space, not the image's edge (reclassify counts it as the outside)
+    cells = np.full(occupied.shape, CellClass.UNKNOWN, dtype=np.int8)
+    cells[occupied], cells[free] = CellClass.WALL, CellClass.NAVIGABLE
+    cells = reclassify(cells)
     h = cells.shape[0]
     origin_m = (origin[0] + resolution / 2, origin[1] + (h - 0.5) * resolution)
     return FloorPlan(cells, resolution, origin_m, name or yaml_path.stem)

@@ -92,17 +92,23 @@ def test_unknown_agent_or_ablation_is_refused():
     assert torch.isfinite(ablated.model.obs_scale).all()
 
 
+def run_batch(learner: Learner, envs: list, seeds: tuple[int, ...]) -> list:
+    """Episodes of ``envs`` side by side to their ends; their logs in the envs' order."""
+    slots = [learner.begin(env, seed) for env, seed in zip(envs, seeds, strict=True)]
+    logs = [None] * len(envs)
+    while any(log is None for log in logs):
+        running = [i for i, log in enumerate(logs) if log is None]
+        for i, log in zip(running, learner.advance([slots[i] for i in running]), strict=True):
+            logs[i] = log
+    return logs
+
+
 def test_a_batch_of_episodes_stores_each_as_one_segment():
     learner = Learner(LearnerConfig(agent="piprl", rollout_steps=10_000))
     envs = [short_env(horizon=80) for _ in range(3)]
     for env in envs[1:]:
         env.sim.share_task_caches(envs[0].sim)
-    slots = [learner.begin(env, seed) for env, seed in zip(envs, (0, 1, 2), strict=True)]
-    logs = [None] * 3
-    while any(log is None for log in logs):
-        running = [i for i in range(3) if logs[i] is None]
-        for i, log in zip(running, learner.advance([slots[i] for i in running]), strict=True):
-            logs[i] = log
+    logs = run_batch(learner, envs, (0, 1, 2))
     b = learner.buffer
     assert len(b.ends) == sum(log.neural_decisions > 0 for log in logs) and b.ends[-1] == len(b)
     assert sum(log.neural_decisions for log in logs) == len(b)
@@ -112,10 +118,5 @@ def test_a_batch_of_episodes_stores_each_as_one_segment():
     assert sum(bs != 0.0 for bs in b.bootstraps) == cut  # only a cut episode bootstraps from a value
     # the same batch again gives the same episodes
     again = Learner(LearnerConfig(agent="piprl", rollout_steps=10_000))
-    slots = [again.begin(env, seed) for env, seed in zip(envs, (0, 1, 2), strict=True)]
-    logs2 = [None] * 3
-    while any(log is None for log in logs2):
-        running = [i for i in range(3) if logs2[i] is None]
-        for i, log in zip(running, again.advance([slots[i] for i in running]), strict=True):
-            logs2[i] = log
+    logs2 = run_batch(again, envs, (0, 1, 2))
     assert logs == logs2
