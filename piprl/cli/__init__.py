@@ -8,11 +8,11 @@ from collections.abc import Callable, Sequence
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from piprl.cli import experiments, maps, program, radio, tasks, train
+    from piprl.cli import config, experiments, maps, program, radio, tasks, train
 
     parser = argparse.ArgumentParser(prog="piprl", description=__doc__)
     groups = parser.add_subparsers(dest="group", required=True, metavar="COMMAND")
-    for module in (maps, radio, tasks, program, train, experiments):
+    for module in (maps, radio, tasks, program, train, experiments, config):
         module.register(groups)
     return parser
 
@@ -44,6 +44,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ProgramError as e:
         print(e, file=sys.stderr)
         return 1
+    except BrokenPipeError:  # `piprl config show | head`: the reader has gone, which is no error of ours
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so the exit flush fails silently
+        return 0
     except (KeyError, ValueError, FileNotFoundError, FileExistsError, ImportError) as e:
         # user errors (unknown map, malformed file) end with one clear line, not a traceback
         msg = e.args[0] if isinstance(e, KeyError) and e.args else str(e)

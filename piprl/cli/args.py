@@ -79,3 +79,27 @@ def box(text: str) -> tuple[float, float, float, float]:
     if not all(math.isfinite(v) for v in (x0, y0, x1, y1)) or x0 == x1 or y0 == y1:
         raise argparse.ArgumentTypeError(f"X0,Y0,X1,Y1 must be finite and span an area, got {text!r}")
     return x0, y0, x1, y1
+
+
+def add_settings_options(parser: argparse.ArgumentParser) -> None:
+    """``--config FILE`` and ``--set KEY=VALUE``: the simulator and radio settings (``piprl config show`` lists
+    every one with its default)."""
+    parser.add_argument("--config", metavar="FILE", help="simulator and radio settings (YAML; `piprl config show` "
+                                                         "prints every setting with its default)")
+    parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="settings",
+                        help="one setting, over --config: radio.max_depth=3, planner.radius_m=0.15, … (repeatable)")
+
+
+def settings_of(args: argparse.Namespace):
+    """The settings ``--config`` and ``--set`` give (defaults for the rest), and the nested data given."""
+    from piprl.experiments.settings import load_settings
+
+    return load_settings(args.config, args.settings)
+
+
+def settings_command(args: argparse.Namespace) -> str:
+    """``--config F --set K=V …`` as given, for the command line a report records."""
+    import shlex
+
+    parts = [f"--config {shlex.quote(str(args.config))}"] if args.config else []
+    return " ".join(parts + [f"--set {shlex.quote(s)}" for s in args.settings])

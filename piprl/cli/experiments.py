@@ -3,10 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
-from piprl.cli.args import maps, pose, positive_float, positive_int, xy
+from piprl.cli.args import (
+    add_settings_options,
+    maps,
+    pose,
+    positive_float,
+    positive_int,
+    settings_command,
+    settings_of,
+    xy,
+)
 from piprl.experiments.parallel import BACKENDS
 
 AGENT_NAMES = ("piprl", "nprl", "wan", "wan-arrival", "vslam", "oracle")
@@ -20,13 +30,22 @@ def agent_name(text: str) -> str:
                                      "module:callable for your own")
 
 
+def _settings(args: argparse.Namespace):
+    """``--config``/``--set`` with ``--mode`` over them: the one simulator configuration of the command."""
+    config = settings_of(args)[0]
+    return dataclasses.replace(config, mode=args.mode) if args.mode else config
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     from piprl.experiments.evaluate import evaluate, evaluation_folder, write_reports
     from piprl.experiments.parallel import Backend
+    from piprl.experiments.settings import changed_settings
 
+    config = _settings(args)
+    args.mode = config.mode
     args.maps = args.maps or ("all" if args.tasks else "P-U")
     out = Path(args.out or f"runs/eval_{args.agent}_{args.mode}_{args.maps.replace(',', '')}")
-    store = evaluation_folder(out, args.agent, args.mode, args.checkpoint)  # refuses a folder of another run
+    store = evaluation_folder(out, args.agent, args.mode, args.checkpoint, config)  # refuses another run's folder
     backend = Backend(args.backend, args.jobs, args.address)
     oracle = None
     if args.oracle_from:
@@ -37,15 +56,22 @@ def _evaluate(args: argparse.Namespace) -> int:
         if held.get("agent") != "oracle" or held.get("mode") != args.mode:
             raise ValueError(f"--oracle-from {args.oracle_from} holds {held.get('agent')} episodes in "
                              f"{held.get('mode')} mode, not the oracle's in {args.mode} mode")
+        ours = changed_settings(config, dataclasses.replace(config.__class__(), mode=config.mode))
+        if held.get("settings", []) != ours:
+            raise ValueError(f"--oracle-from {args.oracle_from} ran under other settings "
+                             f"({', '.join(held.get('settings', [])) or 'the defaults'}; these: "
+                             f"{', '.join(ours) or 'the defaults'})")
         oracle = read_store(Path(args.oracle_from) / "episodes.jsonl")
-    episodes = evaluate(args.agent, args.maps, args.repeats, args.mode, args.seed, backend,
+    episodes = evaluate(args.agent, args.maps, args.repeats, None, args.seed, backend,
                         Path(args.cache_dir) if args.cache_dir else None, args.checkpoint, store=store,
-                        oracle=oracle, tasks_file=args.tasks)
+                        oracle=oracle, tasks_file=args.tasks, config=config)
     keys = ("agent", "checkpoint", "tasks", "maps", "repeats", "mode", "seed")
     given = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
-    config = {**{k: getattr(args, k) for k in keys}, "seeds": list(range(args.seed, args.seed + args.repeats)),
-              "command": "piprl evaluate " + " ".join(f"--{k} {v}" for k, v in given.items())}
-    paths = write_reports(episodes, out, config)
+    command = "piprl evaluate " + " ".join(f"--{k} {v}" for k, v in given.items())
+    report = {**{k: getattr(args, k) for k in keys}, "seeds": list(range(args.seed, args.seed + args.repeats)),
+              "settings": changed_settings(config, dataclasses.replace(config.__class__(), mode=config.mode)),
+              "command": f"{command} {settings_command(args)}".strip()}
+    paths = write_reports(episodes, out, report)
     print(paths["md"].read_text())
     ok = sum(e.success for e in episodes)
     print(f"{ok}/{len(episodes)} episodes succeeded; wrote {paths['md']}, {paths['csv']}, {paths['json']}")
@@ -63,9 +89,10 @@ def _demo(args: argparse.Namespace) -> int:
             raise ValueError("a one-off transmitter needs both --map FILE and --tx X,Y (--start is optional)")
         if args.task is not None or args.tasks is not None:
             raise ValueError("--map/--tx make their own task; leave out --task and --tasks")
-        task = one_off_task(args.map, args.tx, args.start, args.seed, cache)
-    ep, out = run_demo(args.task or "R4", args.agent, args.mode, args.seed, args.out, cache, args.checkpoint,
-                       args.tasks, args.animate, task)
+        task = one_off_task(args.map, args.tx, args.start, args.seed, cache, settings_of(args)[0].radio)
+    config = _settings(args)
+    ep, out = run_demo(args.task or "R4", args.agent, None, args.seed, args.out, cache, args.checkpoint,
+                       args.tasks, args.animate, task, config=config)
     print(f"{ep.task} ({CLASS_NAMES[ep.link_state]} from the start): {'found' if ep.success else 'not found'} "
           f"after {ep.actions} actions; fewest possible {ep.fewest_actions}; NPL {ep.npl:.2f} "
           f"({ep.seconds:.0f} s)")
@@ -81,6 +108,12 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(1)
     config = ReproduceConfig.quick() if args.quick else ReproduceConfig()
+    if args.config or args.settings:
+        settings, chosen = settings_of(args)
+        if "mode" in chosen or "horizon" in chosen:
+            raise ValueError("piprl reproduce sets mode and horizon by its protocol; leave them out of --config "
+                             "and --set")
+        config = dataclasses.replace(config, sim=settings)
     out = Path(args.out or ("runs/reproduce_quick" if args.quick else "runs/reproduce"))
     t0 = time.monotonic()
     res = reproduce(config, out, Backend(args.backend, args.jobs, args.address), args.max_minutes)
@@ -88,7 +121,8 @@ def _reproduce(args: argparse.Namespace) -> int:
         print(f"{o['verdict']:>15}: {o['claim']}: {o['estimate']:.2f} [{o['low']:.2f}, {o['high']:.2f}]")
     if res["missing"]:
         print("not complete: " + "; ".join(res["missing"]))
-        print(f"continue with: piprl reproduce --out {out}" + (" --quick" if args.quick else ""))
+        print(f"continue with: piprl reproduce --out {out}" + (" --quick" if args.quick else "")
+              + (f" {settings_command(args)}" if args.config or args.settings else ""))
     print(f"wrote {out / 'report' / 'report.md'} ({(time.monotonic() - t0) / 60:.1f} min)")
     return 0
 
@@ -102,7 +136,7 @@ def register(groups) -> None:
     e.add_argument("--maps", type=maps, help="maps of the task file (default P-U; with --tasks: all of its maps)")
     e.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
     e.add_argument("--repeats", type=positive_int, default=20)
-    e.add_argument("--mode", choices=["full", "fast"], default="full")
+    e.add_argument("--mode", choices=["full", "fast"], help="simulator fidelity (default: the settings', full)")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--jobs", type=positive_int, default=None, help="parallel processes (default: all cores)")
     e.add_argument("--backend", choices=BACKENDS, default="process",
@@ -120,7 +154,7 @@ def register(groups) -> None:
     d.add_argument("--agent", default=None, type=agent_name,
                    help="piprl (default: the shipped policy), nprl, wan, vslam or oracle")
     d.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
-    d.add_argument("--mode", choices=["full", "fast"], default="full")
+    d.add_argument("--mode", choices=["full", "fast"], help="simulator fidelity (default: the settings', full)")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--out", default="demo.png")
     d.add_argument("--animate", metavar="GIF", help="also play the episode decision by decision into a GIF")
@@ -131,6 +165,7 @@ def register(groups) -> None:
     d.set_defaults(func=_demo)
     for p in (e, d):
         p.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")
+        add_settings_options(p)
     r = groups.add_parser("reproduce", help="the paper's experiment end to end: trainings, evaluations, report")
     r.add_argument("--out", help="run folder (default runs/reproduce, or runs/reproduce_quick); run the same "
                                  "command again to continue a stopped run")
@@ -139,4 +174,5 @@ def register(groups) -> None:
     r.add_argument("--jobs", type=positive_int, default=None, help="parallel processes (default: all cores)")
     r.add_argument("--backend", choices=BACKENDS, default="process", help="local processes (default) or Ray")
     r.add_argument("--address", help="with --backend ray: the cluster to join (default: start a local Ray)")
+    add_settings_options(r)
     r.set_defaults(func=_reproduce)

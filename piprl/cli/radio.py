@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from piprl.cli.args import maps, positive_int, xy
+from piprl.cli.args import add_settings_options, maps, positive_int, settings_command, settings_of, xy
 
 
 def _task_jobs(maps: str, tasks_file: str | None = None) -> dict[str, list[tuple[float, float]]]:
@@ -20,11 +20,10 @@ def _build(args: argparse.Namespace) -> int:
 
     from piprl.radio.batch import build_many
     from piprl.radio.cache import load_or_build, radio_map_path
-    from piprl.radio.config import RadioConfig
     from piprl.radio.tracer import receiver_grid
     from piprl.world import load_scene
 
-    config = RadioConfig()
+    config = settings_of(args)[0].radio
     cache = Path(args.cache_dir) if args.cache_dir else None
     if args.all_tasks:
         results = build_many(_task_jobs(args.maps, args.tasks), config, cache, processes=args.jobs)
@@ -59,11 +58,10 @@ def _build(args: argparse.Namespace) -> int:
 def _show(args: argparse.Namespace) -> int:
     from piprl.experiments.figures import save_radio_figure
     from piprl.radio.cache import load_or_build
-    from piprl.radio.config import RadioConfig
     from piprl.world import load_scene
 
     plan = load_scene(args.map)
-    rm = load_or_build(plan, args.tx, RadioConfig(), Path(args.cache_dir) if args.cache_dir else None)
+    rm = load_or_build(plan, args.tx, settings_of(args)[0].radio, Path(args.cache_dir) if args.cache_dir else None)
     out = save_radio_figure(plan, rm, args.out or f"{plan.slug}_radio.png")
     print(f"wrote {out}")
     return 0
@@ -72,11 +70,10 @@ def _show(args: argparse.Namespace) -> int:
 def _classifier(args: argparse.Namespace) -> int:
     from piprl.radio.cache import load_or_build
     from piprl.radio.classifier import CLASS_NAMES, LinkStateClassifier, default_weights_path
-    from piprl.radio.config import RadioConfig
     from piprl.radio.training import evaluate, fit, sample_estimates
     from piprl.world import load_bundled
 
-    config = RadioConfig()
+    config = settings_of(args)[0].radio
     cache = Path(args.cache_dir) if args.cache_dir else None
 
     def radio_maps(maps: str):
@@ -86,8 +83,9 @@ def _classifier(args: argparse.Namespace) -> int:
     test = sample_estimates(radio_maps(args.test_maps), args.per_map, seed=args.seed + 1, desc="test estimates")
     if args.train:
         train = sample_estimates(radio_maps(args.train_maps), args.per_map, seed=args.seed, desc="train estimates")
-        info = {"command": f"piprl radio classifier --train --train-maps {args.train_maps} --test-maps "
-                           f"{args.test_maps} --per-map {args.per_map} --seed {args.seed}",
+        command = (f"piprl radio classifier --train --train-maps {args.train_maps} --test-maps {args.test_maps} "
+                   f"--per-map {args.per_map} --seed {args.seed} {settings_command(args)}")
+        info = {"command": command.strip(),
                 "radio_config": config.digest(), "seed": args.seed}
         clf = fit(train, test, args.seed, info)
         out = Path(args.out) if args.out else default_weights_path()
@@ -112,7 +110,8 @@ def _classifier(args: argparse.Namespace) -> int:
 def _compare_wan(args: argparse.Namespace) -> int:
     from piprl.experiments.wan_reference import compare_with_wan, report_markdown
 
-    result = compare_with_wan(Path(args.csv), args.tx, Path(args.cache_dir) if args.cache_dir else None)
+    result = compare_with_wan(Path(args.csv), args.tx, Path(args.cache_dir) if args.cache_dir else None,
+                              settings_of(args)[0].radio)
     print(report_markdown(result))
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=1))
@@ -155,3 +154,4 @@ def register(groups) -> None:
     w.set_defaults(func=_compare_wan)
     for p in (b, s, c, w):
         p.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")
+        add_settings_options(p)

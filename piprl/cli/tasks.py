@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from piprl.cli.args import pose, positive_int
+from piprl.cli.args import add_settings_options, pose, positive_int, settings_of
 
 
 def _entries(specs: list[str], label: str | None):
@@ -30,10 +30,9 @@ def _entries(specs: list[str], label: str | None):
 
 def _tasks_generate(args: argparse.Namespace) -> int:
     from piprl.navigation.tasks import TaskGenerator, generate_tasks, save_tasks
-    from piprl.radio.config import RadioConfig
 
     entries = _entries(args.maps or ["all"], args.label)
-    radio, gen = RadioConfig(), TaskGenerator()
+    radio, gen = settings_of(args)[0].radio, TaskGenerator()
     maps = generate_tasks(entries, radio, gen, Path(args.cache_dir) if args.cache_dir else None,
                           processes=args.jobs, start=args.start)
     save_tasks(maps, args.out, radio, gen)
@@ -72,4 +71,5 @@ def register(groups) -> None:
     tg.add_argument("--start", type=pose, help="fix the start: X,Y in metres and a heading in degrees")
     tg.add_argument("--jobs", type=positive_int, default=2, help="maps generated in parallel")
     tg.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")
+    add_settings_options(tg)
     tg.set_defaults(func=_tasks_generate)

@@ -6,7 +6,7 @@ import argparse
 import shlex
 import sys
 
-from piprl.cli.args import maps, nonnegative_int, positive_float, positive_int
+from piprl.cli.args import add_settings_options, maps, nonnegative_int, positive_float, positive_int, settings_of
 
 # option -> (TrainConfig or LearnerConfig field); None means "not given", so --resume can keep the stored value
 _OPTIONS = {"agent": "agent", "ablate": "ablate", "maps": "tasks", "tasks": "tasks_file",
@@ -30,6 +30,12 @@ def _train(args: argparse.Namespace) -> int:
 
             args.maps = ",".join(load_tasks(args.tasks))
     given = {field: getattr(args, opt) for opt, field in _OPTIONS.items() if getattr(args, opt) is not None}
+    if args.config or args.settings:
+        settings, chosen = settings_of(args)
+        for key in ("mode", "horizon"):  # the file's, unless the flag gives it
+            if key in chosen and key not in given:
+                given[key] = getattr(settings, key)
+        given["sim"] = settings
     if args.resume:
         from pathlib import Path
 
@@ -86,4 +92,5 @@ def register(groups) -> None:
     t.add_argument("--max-minutes", type=positive_float,
                    help="stop after this long, once the running episodes have ended (resume later)")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_settings_options(t)
     t.set_defaults(func=_train)

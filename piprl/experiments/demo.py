@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
@@ -14,8 +15,9 @@ from piprl.experiments.evaluate import Episode, make_agent, run_episode
 from piprl.experiments.figures import LINK_STATE_COLOURS, add_scale_bar, crop_to_free, draw_floorplan
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
-from piprl.navigation.tasks import Task, task_by_id
+from piprl.navigation.tasks import Task, check_task_radio, task_by_id
 from piprl.radio.classifier import CLASS_NAMES
+from piprl.radio.config import RadioConfig
 from piprl.world.robot import Pose
 
 AGENT_TITLES = {"piprl": "PiPRL", "nprl": "NPRL", "wan": "WAN", "wan-arrival": "WAN (goal at each arrival)",
@@ -33,15 +35,21 @@ def best_agent() -> str:
     return "piprl"
 
 
-def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode = "full", seed: int = 0,
+def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode | None = None, seed: int = 0,
              out: str | Path = "demo.png", cache_dir: Path | None = None,
              checkpoint: str | Path | None = None, tasks_file: str | Path | None = None,
-             animate: str | Path | None = None, task: Task | None = None) -> tuple[Episode, Path]:
+             animate: str | Path | None = None, task: Task | None = None,
+             config: SimConfig | None = None) -> tuple[Episode, Path]:
     """One episode of ``task_id`` (or of ``task``, e.g. :func:`one_off_task`), drawn into ``out`` (PNG);
-    ``animate`` also writes it decision by decision as a GIF."""
+    ``animate`` also writes it decision by decision as a GIF. ``config`` holds the simulator and radio settings
+    (default :class:`SimConfig`'s, full mode); ``mode``, when given, replaces its mode."""
     agent_name = agent or best_agent()
-    task = task or task_by_id(task_id, tasks_file)
-    env = WinOptionEnv(task, cache_dir=cache_dir, config=SimConfig(mode=mode),
+    config = config or SimConfig()
+    config = replace(config, mode=mode) if mode is not None else config
+    if task is None:
+        task = task_by_id(task_id, tasks_file)
+        check_task_radio(tasks_file, config.radio)
+    env = WinOptionEnv(task, cache_dir=cache_dir, config=config,
                        render_mode="rgb_array" if animate else None)
     record: list[dict] = []
     frames: list[np.ndarray] | None = [] if animate else None
@@ -54,13 +62,12 @@ def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode = "full",
 
 
 def one_off_task(floor_plan: str | Path, tx_xy_m: tuple[float, float], start: Pose | None = None, seed: int = 0,
-                 cache_dir: Path | None = None) -> Task:
+                 cache_dir: Path | None = None, radio: RadioConfig = RadioConfig()) -> Task:
     """A task without a task file: a transmitter on a floor plan (a file, or a bundled map's name), and a start
     (given, or drawn with ``seed`` among open-floor points at least 3 m along the floor from it). The link state
     seen from the start is read off the transmitter's radio map, traced here if it is not cached."""
     from piprl.navigation.tasks import Target, TaskGenerator, label_for
     from piprl.radio.cache import check_transmitter, load_or_build
-    from piprl.radio.config import RadioConfig
     from piprl.world.maps import is_bundled, load_scene, map_entry
 
     scene = map_entry(str(floor_plan)).scene if is_bundled(str(floor_plan)) else str(Path(floor_plan).resolve())
@@ -81,7 +88,7 @@ def one_off_task(floor_plan: str | Path, tx_xy_m: tuple[float, float], start: Po
     if not (plan.inside(row, col) and plan.traversable()[row, col] and np.isfinite(geo[row, col])):
         raise ValueError(f"the start ({start.x_m:.2f}, {start.y_m:.2f}) is not open floor the robot can drive "
                          f"from to the transmitter")
-    state = load_or_build(plan, tx, RadioConfig(), cache_dir).link_state_at(start.x_m, start.y_m)
+    state = load_or_build(plan, tx, radio, cache_dir).link_state_at(start.x_m, start.y_m)
     label = label_for(scene) if not is_bundled(scene) else map_entry(scene).label
     return Task(label, scene, start, Target(f"{label}1", *tx, int(state), round(float(geo[row, col]), 3)))
 

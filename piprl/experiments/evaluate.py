@@ -17,7 +17,7 @@ from tqdm import tqdm
 from piprl.experiments.parallel import Backend, run_jobs
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
-from piprl.navigation.tasks import Task, load_tasks, select_maps, split_task_id
+from piprl.navigation.tasks import Task, check_task_radio, load_tasks, select_maps, split_task_id
 from piprl.radio.classifier import CLASS_NAMES
 from piprl.radio.features import LINK_STATE
 
@@ -106,7 +106,7 @@ def with_oracle(episode: Episode, oracle_actions: int) -> Episode:
                                oracle_npl=round(episode.actions / max(int(oracle_actions), 1), 4))
 
 
-def _run_task(agent_name: str, task: Task, seeds: list[int], mode: Mode, cache_dir: str | None,
+def _run_task(agent_name: str, task: Task, seeds: list[int], config: SimConfig, cache_dir: str | None,
               checkpoint: str | None = None, oracle_actions: dict[int, int] | None = None) -> list[Episode]:
     """One task's episodes, each with the oracle's actions on the same seed (run here unless given)."""
     import torch
@@ -114,7 +114,7 @@ def _run_task(agent_name: str, task: Task, seeds: list[int], mode: Mode, cache_d
     from piprl.agents.baselines import OracleAgent
 
     torch.set_num_threads(1)  # one process per core
-    env = WinOptionEnv(task, cache_dir=cache_dir, config=SimConfig(mode=mode))
+    env = WinOptionEnv(task, cache_dir=cache_dir, config=config)
     agent = make_agent(agent_name, checkpoint)
     known = oracle_actions or {}
     out = []
@@ -130,23 +130,31 @@ def _run_task(agent_name: str, task: Task, seeds: list[int], mode: Mode, cache_d
     return out
 
 
-def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path | None) -> Path:
+def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path | None,
+                      config: SimConfig | None = None) -> Path:
     """The episode store of an evaluation folder (``out/episodes.jsonl``), after checking that the folder holds
-    episodes of this agent, mode and policy only (``out/run.json`` says which)."""
+    episodes of this agent, mode, policy and settings only (``out/run.json`` says which: the settings as those
+    that differ from the defaults; ``out/settings.yaml`` holds all of them)."""
+    from piprl.experiments.settings import changed_settings, write_settings
     from piprl.files import read_json
 
     if out.exists() and not out.is_dir():  # find out now, not after every episode has run
         raise ValueError(f"--out {out} is a file; give a folder for the reports")
-    who = {"agent": agent, "mode": mode, "checkpoint": str(Path(checkpoint).resolve()) if checkpoint else None}
+    config = dataclasses.replace(config or SimConfig(), mode=mode)
+    who = {"agent": agent, "mode": mode, "checkpoint": str(Path(checkpoint).resolve()) if checkpoint else None,
+           "settings": changed_settings(config, SimConfig(mode=mode))}
     stamp = out / "run.json"
     if stamp.exists():
-        held = read_json(stamp)
+        held = {"settings": [], **read_json(stamp)}  # a folder from before settings files: the defaults
         if held != who:
+            other = f", settings {', '.join(held['settings']) or 'the defaults'}" if held["settings"] != \
+                who["settings"] else ""
             raise ValueError(f"{out} holds episodes of {held.get('agent')} ({held.get('mode')} mode, policy "
-                             f"{held.get('checkpoint')}); evaluate into another --out")
+                             f"{held.get('checkpoint')}{other}); evaluate into another --out")
     else:
         out.mkdir(parents=True, exist_ok=True)
         stamp.write_text(json.dumps(who, indent=1) + "\n")
+    write_settings(config, out)
     return out / "episodes.jsonl"
 
 
@@ -173,21 +181,27 @@ def read_store(path: Path) -> list[Episode]:
     return out
 
 
-def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode = "full", seed: int = 0,
+def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode | None = None, seed: int = 0,
              backend: Backend = Backend(), cache_dir: Path | None = None, checkpoint: str | Path | None = None,
              store: Path | None = None, oracle: list[Episode] | None = None, progress: bool = True,
-             deadline: float | None = None, tasks_file: str | Path | None = None) -> list[Episode]:
+             deadline: float | None = None, tasks_file: str | Path | None = None,
+             config: SimConfig | None = None) -> list[Episode]:
     """Every target of ``maps`` × ``repeats`` episodes (seeds ``seed … seed + repeats - 1``), tasks in parallel.
 
     ``store`` (a JSON-lines file) makes the run resumable: the episodes it already holds are not run again,
     and each task's episodes are appended as soon as the task finishes. ``oracle`` supplies the known-target
     oracle's episodes on the same tasks and seeds, so it is not run again for every agent. Past ``deadline``
     (``time.monotonic()``) no new task starts; the result then holds the tasks that finished. ``tasks_file``
-    is a task file of the user's maps (``piprl tasks generate``); ``maps`` then names its labels.
+    is a task file of the user's maps (``piprl tasks generate``); ``maps`` then names its labels. ``config``
+    holds the simulator and radio settings (default: :class:`SimConfig`'s); ``mode``, when given, replaces its
+    mode.
     """
     make_agent(agent, checkpoint)  # fail here, before any worker starts, if the agent cannot be made
     ck = str(checkpoint) if checkpoint else None
+    config = config or SimConfig()
+    config = dataclasses.replace(config, mode=mode) if mode is not None else config
     all_tasks = load_tasks(tasks_file)
+    check_task_radio(tasks_file, config.radio)
     tasks = [t for m in select_maps(maps, all_tasks) for t in m.tasks()]
     seeds = list(range(seed, seed + repeats))
     have = {(e.task, e.seed): e for e in read_store(store)} if store is not None else {}
@@ -198,7 +212,7 @@ def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode = "full", seed
     for t in tasks:
         todo = [s for s in seeds if (t.id, s) not in have]
         if todo:
-            jobs.append((agent, t, todo, mode, str(cache_dir) if cache_dir else None, ck, known.get(t.id)))
+            jobs.append((agent, t, todo, config, str(cache_dir) if cache_dir else None, ck, known.get(t.id)))
     out = [have[(t.id, s)] for t in tasks for s in seeds if (t.id, s) in have]
     with tqdm(total=len(tasks) * repeats, initial=len(out), unit="episode", desc=f"{agent} on {maps}",
               disable=not progress) as bar:

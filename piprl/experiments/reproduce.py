@@ -3,7 +3,7 @@
 ``reproduce(config, out)`` runs (or reuses) everything into one folder and can be stopped and run again at
 any time: trainings resume from their checkpoints, evaluations keep the episodes they stored.
 
-    out/config.json            the configuration (a run continues only with the same one)
+    out/config.json            the configuration, settings included (a run continues only with the same one)
     out/train/VARIANT/         piprl train folders: piprl, nprl, piprl-no-snr, piprl-no-link-state
     out/eval/AGENT/            piprl evaluate folders: oracle, wan, vslam and the trained variants
     out/report/report.md       Tables 1–3, the paper's numbers beside them, each ordering with its interval
@@ -21,7 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from piprl.experiments.parallel import Backend, run_jobs
+from piprl.experiments.settings import changed_settings, settings_from_dict, settings_to_dict
 from piprl.files import read_json
+from piprl.navigation.simulator import SimConfig
 
 VARIANTS = {"piprl": ("piprl", None), "nprl": ("nprl", None), "piprl-no-snr": ("piprl", "snr"),
             "piprl-no-link-state": ("piprl", "link-state")}
@@ -39,6 +41,9 @@ class ReproduceConfig:
         eval_maps, repeats, eval_mode: the evaluation protocol (P–U, 20 repeats, full mode).
         variants: trained agents (keys of :data:`VARIANTS`); baselines: the untrained ones.
         seed: training seed of every variant, first evaluation seed.
+        sim: the simulator and radio settings of every training and evaluation (``--config``; None: the
+            defaults). Its mode and horizon are the protocol's (fast mode and ``horizon`` for training,
+            ``eval_mode`` for evaluation), so the settings leave them at their defaults.
     """
 
     train_tasks: str = "A-O"
@@ -53,8 +58,12 @@ class ReproduceConfig:
     variants: tuple[str, ...] = tuple(VARIANTS)
     baselines: tuple[str, ...] = BASELINES
     seed: int = 0
+    sim: SimConfig | None = None
 
     def __post_init__(self):
+        if self.sim is not None and (self.sim.mode, self.sim.horizon) != (SimConfig.mode, SimConfig.horizon):
+            raise ValueError("the reproduction sets mode (fast for training, full for evaluation) and the horizon "
+                             "itself; leave mode and horizon out of its settings")
         unknown = [v for v in self.variants if v not in VARIANTS] + [b for b in self.baselines if b not in BASELINES]
         if unknown:
             raise ValueError(f"unknown agents {unknown}; trained: {', '.join(VARIANTS)}; baselines: "
@@ -68,14 +77,18 @@ class ReproduceConfig:
                    rotation_max_episodes=4, eval_maps="U", repeats=2, eval_mode="fast")
 
     def to_dict(self) -> dict:
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        d = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        return {**d, "sim": settings_to_dict(self.sim) if self.sim is not None else None}
 
     @classmethod
     def from_dict(cls, d: dict) -> ReproduceConfig:
         names = {f.name for f in fields(cls)}
+        if isinstance(d, dict) and "sim" not in d:
+            d = {**d, "sim": None}  # a run from before settings files: the defaults
         if not isinstance(d, dict) or set(d) != names:
             raise ValueError("not a reproduce configuration of this piprl")
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+        sim = settings_from_dict(d["sim"], "the reproduction's settings") if d["sim"] is not None else None
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k != "sim"}, sim=sim)
 
     def train_config(self, variant: str):
         from piprl.agents.learner import LearnerConfig
@@ -84,7 +97,7 @@ class ReproduceConfig:
         agent, ablate = VARIANTS[variant]
         return TrainConfig(learner=LearnerConfig(agent=agent, ablate=ablate, seed=self.seed), tasks=self.train_tasks,
                            max_episodes=self.max_episodes, horizon=self.horizon, rotation_tasks=self.rotation_tasks,
-                           rotation_max_episodes=self.rotation_max_episodes, num_envs=self.num_envs)
+                           rotation_max_episodes=self.rotation_max_episodes, num_envs=self.num_envs, sim=self.sim)
 
 
 def _train(variant: str, config: dict, out_dir: str, stop_at_unix_s: float | None) -> dict:
@@ -110,7 +123,8 @@ def train_command(cfg, out: Path) -> str:
     return (f"piprl train --agent {lc.agent}" + (f" --ablate {lc.ablate}" if lc.ablate else "")
             + f" --maps {cfg.tasks} --max-episodes {cfg.max_episodes} --horizon {cfg.horizon} --rotation-tasks "
               f"{cfg.rotation_tasks} --rotation-max-episodes {cfg.rotation_max_episodes} --num-envs {cfg.num_envs} "
-              f"--seed {lc.seed} --out {out}  # run by piprl reproduce")
+              f"--seed {lc.seed}" + (f" --config {out / 'settings.yaml'}" if cfg.sim is not None else "")
+            + f" --out {out}  # run by piprl reproduce")
 
 
 def _status(out: Path, variant: str) -> tuple[int, int] | None:
@@ -161,10 +175,10 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
                 break
             agent, checkpoint = (VARIANTS[name][0], out / "train" / name / "policy.pt") if name in VARIANTS \
                 else (name, None)
-            store = evaluation_folder(out / "eval" / name, agent, config.eval_mode, checkpoint)
+            store = evaluation_folder(out / "eval" / name, agent, config.eval_mode, checkpoint, config.sim)
             episodes = evaluate(agent, config.eval_maps, config.repeats, config.eval_mode, config.seed, backend,
                                 checkpoint=checkpoint, store=store, oracle=oracle or None, progress=progress,
-                                deadline=deadline)
+                                deadline=deadline, config=config.sim)
             if name == "oracle":
                 oracle = episodes
     results = collect_results(config, out, read_store)
@@ -283,6 +297,7 @@ def write_report(res: dict, folder: Path) -> Path:
              f"Training: tasks {cfg['train_tasks']}, at most {cfg['max_episodes']} episodes per task, horizon "
              f"{cfg['horizon']}, fast mode, {cfg['num_envs']} episodes side by side, seed {cfg['seed']}. "
              f"Evaluation: maps {cfg['eval_maps']}, {cfg['repeats']} repeats per target, {cfg['eval_mode']} mode. "
+             f"Simulator and radio settings: {_settings_text(cfg.get('sim'))}. "
              "Intervals are 95 % bootstrap intervals over targets (tasks, for episode counts).", ""]
     if res["missing"]:
         lines += ["**Not complete yet** (run the same command again to continue): " + "; ".join(res["missing"]) + ".",
@@ -367,6 +382,13 @@ def write_report(res: dict, folder: Path) -> Path:
     path = folder / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _settings_text(sim: dict | None) -> str:
+    if sim is None:
+        return "the defaults"
+    changed = changed_settings(settings_from_dict(sim, "the reproduction's settings"))
+    return ", ".join(f"`{c}`" for c in changed) if changed else "the defaults"
 
 
 def _interval(d: dict):

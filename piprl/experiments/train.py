@@ -14,6 +14,7 @@ from tqdm import tqdm
 from piprl.agents.learner import EpisodeLog, Learner, LearnerConfig
 from piprl.agents.policy_agent import CHECKPOINT_FORMAT, POLICY_FORMAT
 from piprl.experiments.checkpoints import atomic_save, atomic_write_text, load_latest
+from piprl.experiments.settings import write_settings
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import find_task, load_tasks, select_maps
@@ -55,13 +56,27 @@ class TrainConfig:
     horizon: int = 1000
     checkpoint_every: int = 10
     num_envs: int = 4
+    sim: SimConfig | None = None
+
+    def __post_init__(self):
+        if self.sim is not None and (self.sim.mode, self.sim.horizon) != (self.mode, self.horizon):
+            object.__setattr__(self, "sim", replace(self.sim, mode=self.mode, horizon=self.horizon))
+
+    @property
+    def sim_config(self) -> SimConfig:
+        """The settings every training environment runs with."""
+        return replace(self.sim or SimConfig(), mode=self.mode, horizon=self.horizon)
 
     def to_dict(self) -> dict:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict) -> TrainConfig:
-        return cls(**{**d, "learner": LearnerConfig.from_dict(d["learner"])})
+        from piprl.experiments.settings import settings_from_dict
+
+        sim = d.get("sim")  # runs from before settings files hold none
+        return cls(**{**d, "learner": LearnerConfig.from_dict(d["learner"]),
+                      "sim": settings_from_dict(sim, "the run's settings") if sim is not None else None})
 
 
 @dataclass(frozen=True)
@@ -146,7 +161,7 @@ def load_checkpoint(path: Path) -> dict:
 
 class Trainer:
     """Runs a :class:`TrainConfig` into ``out_dir``: ``checkpoint.pt``, ``training.json``, ``policy.pt``,
-    ``policy.json`` and TensorBoard scalars under ``tensorboard/``.
+    ``policy.json``, ``settings.yaml`` (the simulator's settings) and TensorBoard scalars under ``tensorboard/``.
 
     ``policy.pt`` is rewritten whenever a run stops; ``policy.json`` says how many stages it has seen.
     """
@@ -173,6 +188,7 @@ class Trainer:
             self.stage_index, self.episode, self.records, self.command = 0, 0, [], command
         self.config = config
         self.stages = plan_stages(config)
+        write_settings(config.sim_config, self.out)
 
     def run(self, progress: bool = True, max_stages: int | None = None, max_episodes: int | None = None,
             max_seconds: float | None = None) -> list[StageRecord]:
@@ -265,7 +281,7 @@ class Trainer:
     def _envs(self, task: str) -> list[WinOptionEnv]:
         """``num_envs`` environments of one task, sharing its radio map, distances and Option outcomes."""
         cfg = self.config
-        envs = [WinOptionEnv(task, config=SimConfig(mode=cfg.mode, horizon=cfg.horizon),
+        envs = [WinOptionEnv(task, config=cfg.sim_config,
                              tasks_file=cfg.tasks_file) for _ in range(cfg.num_envs)]
         for env in envs[1:]:
             env.sim.share_task_caches(envs[0].sim)

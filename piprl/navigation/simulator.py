@@ -10,6 +10,7 @@ from typing import Literal
 import numpy as np
 from scipy import ndimage
 
+from piprl.checks import check_ranges
 from piprl.navigation.inflation import InflatedMap
 from piprl.navigation.npl import fewest_actions
 from piprl.navigation.planner import Planner, PlannerConfig
@@ -76,6 +77,11 @@ class SimConfig:
     slam: SlamConfig = field(default_factory=SlamConfig)
     depth: DepthSensorConfig = field(default_factory=DepthSensorConfig)
     detector: DetectorConfig | None = field(default_factory=DetectorConfig)
+
+    def __post_init__(self):
+        check_ranges(self, positive=("success_radius_m", "horizon", "option_steps", "arrive_m"))
+        if self.mode not in ("full", "fast"):
+            raise ValueError(f"SimConfig.mode: must be 'full' or 'fast', got {self.mode!r}")
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ NLOS, 4 higher-order), kept in a task file."""
 from __future__ import annotations
 
 import json
+import logging
 import os
 import re
 import zlib
@@ -273,6 +274,20 @@ def load_tasks(path: str | Path | None = None) -> dict[str, MapTasks]:
     if not isinstance(doc.get("maps"), dict) or not doc["maps"]:
         raise InputFileError(path, "'maps' must be an object of map label: tasks")
     return {str(label): _map_tasks(path, str(label), m) for label, m in doc["maps"].items()}
+
+
+def check_task_radio(path: str | Path | None, radio: RadioConfig) -> bool:
+    """Whether the task file was made under ``radio``; if not, say so (its targets' link-state classes, and so
+    the tables' LOS / 1-NLOS / 2+-NLOS columns, were computed under the radio settings it was made with)."""
+    if path is None:
+        path = Path(str(resources.files("piprl.navigation") / "data" / TASK_FILE))
+    held = read_json(path).get("radio_config")
+    if held == radio.digest():
+        return True
+    logging.getLogger("piprl").warning(
+        "the tasks of %s were chosen under other radio settings; the link-state class each target is listed under "
+        "may not hold under these (make a task file under them with `piprl tasks generate --config …`)", path)
+    return False
 
 
 def _scene(path, where: str, scene: str) -> str:

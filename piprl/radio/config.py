@@ -8,6 +8,8 @@ import json
 import math
 from dataclasses import dataclass
 
+from piprl.checks import check_ranges
+
 BOLTZMANN_NOISE_DBM_PER_HZ = -174.0
 SPEED_OF_LIGHT_M_S = 299_792_458.0
 
@@ -83,6 +85,19 @@ class RadioConfig:
     rx_chunk: int = 1000
     max_paths: int = 25
     outage_snr_db: float = -10.0
+
+    def __post_init__(self):
+        check_ranges(self, positive=("frequency_hz", "bandwidth_hz", "tx_height_m", "rx_height_m", "ceiling_height_m",
+                                     "wall_thickness_m", "furniture_thickness_m", "samples_per_src",
+                                     "rx_spacing_cells", "rx_chunk", "max_paths"),
+                     nonnegative=("wall_overhang_m", "polygon_tolerance_m", "max_depth", "wall_core_db_per_m"))
+        for name in ("tx_height_m", "rx_height_m"):
+            if getattr(self, name) >= self.ceiling_height_m:
+                raise ValueError(f"RadioConfig.{name}: must be below the ceiling ({self.ceiling_height_m} m), "
+                                 f"got {getattr(self, name)}")
+        if len(self.rx_offset_cells) != 2 or min(self.rx_offset_cells) < 0:
+            raise ValueError(f"RadioConfig.rx_offset_cells: must be two cell counts of 0 or more, got "
+                             f"{self.rx_offset_cells!r}")
 
     @property
     def wavelength_m(self) -> float:

@@ -125,6 +125,41 @@ def test_every_command_takes_the_task_file(building, tmp_path, capsys):
     assert doc["config"]["tasks_file"] == str(building / "tasks.json") and doc["records"][0]["task"] == "offices7"
 
 
+def test_evaluate_and_train_run_with_the_settings_and_store_them(building, tmp_path, capsys):
+    """After the test above, whose first tracing of the radio maps says so: these reuse them."""
+    from piprl.experiments.settings import load_settings, settings_from_dict
+
+    tasks, run = str(building / "tasks.json"), tmp_path / "run.yaml"
+    run.write_text("mode: fast\nsuccess_radius_m: 0.6\nplanner:\n  radius_m: 0.12\n")
+    ev = tmp_path / "eval"
+    assert main(["evaluate", "--tasks", tasks, "--agent", "oracle", "--repeats", "1", "--jobs", "1",
+                 "--config", str(run), "--out", str(ev)]) == 0
+    capsys.readouterr()
+    stamp = json.loads((ev / "run.json").read_text())
+    assert stamp["mode"] == "fast" and stamp["settings"] == ["success_radius_m=0.6", "planner.radius_m=0.12"]
+    report = json.loads((ev / "npl.json").read_text())["config"]
+    assert report["settings"] == stamp["settings"] and f"--config {run}" in report["command"]
+    assert load_settings(ev / "settings.yaml")[0] == settings_from_dict(
+        {"mode": "fast", "success_radius_m": 0.6, "planner": {"radius_m": 0.12}})
+    # the same folder under other settings is refused, and so is an oracle of other settings
+    assert main(["evaluate", "--tasks", tasks, "--agent", "oracle", "--repeats", "1", "--mode", "fast",
+                 "--out", str(ev)]) == 2
+    assert "settings success_radius_m=0.6, planner.radius_m=0.12); evaluate into another" in capsys.readouterr().err
+    assert main(["evaluate", "--tasks", tasks, "--agent", "wan", "--repeats", "1", "--mode", "fast",
+                 "--oracle-from", str(ev), "--out", str(tmp_path / "wan")]) == 2
+    assert "ran under other settings" in capsys.readouterr().err
+    # train: the file's mode and horizon are the protocol's unless a flag gives them
+    tr = tmp_path / "train"
+    assert main(["train", "--tasks", tasks, "--maps", "offices7", "--max-episodes", "1", "--num-envs", "1",
+                 "--config", str(run), "--set", "horizon=40", "--out", str(tr), "--quiet"]) == 0
+    cfg = json.loads((tr / "training.json").read_text())["config"]
+    assert (cfg["mode"], cfg["horizon"]) == ("fast", 40) and cfg["sim"]["planner"]["radius_m"] == 0.12
+    assert load_settings(tr / "settings.yaml")[0].horizon == 40
+    assert main(["train", "--out", str(tr), "--resume", "--quiet"]) == 0  # the settings come from the checkpoint
+    assert main(["train", "--out", str(tr), "--resume", "--quiet", "--set", "planner.radius_m=0.1"]) == 2
+    assert "different configuration (sim)" in capsys.readouterr().err
+
+
 def test_a_one_off_transmitter_needs_no_task_file(building, tmp_path, capsys):
     png = tmp_path / "one.png"
     assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "1.25,-4.6", "--agent", "oracle",

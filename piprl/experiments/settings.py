@@ -1,0 +1,261 @@
+"""Run settings: the simulator and radio configuration from a YAML file and ``--set`` overrides, checked, stored."""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import json
+import math
+import re
+import types
+import typing
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import dacite
+import yaml
+
+from piprl.files import InputFileError, read_text
+from piprl.navigation.simulator import SimConfig
+
+FILE_NAME = "settings.yaml"  # the copy every run folder keeps, loadable with --config
+
+
+def settings_to_dict(config: SimConfig) -> dict:
+    """Plain nested data (tuples as lists): the form stored in run folders and JSON reports."""
+    return _plain(dataclasses.asdict(config))
+
+
+def settings_from_dict(data: Any, source: str = "settings") -> SimConfig:
+    """A :class:`SimConfig` from nested mappings that may leave any setting out (it keeps its default).
+
+    An unknown key, a value of the wrong type or out of range is a ``ValueError`` that names ``source`` and the
+    key as the file spells it (``radio.max_depth``). Integers are taken for float settings, and so are strings
+    such as ``28e9``, which YAML 1.1 reads as text.
+    """
+    data = {} if data is None else data
+    _check_keys(SimConfig, data, source, "")
+    try:
+        config = dacite.from_dict(SimConfig, data, config=dacite.Config(
+            strict=True, cast=[tuple], type_hooks={float: _as_float}))
+    except dacite.WrongTypeError as e:
+        raise ValueError(f"{source}: {e.field_path}: expected {_type_name(e.field_type)}, got {e.value!r}") from None
+    except dacite.DaciteError as e:
+        raise ValueError(f"{source}: {e}") from None
+    except ValueError as e:  # a dataclass's own range check names its class and field
+        raise ValueError(f"{source}: {_as_key(str(e))}") from None
+    for key, value in _leaves(settings_to_dict(config)):
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"{source}: {key}: must be a finite number, got {value}")
+    return config
+
+
+def parse_overrides(items: Sequence[str]) -> dict:
+    """``["radio.max_depth=3", "mode=fast"]`` as nested data; each value is read as YAML (``3``, ``true``,
+    ``[1, 2]``, ``null``)."""
+    out: dict = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        if not eq or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", key.strip()):
+            raise ValueError(f"--set {item!r}: expected KEY=VALUE with a dotted key, e.g. radio.max_depth=3")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ValueError(f"--set {item!r}: the value is not YAML") from None
+        *parents, leaf = key.strip().split(".")
+        node = out
+        for p in parents:
+            node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise ValueError(f"--set {item!r}: {p} is given a value and settings inside it")
+        node[leaf] = value
+    return out
+
+
+def read_settings_file(path: str | Path) -> dict:
+    """A settings file's nested data (empty for an empty file); bad YAML is an error with its line and column."""
+    text = read_text(path)
+    try:
+        data = yaml.safe_load(text)
+    except yaml.MarkedYAMLError as e:
+        mark = e.problem_mark or e.context_mark
+        where = f" (column {mark.column + 1})" if mark else ""
+        raise InputFileError(path, f"not YAML: {e.problem or e.context}{where}",
+                             line=mark.line + 1 if mark else None) from None
+    except yaml.YAMLError as e:
+        raise InputFileError(path, f"not YAML: {e}") from None
+    if data is not None and not isinstance(data, dict):
+        raise InputFileError(path, f"expected a mapping of settings (mode: fast, radio: {{max_depth: 3}}, …), "
+                                   f"got a {type(data).__name__}")
+    return data or {}
+
+
+def load_settings(path: str | Path | None = None, overrides: Sequence[str] = ()) -> tuple[SimConfig, dict]:
+    """The settings of ``path`` (a YAML file, or None for the defaults) with ``overrides`` (``KEY=VALUE``) on
+    top; returns them and the nested data that was given, so a caller can tell a default from a choice."""
+    given = read_settings_file(path) if path is not None else {}
+    given = _merge(given, parse_overrides(overrides))
+    source = f"{path} with --set" if path is not None and overrides else str(path) if path else "--set"
+    return settings_from_dict(given, source), given
+
+
+def write_settings(config: SimConfig, folder: str | Path) -> Path:
+    """``folder/settings.yaml``: every setting, so the run can be repeated with ``--config`` on that file."""
+    path = Path(folder) / FILE_NAME
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(settings_yaml(config, comments=False))
+    return path
+
+
+def changed_settings(config: SimConfig, base: SimConfig = SimConfig()) -> list[str]:
+    """``key=value`` of every setting that differs from ``base`` (the defaults), in file order."""
+    held = dict(_leaves(settings_to_dict(base)))
+    return [f"{k}={v if isinstance(v, str) else json.dumps(v)}" for k, v in _leaves(settings_to_dict(config))
+            if held.get(k, object()) != v]
+
+
+def settings_yaml(config: SimConfig = SimConfig(), comments: bool = True) -> str:
+    """The settings as YAML; with ``comments``, each line says what the setting is (from the docstrings)."""
+    text = yaml.dump(settings_to_dict(config), Dumper=_Dumper, sort_keys=False, default_flow_style=False)
+    if not comments:
+        return text
+    docs = _field_docs(SimConfig, "")
+    lines, stack = [], []
+    for line in text.splitlines():
+        indent = (len(line) - len(line.lstrip())) // 2
+        name = line.strip().split(":", 1)[0]
+        stack[indent:] = [name]
+        doc = docs.get(".".join(stack))
+        lines.append(f"{line}  # {doc}" if doc else line)
+    return "\n".join(lines) + "\n"
+
+
+# ------------------------------------------------------------------------------------------------ helpers
+class _Dumper(yaml.SafeDumper):
+    """Sections as blocks, one setting a line; lists (``rx_offset_cells``) inline."""
+
+
+_Dumper.add_representer(list, lambda d, v: d.represent_sequence("tag:yaml.org,2002:seq", v, flow_style=True))
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _leaves(d: dict, prefix: str = ""):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from _leaves(v, f"{prefix}{k}.")
+        else:
+            yield f"{prefix}{k}", v
+
+
+def _merge(a: dict, b: dict) -> dict:
+    out = dict(a)
+    for k, v in b.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _as_float(value):
+    if isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value  # reported by the type check, with its key
+    return value
+
+
+def _dataclass_of(tp) -> type | None:
+    """The dataclass a field holds (``X`` or ``X | None``), or None."""
+    if dataclasses.is_dataclass(tp):
+        return tp
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        found = [a for a in typing.get_args(tp) if dataclasses.is_dataclass(a)]
+        return found[0] if found else None
+    return None
+
+
+def _sections() -> dict[str, str]:
+    """Class name → the key its section has in a settings file (``RadioConfig`` → ``radio``)."""
+    out = {}
+
+    def walk(cls, prefix):
+        out[cls.__name__] = prefix.rstrip(".")
+        for f, tp in typing.get_type_hints(cls).items():
+            if (sub := _dataclass_of(tp)) is not None:
+                walk(sub, f"{prefix}{f}.")
+
+    walk(SimConfig, "")
+    return out
+
+
+def _as_key(message: str) -> str:
+    """``"RadioConfig.max_depth: …"`` → ``"radio.max_depth: …"``."""
+    cls, dot, rest = message.partition(".")
+    section = _sections().get(cls)
+    if not dot or section is None:
+        return message
+    return f"{section}.{rest}" if section else rest
+
+
+def _check_keys(cls, data, source: str, prefix: str) -> None:
+    if not isinstance(data, dict):
+        raise ValueError(f"{source}: {prefix.rstrip('.') or 'the settings'}: expected a mapping of settings, got "
+                         f"{data!r}")
+    hints = typing.get_type_hints(cls)
+    for key, value in data.items():
+        if key not in hints:
+            near = difflib.get_close_matches(str(key), list(hints), n=1)
+            hint = f"; did you mean {prefix}{near[0]}?" if near else f"; {prefix or 'the top level'} has " \
+                                                                     f"{', '.join(hints)}"
+            raise ValueError(f"{source}: unknown setting {prefix}{key}{hint}")
+        sub = _dataclass_of(hints[key])
+        if sub is not None and value is not None:
+            _check_keys(sub, value, source, f"{prefix}{key}.")
+
+
+def _type_name(tp) -> str:
+    if typing.get_origin(tp) is typing.Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        return " or ".join(_type_name(a) for a in typing.get_args(tp))
+    if typing.get_origin(tp) is tuple:
+        args = typing.get_args(tp)
+        if len(set(args)) == 1:
+            return f"a list of {len(args)} {_type_name(args[0]).removeprefix('a ')}s"
+        return f"a list of {len(args)}: " + ", ".join(_type_name(a) for a in args)
+    names = {bool: "true or false", int: "a whole number", float: "a number", str: "text", type(None): "null"}
+    return names.get(tp, getattr(tp, "__name__", str(tp)))
+
+
+def _field_docs(cls, prefix: str) -> dict[str, str]:
+    """Dotted key → the first sentence its class docstring's ``Attributes:`` section gives it."""
+    out: dict[str, str] = {}
+    doc = (cls.__doc__ or "").split("Attributes:", 1)
+    entries: dict[str, str] = {}
+    if len(doc) == 2:
+        name = None
+        for line in doc[1].splitlines():
+            m = re.match(r"\s{8}([a-z_][a-z0-9_, ]*):\s*(.*)", line)
+            if m:
+                names, text = m.groups()
+                name = [n.strip() for n in names.split(",")]
+                for n in name:
+                    entries[n] = text
+            elif name and line.strip() and line.startswith(" " * 12):
+                for n in name:
+                    entries[n] += " " + line.strip()
+    for f, tp in typing.get_type_hints(cls).items():
+        if f in entries:
+            out[f"{prefix}{f}"] = entries[f].replace("``", "").split(". ")[0].rstrip(".")
+        if (sub := _dataclass_of(tp)) is not None:
+            out.update(_field_docs(sub, f"{prefix}{f}."))
+    return out

@@ -1,0 +1,137 @@
+"""Run settings: a YAML file and --set overrides, checked against the dataclasses, reaching every command."""
+
+from __future__ import annotations
+
+import json
+import logging
+
+import pytest
+
+from piprl.cli import main
+from piprl.experiments.reproduce import ReproduceConfig
+from piprl.experiments.settings import (
+    changed_settings,
+    load_settings,
+    parse_overrides,
+    settings_from_dict,
+    settings_to_dict,
+    settings_yaml,
+)
+from piprl.experiments.train import TrainConfig
+from piprl.files import InputFileError
+from piprl.navigation.simulator import SimConfig
+from piprl.navigation.tasks import MapTasks, TaskGenerator, check_task_radio, save_tasks
+from piprl.radio.config import RadioConfig
+from tests.navigation.test_own_maps import START, TARGETS
+
+
+def test_the_defaults_round_trip_through_yaml(tmp_path):
+    assert settings_from_dict(settings_to_dict(SimConfig())) == SimConfig()
+    path = tmp_path / "run.yaml"
+    path.write_text(settings_yaml())  # with its comments
+    assert load_settings(path) == (SimConfig(), settings_to_dict(SimConfig()))
+    assert changed_settings(SimConfig()) == []
+
+
+def test_a_file_changes_what_it_names_and_keeps_the_rest(tmp_path):
+    path = tmp_path / "run.yaml"
+    path.write_text("mode: fast\nradio:\n  max_depth: 3\n  frequency_hz: 28e9  # YAML 1.1 reads this as text\n"
+                    "  rx_offset_cells: [1, 0]\ndetector: null\n")
+    config, given = load_settings(path, ["radio.max_depth=4", "planner.radius_m=0.12"])
+    assert config.mode == "fast" and config.radio.max_depth == 4 and config.planner.radius_m == 0.12
+    assert config.radio.frequency_hz == 28e9 and config.radio.rx_offset_cells == (1, 0) and config.detector is None
+    assert config.radio.tx_power_dbm == RadioConfig().tx_power_dbm and given["radio"]["max_depth"] == 4
+    assert changed_settings(config) == ["mode=fast", "radio.max_depth=4", "radio.rx_offset_cells=[1, 0]",
+                                        "planner.radius_m=0.12", "detector=null"]
+
+
+def test_an_integer_for_a_float_names_the_same_radio_maps():
+    config = settings_from_dict({"radio": {"frequency_hz": 28_000_000_000, "tx_power_dbm": 23}})
+    assert isinstance(config.radio.frequency_hz, float) and config.radio.digest() == RadioConfig().digest()
+
+
+@pytest.mark.parametrize("data, message", [
+    ({"radio": {"max_depht": 3}}, "unknown setting radio.max_depht; did you mean radio.max_depth?"),
+    ({"radioo": {}}, "unknown setting radioo; did you mean radio?"),
+    ({"radio": {"max_depth": "x"}}, "radio.max_depth: expected a whole number, got 'x'"),
+    ({"radio": {"max_depth": -1}}, "radio.max_depth: must be a finite number of 0 or more, got -1"),
+    ({"radio": {"tx_height_m": 3.5}}, "radio.tx_height_m: must be below the ceiling"),
+    ({"radio": {"rx_offset_cells": [1, 2, 3]}}, "radio.rx_offset_cells: expected a list of 2 whole numbers"),
+    ({"radio": 3}, "radio: expected a mapping of settings, got 3"),
+    ({"mode": "slow"}, "mode: expected one of 'full', 'fast', got 'slow'"),
+    ({"horizon": 0}, "horizon: must be a finite number above 0, got 0"),
+    ({"planner": {"radius_m": float("inf")}}, "planner.radius_m: must be a finite number, got inf"),
+    ({"slam": {"scan_matching": "yes"}}, "slam.scan_matching: expected true or false, got 'yes'"),
+])
+def test_a_wrong_setting_is_named_as_the_file_spells_it(data, message):
+    with pytest.raises(ValueError, match=r"^run\.yaml: ") as e:
+        settings_from_dict(data, "run.yaml")
+    assert message in str(e.value)
+
+
+def test_a_malformed_file_says_where(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("radio:\n  max_depth: [3\n")
+    with pytest.raises(InputFileError, match=r"bad\.yaml:3: not YAML: expected ',' or ']'"):
+        load_settings(bad)
+    bad.write_text("- mode: fast\n")
+    with pytest.raises(InputFileError, match="expected a mapping of settings"):
+        load_settings(bad)
+    with pytest.raises(InputFileError, match="no such file"):
+        load_settings(tmp_path / "missing.yaml")
+    with pytest.raises(ValueError, match="expected KEY=VALUE"):
+        parse_overrides(["radio.max_depth"])
+    assert parse_overrides(["mode=fast", "radio.rx_offset_cells=[1, 2]"]) == {
+        "mode": "fast", "radio": {"rx_offset_cells": [1, 2]}}
+
+
+def test_config_show_prints_a_file_that_loads(tmp_path, capsys):
+    assert main(["config", "show"]) == 0
+    out = capsys.readouterr().out
+    assert "  max_depth: 5  # most interactions per path" in out
+    (tmp_path / "run.yaml").write_text(out)
+    assert main(["config", "show", "--config", str(tmp_path / "run.yaml"), "--set", "radio.max_depth=2",
+                 "--plain"]) == 0
+    out = capsys.readouterr().out
+    assert "  max_depth: 2\n" in out and "#" not in out.splitlines()[0]
+    assert out.splitlines()[-1] == "# differs from the defaults: radio.max_depth=2"
+    assert main(["config", "show", "--set", "radio.max_depht=2"]) == 2
+    assert "did you mean radio.max_depth?" in capsys.readouterr().err
+
+
+def test_train_and_reproduce_configurations_keep_their_settings():
+    sim = settings_from_dict({"planner": {"radius_m": 0.12}})
+    cfg = TrainConfig(mode="fast", horizon=40, sim=sim)
+    assert (cfg.sim.mode, cfg.sim.horizon) == ("fast", 40) and cfg.sim_config.planner.radius_m == 0.12
+    assert TrainConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+    legacy = {k: v for k, v in TrainConfig().to_dict().items() if k != "sim"}  # a run from before settings
+    assert TrainConfig.from_dict(legacy) == TrainConfig()
+    rc = ReproduceConfig(sim=sim)
+    assert ReproduceConfig.from_dict(json.loads(json.dumps(rc.to_dict()))) == rc
+    assert rc.train_config("piprl").sim_config.planner.radius_m == 0.12
+    assert ReproduceConfig.from_dict({k: v for k, v in ReproduceConfig().to_dict().items() if k != "sim"}) == \
+        ReproduceConfig()
+    with pytest.raises(ValueError, match="leave mode and horizon out"):
+        ReproduceConfig(sim=SimConfig(mode="fast"))
+
+
+def test_a_task_file_made_under_other_radio_settings_is_said(tmp_path, caplog):
+    path = tmp_path / "tasks.json"
+    save_tasks([MapTasks("offices", "offices.yaml", START, TARGETS)], path, RadioConfig(), TaskGenerator())
+    assert check_task_radio(path, RadioConfig())
+    with caplog.at_level(logging.WARNING, logger="piprl"):
+        assert not check_task_radio(path, RadioConfig(max_depth=2))
+    assert "chosen under other radio settings" in caplog.text
+
+
+def test_radio_settings_reach_the_radio_commands(tmp_path, capsys):
+    plan = tmp_path / "room.json"
+    plan.write_text(json.dumps({"bounds_m": [0, 0, 4, 3], "walls": [[[0, 0], [4, 0], [4, 0.1], [0, 0.1]],
+                                                                   [[0, 2.9], [4, 2.9], [4, 3], [0, 3]]]}))
+    cache = tmp_path / "cache"
+    for extra in ([], ["--set", "radio.max_depth=1"]):
+        assert main(["radio", "build", str(plan), "--tx", "1.0,1.5", "--cache-dir", str(cache), *extra]) == 0
+    assert len(list((cache / "radio").glob("*.npz"))) == 2  # one radio map per radio configuration
+    capsys.readouterr()
+    assert main(["radio", "build", str(plan), "--tx", "1.0,1.5", "--set", "radio.samples_per_src=0"]) == 2
+    assert "radio.samples_per_src: must be a finite number above 0, got 0" in capsys.readouterr().err
