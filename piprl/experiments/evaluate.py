@@ -149,8 +149,9 @@ def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path |
         if held != who:
             other = f", settings {', '.join(held['settings']) or 'the defaults'}" if held["settings"] != \
                 who["settings"] else ""
-            raise ValueError(f"{out} holds episodes of {held.get('agent')} ({held.get('mode')} mode, policy "
-                             f"{held.get('checkpoint')}{other}); evaluate into another --out")
+            policy = f"policy {held['checkpoint']}" if held.get("checkpoint") else "the shipped policy or none"
+            raise ValueError(f"{out} holds episodes of {held.get('agent')} ({held.get('mode')} mode, {policy}"
+                             f"{other}); evaluate into another --out")
     else:
         out.mkdir(parents=True, exist_ok=True)
         stamp.write_text(json.dumps(who, indent=1) + "\n")
