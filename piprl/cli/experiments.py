@@ -32,8 +32,13 @@ def agent_name(text: str) -> str:
 
 def _settings(args: argparse.Namespace):
     """``--config``/``--set`` with ``--mode`` over them: the one simulator configuration of the command."""
+    from piprl.experiments.settings import check_classifier
+
     config = settings_of(args)[0]
-    return dataclasses.replace(config, mode=args.mode) if args.mode else config
+    config = dataclasses.replace(config, mode=args.mode) if args.mode else config
+    if config.mode == "full":
+        check_classifier(config)
+    return config
 
 
 def _evaluate(args: argparse.Namespace) -> int:
@@ -56,7 +61,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         if held.get("agent") != "oracle" or held.get("mode") != args.mode:
             raise ValueError(f"--oracle-from {args.oracle_from} holds {held.get('agent')} episodes in "
                              f"{held.get('mode')} mode, not the oracle's in {args.mode} mode")
-        ours = changed_settings(config, dataclasses.replace(config.__class__(), mode=config.mode))
+        ours = changed_settings(config, ignore=("mode",))
         if held.get("settings", []) != ours:
             raise ValueError(f"--oracle-from {args.oracle_from} ran under other settings "
                              f"({', '.join(held.get('settings', [])) or 'the defaults'}; these: "
@@ -69,7 +74,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     given = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
     command = "piprl evaluate " + " ".join(f"--{k} {v}" for k, v in given.items())
     report = {**{k: getattr(args, k) for k in keys}, "seeds": list(range(args.seed, args.seed + args.repeats)),
-              "settings": changed_settings(config, dataclasses.replace(config.__class__(), mode=config.mode)),
+              "settings": changed_settings(config, ignore=("mode",)),
               "command": f"{command} {settings_command(args)}".strip()}
     paths = write_reports(episodes, out, report)
     print(paths["md"].read_text())

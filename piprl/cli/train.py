@@ -43,6 +43,10 @@ def _train(args: argparse.Namespace) -> int:
     else:
         base = TrainConfig()
     config = config_with(base, **given)
+    if config.mode == "full":
+        from piprl.experiments.settings import check_classifier
+
+        check_classifier(config.sim_config)
     command = "piprl train " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if sys.argv[1:2] == ["train"] else ""
     trainer = Trainer(config, args.out, command=command, resume=args.resume)
     start = trainer.stage_index

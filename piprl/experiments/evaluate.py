@@ -142,7 +142,7 @@ def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path |
         raise ValueError(f"--out {out} is a file; give a folder for the reports")
     config = dataclasses.replace(config or SimConfig(), mode=mode)
     who = {"agent": agent, "mode": mode, "checkpoint": str(Path(checkpoint).resolve()) if checkpoint else None,
-           "settings": changed_settings(config, SimConfig(mode=mode))}
+           "settings": changed_settings(config, ignore=("mode",))}
     stamp = out / "run.json"
     if stamp.exists():
         held = {"settings": [], **read_json(stamp)}  # a folder from before settings files: the defaults

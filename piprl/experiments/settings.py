@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import json
+import logging
 import math
 import re
 import types
@@ -95,9 +96,32 @@ def load_settings(path: str | Path | None = None, overrides: Sequence[str] = ())
     """The settings of ``path`` (a YAML file, or None for the defaults) with ``overrides`` (``KEY=VALUE``) on
     top; returns them and the nested data that was given, so a caller can tell a default from a choice."""
     given = read_settings_file(path) if path is not None else {}
-    given = _merge(given, parse_overrides(overrides))
+    if isinstance(given.get("classifier"), str):  # a file names its classifier relative to itself
+        given["classifier"] = str((Path(path).parent / given["classifier"]).resolve())
+    over = parse_overrides(overrides)
+    if isinstance(over.get("classifier"), str):
+        over["classifier"] = str(Path(over["classifier"]).resolve())
+    given = _merge(given, over)
     source = f"{path} with --set" if path is not None and overrides else str(path) if path else "--set"
-    return settings_from_dict(given, source), given
+    config = settings_from_dict(given, source)
+    if config.classifier is not None and not Path(config.classifier).is_file():
+        raise ValueError(f"{source}: classifier: no such file {config.classifier}")
+    return config, given
+
+
+def check_classifier(config: SimConfig) -> bool:
+    """Whether full mode's link-state classifier was trained under ``config.radio``; if not, say so: its
+    estimates were learnt on other radio maps (train one with ``piprl radio classifier --train --config …``)."""
+    from piprl.radio.classifier import LinkStateClassifier
+
+    held = LinkStateClassifier.load(config.classifier).info.get("radio_config")
+    if held == config.radio.digest():
+        return True
+    logging.getLogger("piprl").warning(
+        "the link-state classifier (%s) was trained under other radio settings; train one under these with "
+        "`piprl radio classifier --train --config … --out W.pt` and give it as classifier: W.pt",
+        config.classifier or "the shipped one")
+    return False
 
 
 def write_settings(config: SimConfig, folder: str | Path) -> Path:
@@ -108,11 +132,12 @@ def write_settings(config: SimConfig, folder: str | Path) -> Path:
     return path
 
 
-def changed_settings(config: SimConfig, base: SimConfig = SimConfig()) -> list[str]:
-    """``key=value`` of every setting that differs from ``base`` (the defaults), in file order."""
+def changed_settings(config: SimConfig, base: SimConfig = SimConfig(), ignore: tuple[str, ...] = ()) -> list[str]:
+    """``key=value`` of every setting that differs from ``base`` (the defaults), in file order, leaving out the
+    keys in ``ignore`` (an evaluation stamps its ``mode`` on its own)."""
     held = dict(_leaves(settings_to_dict(base)))
     return [f"{k}={v if isinstance(v, str) else json.dumps(v)}" for k, v in _leaves(settings_to_dict(config))
-            if held.get(k, object()) != v]
+            if held.get(k, object()) != v and k not in ignore]
 
 
 def settings_yaml(config: SimConfig = SimConfig(), comments: bool = True) -> str:

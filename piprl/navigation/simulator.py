@@ -64,6 +64,8 @@ class SimConfig:
         arrive_m: the Option ends within this distance of its waypoint.
         slide: the robot slides along an obstacle on a blocked forward move (Habitat-Sim's default).
         detector: the camera's object detector (``info["detection"]``; V-SLAM's sensor), None for none.
+        classifier: the link-state classifier's weights in full mode (``piprl radio classifier --train --out
+            FILE``), None for the shipped ones.
     """
 
     mode: Mode = "full"
@@ -77,6 +79,7 @@ class SimConfig:
     slam: SlamConfig = field(default_factory=SlamConfig)
     depth: DepthSensorConfig = field(default_factory=DepthSensorConfig)
     detector: DetectorConfig | None = field(default_factory=DetectorConfig)
+    classifier: str | None = None
 
     def __post_init__(self):
         check_ranges(self, positive=("success_radius_m", "horizon", "option_steps", "arrive_m"))
@@ -135,7 +138,7 @@ class WinSimulator:
 
     @_task_cached
     def classifier(self) -> LinkStateClassifier:
-        return self._classifier if self._classifier is not None else LinkStateClassifier.load()
+        return self._classifier if self._classifier is not None else LinkStateClassifier.load(self.config.classifier)
 
     @_task_cached
     def target_distance(self) -> np.ndarray:

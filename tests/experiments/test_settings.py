@@ -135,3 +135,27 @@ def test_radio_settings_reach_the_radio_commands(tmp_path, capsys):
     capsys.readouterr()
     assert main(["radio", "build", str(plan), "--tx", "1.0,1.5", "--set", "radio.samples_per_src=0"]) == 2
     assert "radio.samples_per_src: must be a finite number above 0, got 0" in capsys.readouterr().err
+
+
+def test_a_classifier_of_ones_own_is_a_setting(tmp_path, caplog):
+    from piprl.experiments.settings import check_classifier
+    from piprl.radio.classifier import LinkStateClassifier
+
+    shipped = LinkStateClassifier.load()
+    (tmp_path / "models").mkdir()
+    LinkStateClassifier(shipped.weights, {**shipped.info, "radio_config": "another"}).save(tmp_path / "models" / "w.pt")
+    run = tmp_path / "run.yaml"
+    run.write_text("classifier: models/w.pt\n")  # relative to the settings file
+    config, _ = load_settings(run)
+    assert config.classifier == str(tmp_path / "models" / "w.pt")
+    assert check_classifier(SimConfig())
+    with caplog.at_level(logging.WARNING, logger="piprl"):
+        assert not check_classifier(config)
+    assert "was trained under other radio settings" in caplog.text
+    from piprl.navigation.simulator import WinSimulator
+    from piprl.navigation.tasks import task_by_id
+
+    assert WinSimulator(task_by_id("U1"), config).classifier.info["radio_config"] == "another"  # full mode's
+    run.write_text("classifier: models/none.pt\n")
+    with pytest.raises(ValueError, match="classifier: no such file"):
+        load_settings(run)
