@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import fcntl
 import json
 import os
 import time
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -159,6 +161,32 @@ def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path |
     return out / "episodes.jsonl"
 
 
+@contextmanager
+def sole_writer(store: Path | None):
+    """Hold ``store``'s folder for this process (an advisory lock on ``.lock`` beside it), or fail at once
+    naming the process that holds it."""
+    if store is None:
+        yield
+        return
+    store.parent.mkdir(parents=True, exist_ok=True)
+    with open(store.parent / ".lock", "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "another process"
+            raise ValueError(f"{store.parent} is being written by {holder}; wait for it, or evaluate into another "
+                             "--out") from None
+        f.seek(0)
+        f.truncate()
+        f.write(f"piprl (pid {os.getpid()})")
+        f.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
 def read_store(path: Path) -> list[Episode]:
     """The episodes an evaluation store (JSON lines, one episode each) holds. A last line cut short by a crash
     is dropped (its task runs again); anything else unreadable is an error naming the line."""
@@ -205,29 +233,30 @@ def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode | None = None,
     check_task_radio(tasks_file, config.radio)
     tasks = [t for m in select_maps(maps, all_tasks) for t in m.tasks()]
     seeds = list(range(seed, seed + repeats))
-    have = {(e.task, e.seed): e for e in read_store(store)} if store is not None else {}
-    known: dict[str, dict[int, int]] = {}
-    for e in oracle or []:
-        known.setdefault(e.task, {})[e.seed] = e.actions
-    jobs = []
-    for t in tasks:
-        todo = [s for s in seeds if (t.id, s) not in have]
-        if todo:
-            jobs.append((agent, t, todo, config, str(cache_dir) if cache_dir else None, ck, known.get(t.id)))
-    out = [have[(t.id, s)] for t in tasks for s in seeds if (t.id, s) in have]
-    with tqdm(total=len(tasks) * repeats, initial=len(out), unit="episode", desc=f"{agent} on {maps}",
-              disable=not progress) as bar:
-        for _, episodes in run_jobs(_run_task, jobs, backend):
-            if store is not None:
-                store.parent.mkdir(parents=True, exist_ok=True)
-                with open(store, "a") as f:  # one write per task: a crash loses at most the task being written
-                    f.write("".join(json.dumps(dataclasses.asdict(e)) + "\n" for e in episodes))
-                    f.flush()
-                    os.fsync(f.fileno())
-            out += episodes
-            bar.update(len(episodes))
-            if deadline is not None and time.monotonic() >= deadline:
-                break  # the tasks not started are cancelled; a later run with the same store does them
+    with sole_writer(store):  # two runs appending to one store would run its tasks twice
+        have = {(e.task, e.seed): e for e in read_store(store)} if store is not None else {}
+        known: dict[str, dict[int, int]] = {}
+        for e in oracle or []:
+            known.setdefault(e.task, {})[e.seed] = e.actions
+        jobs = []
+        for t in tasks:
+            todo = [s for s in seeds if (t.id, s) not in have]
+            if todo:
+                jobs.append((agent, t, todo, config, str(cache_dir) if cache_dir else None, ck, known.get(t.id)))
+        out = [have[(t.id, s)] for t in tasks for s in seeds if (t.id, s) in have]
+        with tqdm(total=len(tasks) * repeats, initial=len(out), unit="episode", desc=f"{agent} on {maps}",
+                  disable=not progress) as bar:
+            for _, episodes in run_jobs(_run_task, jobs, backend):
+                if store is not None:
+                    store.parent.mkdir(parents=True, exist_ok=True)
+                    with open(store, "a") as f:  # one write per task: a crash loses at most the task being written
+                        f.write("".join(json.dumps(dataclasses.asdict(e)) + "\n" for e in episodes))
+                        f.flush()
+                        os.fsync(f.fileno())
+                out += episodes
+                bar.update(len(episodes))
+                if deadline is not None and time.monotonic() >= deadline:
+                    break  # the tasks not started are cancelled; a later run with the same store does them
     return sorted(out, key=lambda e: (e.map, split_task_id(e.task, [e.map])[1], e.seed))
 
 

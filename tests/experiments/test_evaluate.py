@@ -73,3 +73,19 @@ def test_a_stored_evaluation_continues_where_it_stopped(tmp_path):
         read_store(store)
     with pytest.raises(ValueError, match="holds episodes of wan"):
         evaluation_folder(tmp_path, "vslam", "fast", None)
+
+
+def test_a_store_has_one_writer_at_a_time(tmp_path):
+    import os
+
+    import pytest
+
+    from piprl.experiments.evaluate import evaluate, sole_writer
+
+    store = tmp_path / "eval" / "episodes.jsonl"
+    with sole_writer(store):  # as a second `piprl evaluate --out` on the same folder would find it
+        with pytest.raises(ValueError, match=rf"is being written by piprl \(pid {os.getpid()}\); wait for it"):
+            evaluate("oracle", "U", repeats=1, mode="fast", store=store, progress=False)
+    with sole_writer(store):  # released when the first writer ends
+        pass
+    assert not store.exists()  # nothing was run or written
