@@ -42,30 +42,28 @@ def _settings(args: argparse.Namespace):
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from piprl.experiments.evaluate import evaluate, evaluation_folder, write_reports
+    from piprl.experiments.evaluate import evaluate, evaluation_folder, evaluation_stamp, write_reports
     from piprl.experiments.parallel import Backend
-    from piprl.experiments.settings import changed_settings
 
     config = _settings(args)
     args.mode = config.mode
     args.maps = args.maps or ("all" if args.tasks else "P-U")
     out = Path(args.out or f"runs/eval_{args.agent}_{args.mode}_{args.maps.replace(',', '')}")
     store = evaluation_folder(out, args.agent, args.mode, args.checkpoint, config)  # refuses another run's folder
+    settings = evaluation_stamp(args.agent, args.mode, args.checkpoint, config)["settings"]
     backend = Backend(args.backend, args.jobs, args.address)
     oracle = None
     if args.oracle_from:
-        from piprl.experiments.evaluate import read_store
-        from piprl.files import read_json
+        from piprl.experiments.evaluate import read_evaluation_stamp, read_store
 
-        held = read_json(Path(args.oracle_from) / "run.json")
+        held = read_evaluation_stamp(Path(args.oracle_from))
         if held.get("agent") != "oracle" or held.get("mode") != args.mode:
             raise ValueError(f"--oracle-from {args.oracle_from} holds {held.get('agent')} episodes in "
                              f"{held.get('mode')} mode, not the oracle's in {args.mode} mode")
-        ours = changed_settings(config, ignore=("mode",))
-        if held.get("settings", []) != ours:
+        if held["settings"] != settings:
             raise ValueError(f"--oracle-from {args.oracle_from} ran under other settings "
-                             f"({', '.join(held.get('settings', [])) or 'the defaults'}; these: "
-                             f"{', '.join(ours) or 'the defaults'})")
+                             f"({', '.join(held['settings']) or 'the defaults'}; these: "
+                             f"{', '.join(settings) or 'the defaults'})")
         oracle = read_store(Path(args.oracle_from) / "episodes.jsonl")
     episodes = evaluate(args.agent, args.maps, args.repeats, None, args.seed, backend,
                         Path(args.cache_dir) if args.cache_dir else None, args.checkpoint, store=store,
@@ -74,7 +72,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     given = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
     command = "piprl evaluate " + " ".join(f"--{k} {v}" for k, v in given.items())
     report = {**{k: getattr(args, k) for k in keys}, "seeds": list(range(args.seed, args.seed + args.repeats)),
-              "settings": changed_settings(config, ignore=("mode",)),
+              "settings": settings,
               "command": f"{command} {settings_command(args)}".strip()}
     paths = write_reports(episodes, out, report)
     print(paths["md"].read_text())

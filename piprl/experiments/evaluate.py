@@ -132,22 +132,35 @@ def _run_task(agent_name: str, task: Task, seeds: list[int], config: SimConfig, 
     return out
 
 
+def evaluation_stamp(agent: str, mode: str, checkpoint: str | Path | None, config: SimConfig | None = None) -> dict:
+    """What an evaluation folder's ``run.json`` says of its episodes: agent, mode, policy, and the settings that
+    differ from the defaults."""
+    from piprl.experiments.settings import changed_settings
+
+    return {"agent": agent, "mode": mode, "checkpoint": str(Path(checkpoint).resolve()) if checkpoint else None,
+            "settings": changed_settings(config or SimConfig(), ignore=("mode",))}
+
+
+def read_evaluation_stamp(folder: Path) -> dict:
+    """An evaluation folder's ``run.json``; a folder from before settings files holds the defaults."""
+    from piprl.files import read_json
+
+    return {"settings": [], **read_json(folder / "run.json")}
+
+
 def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path | None,
                       config: SimConfig | None = None) -> Path:
     """The episode store of an evaluation folder (``out/episodes.jsonl``), after checking that the folder holds
-    episodes of this agent, mode, policy and settings only (``out/run.json`` says which: the settings as those
-    that differ from the defaults; ``out/settings.yaml`` holds all of them)."""
-    from piprl.experiments.settings import changed_settings, write_settings
-    from piprl.files import read_json
+    episodes of this agent, mode, policy and settings only (``out/run.json``, :func:`evaluation_stamp`;
+    ``out/settings.yaml`` holds every setting)."""
+    from piprl.experiments.settings import write_settings
 
     if out.exists() and not out.is_dir():  # find out now, not after every episode has run
         raise ValueError(f"--out {out} is a file; give a folder for the reports")
     config = dataclasses.replace(config or SimConfig(), mode=mode)
-    who = {"agent": agent, "mode": mode, "checkpoint": str(Path(checkpoint).resolve()) if checkpoint else None,
-           "settings": changed_settings(config, ignore=("mode",))}
-    stamp = out / "run.json"
-    if stamp.exists():
-        held = {"settings": [], **read_json(stamp)}  # a folder from before settings files: the defaults
+    who = evaluation_stamp(agent, mode, checkpoint, config)
+    if (out / "run.json").exists():
+        held = read_evaluation_stamp(out)
         if held != who:
             other = f", settings {', '.join(held['settings']) or 'the defaults'}" if held["settings"] != \
                 who["settings"] else ""
@@ -156,7 +169,7 @@ def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path |
                              f"{other}); evaluate into another --out")
     else:
         out.mkdir(parents=True, exist_ok=True)
-        stamp.write_text(json.dumps(who, indent=1) + "\n")
+        (out / "run.json").write_text(json.dumps(who, indent=1) + "\n")
     write_settings(config, out)
     return out / "episodes.jsonl"
 
@@ -247,8 +260,7 @@ def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode | None = None,
         with tqdm(total=len(tasks) * repeats, initial=len(out), unit="episode", desc=f"{agent} on {maps}",
                   disable=not progress) as bar:
             for _, episodes in run_jobs(_run_task, jobs, backend):
-                if store is not None:
-                    store.parent.mkdir(parents=True, exist_ok=True)
+                if store is not None:  # its folder exists: sole_writer made it
                     with open(store, "a") as f:  # one write per task: a crash loses at most the task being written
                         f.write("".join(json.dumps(dataclasses.asdict(e)) + "\n" for e in episodes))
                         f.flush()

@@ -64,8 +64,8 @@ class TrainConfig:
 
     @property
     def sim_config(self) -> SimConfig:
-        """The settings every training environment runs with."""
-        return replace(self.sim or SimConfig(), mode=self.mode, horizon=self.horizon)
+        """The settings every training environment runs with (``sim`` holds this mode and horizon already)."""
+        return self.sim if self.sim is not None else SimConfig(mode=self.mode, horizon=self.horizon)
 
     def to_dict(self) -> dict:
         return asdict(self)
