@@ -91,6 +91,8 @@ def test_train_resume_and_refusal(tmp_path, capsys):
     assert "different configuration (max_episodes)" in capsys.readouterr().err
 
 
-def test_evaluate_refuses_a_checkpoint_for_a_baseline(capsys):
+def test_evaluate_refuses_a_checkpoint_for_a_baseline(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)  # the default --out is runs/… under the working directory
     assert main(["evaluate", "--agent", "wan", "--checkpoint", "x.pt", "--maps", "U", "--repeats", "1"]) == 2
     assert "--checkpoint is for trained agents" in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists()  # nothing stamped that would refuse the next, right, command

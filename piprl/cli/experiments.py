@@ -42,9 +42,10 @@ def _settings(args: argparse.Namespace):
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from piprl.experiments.evaluate import evaluate, evaluation_folder, evaluation_stamp, write_reports
+    from piprl.experiments.evaluate import evaluate, evaluation_folder, evaluation_stamp, make_agent, write_reports
     from piprl.experiments.parallel import Backend
 
+    make_agent(args.agent, args.checkpoint)  # a command that cannot run leaves no folder stamped as its own
     config = _settings(args)
     args.mode = config.mode
     args.maps = args.maps or ("all" if args.tasks else "P-U")
