@@ -1,4 +1,5 @@
-"""SLAM pose error after 300 noisy steps on Bowlus, with and without scan matching (median over seeds)."""
+"""SLAM pose error after 300 noisy steps on Bowlus: raw or calibrated odometry, with or without scan matching
+(medians over seeds)."""
 
 from __future__ import annotations
 
@@ -15,12 +16,14 @@ def run(seeds: int = 20, steps: int = 300) -> None:
     plan = load_bundled("Bowlus")
     start = load_tasks()["A"].start
     depth = DepthSensor(plan)
-    for matching in (True, False):
+    variants = {"calibrated odometry": (True, False), "calibrated + scan matching": (True, True),
+                "raw odometry": (False, False), "raw + scan matching": (False, True)}
+    for label, (calibrated, matching) in variants.items():
         pos, head = [], []
         for seed in range(seeds):
             rng = np.random.default_rng(seed)
             robot = Robot(plan, start, rng)
-            slam = Slam(plan, start, config=SlamConfig(scan_matching=matching))
+            slam = Slam(plan, start, config=SlamConfig(calibrated_odometry=calibrated, scan_matching=matching))
             slam.integrate(start, depth.scan(robot.pose))
             for _ in range(steps):  # wander: forward until something is close ahead, then turn
                 ahead = depth.scan(robot.pose)[40:51].min()
@@ -28,11 +31,10 @@ def run(seeds: int = 20, steps: int = 300) -> None:
                 if rng.random() < 0.1:
                     a = Action.RIGHT
                 r = robot.step(a)
-                slam.update(r.odometry, depth.scan(robot.pose))
+                slam.update(r.odometry, depth.scan(robot.pose), a)
             e = pose_error(slam.pose, robot.pose)
             pos.append(e[0])
             head.append(e[1])
-        label = "odometry + scan matching" if matching else "odometry only"
         print(f"{label:<26} after {steps} steps: median position error {statistics.median(pos):.3f} m, "
               f"heading {statistics.median(head):.2f} deg ({seeds} seeds; worst {max(pos):.2f} m)")
 

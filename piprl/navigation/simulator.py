@@ -107,6 +107,7 @@ class WinSimulator:
 
     MEMO_SIZE = 20_000  # Option outcomes kept per task in fast mode
     LOOP_VISITS = 3  # an Option that holds one pose estimate (5 cm cell, 10° heading) this often is looping
+    # (a blocked forward move holds the pose too, but it marks what it hit and the next plan differs: not counted)
     batch = True  # fast mode applies each run of identical actions at once (tests compare with one at a time)
 
     def __init__(self, task: Task, config: SimConfig = SimConfig(), cache_dir: Path | None = None,
@@ -175,6 +176,7 @@ class WinSimulator:
         self._slam: Slam | None = None
         self._slam_poses = 0  # poses of self.path already integrated into the SLAM map
         self._scan: tuple[int, np.ndarray] | None = None
+        self._blocked_at: set[int] = set()  # actions (1-based) that were blocked forward moves (full mode)
         if self.fast:
             self._inflated = self._true_inflated  # the true map never changes: inflated once per task
         else:
@@ -245,9 +247,10 @@ class WinSimulator:
         self.actions += 1
         self.path.append(self.robot.pose)
         if not self.fast:
-            self._slam.update(result.odometry, self.scan)
+            self._slam.update(result.odometry, self.scan, action)
             self._slam_poses = len(self.path)
             if action == Action.FORWARD and result.moved_m < self.config.planner.blocked_move_m:
+                self._blocked_at.add(self.actions)
                 # a blocked move is evidence of an obstacle ahead, kept in the map like a depth hit
                 w = self.plan.shape[1]
                 self._slam.mark([r * w + c for r, c in self.planner.collision_cells(self.pose_estimate)])
@@ -310,8 +313,10 @@ class WinSimulator:
         checked = len(self.estimates) - 1
         while True:
             looped = False
-            for x, y, h in self.estimates[checked:]:
-                key = _pose_key(x, y, h)
+            for i in range(checked, len(self.estimates)):
+                if i in self._blocked_at:
+                    continue
+                key = _pose_key(*self.estimates[i])
                 poses_held[key] = poses_held.get(key, 0) + 1
                 looped |= poses_held[key] >= self.LOOP_VISITS
             checked = len(self.estimates)
@@ -333,6 +338,10 @@ class WinSimulator:
                 goal_rc = self.planner.goal_cell(waypoint_xy)
                 gx, gy = (float(v) for v in self.plan.cell_to_world(*goal_rc))
             f = self.planner.field(goal_rc, robot_rc, cfg.arrive_m)
+            if f is not None and self._arrives_ahead(f, pose, waypoint_xy, (gx, gy)):
+                self.step(Action.FORWARD)  # the last step: cheaper than turning to face the waypoint first
+                taken.append(Action.FORWARD)
+                continue
             stg = self.planner.short_term_goal(f, pose) if f is not None else None
             if stg is None or self._stuck(taken) or looped:
                 if not taken:  # no way closer: turn once towards the waypoint, then give up
@@ -347,6 +356,13 @@ class WinSimulator:
             action = self.planner.action_towards(f, pose, stg)
             self.step(action)
             taken.append(action)
+
+    def _arrives_ahead(self, f, pose: Pose, waypoint_xy: tuple[float, float], goal_xy: tuple[float, float]) -> bool:
+        """Whether one clear forward step from ``pose`` ends within ``arrive_m`` of the waypoint or its goal cell."""
+        th, step = math.radians(pose.heading_deg), self.config.planner.forward_m
+        x, y = pose.x_m + math.cos(th) * step, pose.y_m + math.sin(th) * step
+        near = min(math.hypot(x - waypoint_xy[0], y - waypoint_xy[1]), math.hypot(x - goal_xy[0], y - goal_xy[1]))
+        return near <= self.config.arrive_m and bool(self.planner.forward_clear(f, pose)[0])
 
     def clearance_m(self, angle_deg: float, max_m: float = 10.0) -> float:
         """Free distance from the pose estimate along ``angle_deg`` on the planner's map, m.
@@ -391,6 +407,10 @@ class WinSimulator:
         action, poses = self.planner.run(f, pose, stg, limit, stop)
         if action != Action.FORWARD:
             poses = poses[:max(1, 36 - turning)]  # the stuck rule looks again after a full circle of turns
+            for i, p in enumerate(poses[:-1]):  # a heading from which one step arrives ends the turning
+                if self._arrives_ahead(f, p, waypoint_xy, goal_xy):
+                    poses = poses[:i + 1]
+                    break
         held = dict(poses_held)
         for i, p in enumerate(poses):  # the loop rule looks again at a pose held for the third time
             key = _pose_key(p.x_m, p.y_m, p.heading_deg)

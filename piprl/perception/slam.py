@@ -9,7 +9,8 @@ import numpy as np
 
 from piprl.world.depth import DepthSensorConfig
 from piprl.world.floorplan import FloorPlan
-from piprl.world.robot import Pose
+from piprl.world.noise import ODOMETRY_NOISE
+from piprl.world.robot import Action, Pose
 
 
 @dataclass(frozen=True)
@@ -19,7 +20,14 @@ class SlamConfig:
     Attributes:
         hit_logodds, miss_logodds: log-odds added to a cell a ray ends in / passes through.
         clamp_logodds: log-odds are kept within ±this.
-        scan_matching: correct the odometry pose by matching each scan against the map built so far.
+        calibrated_odometry: subtract the odometry sensor's known mean error for the action taken (the mean of
+            ANS's fitted sensor model) before dead reckoning, as a calibrated wheel odometry or ANS's learned
+            pose estimator does. ANS's turns shift the robot about 2 cm sideways that the raw reading does not
+            report: uncalibrated, a half turn in place leaves the estimate about 0.2 m off.
+        scan_matching: correct the odometry pose by matching each scan against the map built so far. Off by
+            default: the grid search's steps (2.5 cm, 0.5°) are coarser than what calibrated odometry gets
+            wrong per action (a few mm, under 0.1°), and matching new geometry against a half-built map pulls
+            the estimate towards what it has seen (``benchmarks/slam_error.py`` measures both).
         search_xy_m, step_xy_m: translation window and step of the correlative scan matcher.
         search_deg, step_deg: rotation window and step.
         sigma_m: spread of the likelihood field the scan is scored on.
@@ -34,7 +42,8 @@ class SlamConfig:
     hit_logodds: float = 0.85
     miss_logodds: float = -0.4
     clamp_logodds: float = 6.0
-    scan_matching: bool = True
+    calibrated_odometry: bool = True
+    scan_matching: bool = False
     search_xy_m: float = 0.075
     step_xy_m: float = 0.025
     search_deg: float = 3.0
@@ -48,14 +57,18 @@ class SlamConfig:
     collision_logodds: float = 2.0
 
 
+# the odometry sensor's mean error per action: what calibration removes (the random part stays)
+_ODOMETRY_BIAS = {a: ODOMETRY_NOISE[a.code].mean for a in Action}
+
+
 class Slam:
     """Builds the map ``m_t`` (obstacle and explored probability, 5 cm cells) and the pose estimate ``p̂_t``.
 
     The map shares the floor plan's frame and size (the robot knows its start pose, as ANS assumes); the
-    floor plan's cells are never read. Each :meth:`update` composes the odometry reading with the last
-    estimate, refines it by correlative scan matching (a grid search over a small pose window maximising
-    the scan's robust log-likelihood on the current map plus a Gaussian prior around the odometry), then
-    ray-casts the scan into the map.
+    floor plan's cells are never read. Each :meth:`update` composes the (calibrated) odometry reading with the
+    last estimate, optionally refines it by correlative scan matching (a grid search over a small pose window
+    maximising the scan's robust log-likelihood on the current map plus a Gaussian prior around the
+    odometry), then ray-casts the scan into the map.
     """
 
     def __init__(self, plan: FloorPlan, start: Pose, depth: DepthSensorConfig = DepthSensorConfig(),
@@ -192,8 +205,11 @@ class Slam:
         dx, dy = self._shifts_m[best_t]
         return Pose(predicted.x_m + dx, predicted.y_m + dy, predicted.heading_deg + self._rotations_deg[best_r])
 
-    def update(self, odometry: tuple[float, float, float], scan_m: np.ndarray) -> Pose:
-        """Dead-reckon with ``odometry`` (body-frame dx_m, dy_m, dtheta_deg), correct, map; return the estimate."""
+    def update(self, odometry: tuple[float, float, float], scan_m: np.ndarray, action: Action | None = None) -> Pose:
+        """Dead-reckon with ``odometry`` (body-frame dx_m, dy_m, dtheta_deg) of ``action`` (calibrated when
+        given), correct, map; return the estimate."""
+        if action is not None and self.config.calibrated_odometry:
+            odometry = tuple(np.asarray(odometry, dtype=float) - _ODOMETRY_BIAS[Action(action)])
         predicted = self.pose.compose(*odometry)
         pose = self.match(predicted, scan_m) if self.config.scan_matching else predicted
         self.pose = Pose(pose.x_m, pose.y_m, (pose.heading_deg + 180.0) % 360.0 - 180.0)

@@ -209,3 +209,16 @@ def test_a_pose_estimate_past_the_edge_of_a_cropped_map_is_planned_from_the_near
     assert planner.cell(outside.x_m, outside.y_m)[1] == 120 and planner.grid_cell(outside.x_m, outside.y_m)[1] == 119
     f = planner.field((20, 10), planner.grid_cell(outside.x_m, outside.y_m), 0.25)
     assert f is not None and planner.short_term_goal(f, outside) is not None
+
+
+def test_the_last_step_is_taken_without_turning_to_face_the_waypoint():
+    # 0.3 m from the waypoint and 40° off: one forward step ends 0.19 m from it, within arrive_m (0.25 m);
+    # the controller used to turn four times first
+    plan = box_room(81, 61)
+    task = Task("Z", plan.name, Pose(2.0, -1.5, 0.0), Target("Z1", 3.5, -1.5, 1, 0.0))
+    for mode in ("fast", "full"):
+        sim = WinSimulator(task, SimConfig(mode=mode), plan=plan)
+        sim.reset(np.random.default_rng(0))
+        a = math.radians(40.0)
+        result = sim.drive_to((2.0 + 0.3 * math.cos(a), -1.5 + 0.3 * math.sin(a)))
+        assert result.reason == "arrived" and result.actions == (Action.FORWARD,), mode

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from piprl.perception.slam import Slam, pose_error
+from piprl.perception.slam import Slam, SlamConfig, pose_error
 from piprl.world import Action, DepthSensor, Pose, Robot, RobotConfig
 from tests.conftest import box_room
 
@@ -61,3 +61,19 @@ def test_likelihood_field_kept_current_matches_a_fresh_one(rng):
     fresh = np.where(d <= 3 * sigma + 1e-9, np.log(0.1 + np.exp(-0.5 * (d / sigma) ** 2)), np.log(0.1))
     k = slam._k
     np.testing.assert_allclose(slam._field[k:-k, k:-k], fresh, atol=1e-12)
+
+
+def test_calibrated_odometry_survives_a_half_turn_in_place():
+    # ANS's turns shift the robot ~2 cm sideways that the raw reading does not report: 18 turns in place
+    # leave raw dead reckoning ~0.2 m off; calibrated, the estimate stays within a few centimetres
+    plan = box_room(81, 61)
+    errors = {}
+    for calibrated in (True, False):
+        robot = Robot(plan, Pose(2.0, -1.5, 0.0), np.random.default_rng(3))
+        depth = DepthSensor(plan)
+        slam = Slam(plan, robot.pose, config=SlamConfig(calibrated_odometry=calibrated))
+        for _ in range(18):
+            r = robot.step(Action.LEFT)
+            slam.update(r.odometry, depth.scan(robot.pose), Action.LEFT)
+        errors[calibrated] = pose_error(slam.pose, robot.pose)[0]
+    assert errors[True] < 0.03 < 0.1 < errors[False], errors
