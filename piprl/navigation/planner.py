@@ -85,6 +85,13 @@ class _Field:
     version: int  # the inflated map's version it was planned on
     _down: list[int] | None = field(default=None, repr=False)  # steepest-descent successor of each cell
 
+    def lookup(self, grid: np.ndarray, r: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A window array's values at map cells ``(r, c)`` (any shape; arbitrary off the window), and whether
+        each cell lies on the window."""
+        r0, r1, c0, c1 = self.window
+        inside = (r >= r0) & (r < r1) & (c >= c0) & (c < c1)
+        return grid.ravel()[np.where(inside, (r - r0) * (c1 - c0) + (c - c0), 0)], inside
+
     def contains(self, rc: tuple[int, int]) -> bool:
         r0, r1, c0, c1 = self.window
         return r0 <= rc[0] < r1 and c0 <= rc[1] < c1
@@ -279,16 +286,14 @@ class Planner:
 
     def _visible(self, f: _Field, x_m: float, y_m: float, cells: np.ndarray) -> np.ndarray:
         """``(K,)`` whether the straight segment from the robot to each of ``cells`` (``(K, 2)``) stays clear."""
-        r0, r1, c0, c1 = f.window
         rr, cc = self.grid_cell(x_m, y_m)
         gx, gy = self.plan.cell_to_world(cells[:, 0], cells[:, 1])
         longest = float(np.max(np.hypot(gx - x_m, gy - y_m)))
         n = max(2, math.ceil(2 * longest / self.res))
         t = (np.arange(n) + 1)[None, :] / n
         sr, sc = self.plan.world_to_cell(x_m + t * (gx[:, None] - x_m), y_m + t * (gy[:, None] - y_m))
-        inside = (sr >= r0) & (sr < r1) & (sc >= c0) & (sc < c1)
-        hit = f.soft[np.clip(sr - r0, 0, r1 - r0 - 1), np.clip(sc - c0, 0, c1 - c0 - 1)] | ~inside
-        return ~(hit & ((sr != rr) | (sc != cc))).any(axis=1)
+        soft, inside = f.lookup(f.soft, sr, sc)
+        return ~((soft | ~inside) & ((sr != rr) | (sc != cc))).any(axis=1)
 
     def _visible_from(self, f: _Field, xs: np.ndarray, ys: np.ndarray, cell: tuple[int, int]) -> np.ndarray:
         """``(N,)`` whether ``cell`` is in view from each of the points ``(xs, ys)``, each segment sampled as
@@ -301,10 +306,8 @@ class Planner:
         x0, y0 = xs[row], ys[row]
         sr, sc = self.plan.world_to_cell(x0 + t * (gx - x0), y0 + t * (gy - y0))
         rr, cc = self.plan.world_to_cell(xs, ys)
-        r0, r1, c0, c1 = f.window
-        inside = (sr >= r0) & (sr < r1) & (sc >= c0) & (sc < c1)
-        hit = f.soft[np.clip(sr - r0, 0, r1 - r0 - 1), np.clip(sc - c0, 0, c1 - c0 - 1)] | ~inside
-        hit &= (sr != rr[row]) | (sc != cc[row])
+        soft, inside = f.lookup(f.soft, sr, sc)
+        hit = (soft | ~inside) & ((sr != rr[row]) | (sc != cc[row]))
         return ~np.logical_or.reduceat(hit, starts)
 
     def forward_clear(self, f: _Field, pose: Pose, turns: np.ndarray | None = None) -> np.ndarray:
@@ -318,10 +321,8 @@ class Planner:
     def _clear_moves(self, f: _Field, x: np.ndarray, y: np.ndarray, wx: np.ndarray, wy: np.ndarray) -> np.ndarray:
         """``(K,)`` whether the moves from ``(x, y)`` by ``(wx, wy)`` (``(K, 1)`` arrays, m) stay clear."""
         r, c = self.plan.world_to_cell(x + self._forward_t * wx, y + self._forward_t * wy)
-        r0, r1, c0, c1 = f.window
-        inside = (r >= r0) & (r < r1) & (c >= c0) & (c < c1)
         here_r, here_c = self.plan.world_to_cell(x, y)
-        hit = f.hard[np.clip(r - r0, 0, r1 - r0 - 1), np.clip(c - c0, 0, c1 - c0 - 1)]
+        hit, inside = f.lookup(f.hard, r, c)
         return ~((hit & ((r != here_r) | (c != here_c))) | ~inside).any(axis=1)
 
     def action_towards(self, f: _Field, pose: Pose, stg_rc: tuple[int, int]) -> Action:
