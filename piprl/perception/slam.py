@@ -124,15 +124,15 @@ class Slam:
         rows, cols = self.frame.world_to_cell(xs, ys)
         ok = self.frame.inside(rows, cols)
         free = ok & (steps[None, :] < r - self.frame.resolution_m / 2)
-        fr, fc = rows[free], cols[free]
-        cells = np.unique(fr * self.frame.shape[1] + fc)
+        # cells repeat (rays share cells near the robot): fancy-index updates apply once per distinct cell anyway
+        cells = rows[free] * self.frame.shape[1] + cols[free]
         hit = np.asarray(scan_m) < self.depth.max_range_m - 1e-6
         hx = pose.x_m + np.cos(ang[hit]) * r[hit, 0]
         hy = pose.y_m + np.sin(ang[hit]) * r[hit, 0]
         hr, hc = self.frame.world_to_cell(hx, hy)
         inside = self.frame.inside(hr, hc)
         hcells = np.unique(hr[inside] * self.frame.shape[1] + hc[inside])
-        touched = np.r_[cells, hcells]  # a cell may appear twice: its state is read before and after either way
+        touched = np.r_[cells, hcells]  # its state is read before and after, so repeats change nothing
         was = self.logodds.flat[touched] > cfg.obstacle_logodds
         self.explored.flat[cells] = True
         self.logodds.flat[cells] += cfg.miss_logodds
@@ -141,7 +141,7 @@ class Slam:
         self.logodds.flat[touched] = np.clip(self.logodds.flat[touched], -cfg.clamp_logodds, cfg.clamp_logodds)
         now = self.logodds.flat[touched] > cfg.obstacle_logodds
         self.changed = np.unique(touched[was != now])  # flat indices of cells that turned obstacle or free
-        if len(self.changed):
+        if len(self.changed) and self.config.scan_matching:
             self._update_field(self.changed, self.logodds.flat[self.changed] > cfg.obstacle_logodds)
 
     def mark(self, cells: np.ndarray) -> None:
@@ -155,7 +155,8 @@ class Slam:
         self.explored.flat[cells] = True
         flipped = cells[~was & (self.logodds.flat[cells] > cfg.obstacle_logodds)]
         if len(flipped):
-            self._update_field(flipped, np.ones(len(flipped), dtype=bool))
+            if self.config.scan_matching:
+                self._update_field(flipped, np.ones(len(flipped), dtype=bool))
             self.changed = np.union1d(self.changed, flipped)
 
     def _update_field(self, cells: np.ndarray, now_obstacle: np.ndarray) -> None:
@@ -179,9 +180,12 @@ class Slam:
 
         A grid search over rotations × shifts; each end point scores ``log(0.1 + exp(-d² / 2 sigma²))`` with ``d``
         its distance to the nearest mapped obstacle cell: a point far from any mapped obstacle (new geometry)
-        costs little. A Gaussian prior keeps the pose near odometry.
+        costs little. A Gaussian prior keeps the pose near odometry. Needs ``scan_matching`` on: the likelihood
+        field is kept current only then.
         """
         cfg = self.config
+        if not cfg.scan_matching:
+            raise ValueError("Slam.match needs SlamConfig(scan_matching=True): only then is its likelihood field kept")
         hit = np.asarray(scan_m) < self.depth.max_range_m - 1e-6
         if hit.sum() < cfg.min_points or self._obstacles <= 0:
             return predicted

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy import ndimage
 
 from piprl.perception.slam import Slam, SlamConfig, pose_error
@@ -36,7 +37,7 @@ def test_scan_matching_removes_an_odometry_offset():
     plan = box_room(81, 61)
     depth = DepthSensor(plan)
     true = Pose(2.0, -1.5, 0.0)
-    slam = Slam(plan, true)
+    slam = Slam(plan, true, config=SlamConfig(scan_matching=True))
     for h in range(0, 360, 30):
         slam.integrate(Pose(2.0, -1.5, h), depth.scan(Pose(2.0, -1.5, h)))
     seen = Pose(2.0, -1.5, 30.0)
@@ -51,7 +52,7 @@ def test_likelihood_field_kept_current_matches_a_fresh_one(rng):
     plan = box_room(81, 61)
     robot = Robot(plan, Pose(2.0, -1.5, 0.0), rng)
     depth = DepthSensor(plan)
-    slam = Slam(plan, robot.pose)
+    slam = Slam(plan, robot.pose, config=SlamConfig(scan_matching=True))
     slam.integrate(robot.pose, depth.scan(robot.pose))
     for a in [Action.LEFT] * 20 + [Action.FORWARD] * 3 + [Action.RIGHT] * 10:
         r = robot.step(a)
@@ -61,6 +62,12 @@ def test_likelihood_field_kept_current_matches_a_fresh_one(rng):
     fresh = np.where(d <= 3 * sigma + 1e-9, np.log(0.1 + np.exp(-0.5 * (d / sigma) ** 2)), np.log(0.1))
     k = slam._k
     np.testing.assert_allclose(slam._field[k:-k, k:-k], fresh, atol=1e-12)
+
+
+def test_match_refuses_when_its_field_is_not_kept():
+    plan = box_room(81, 61)
+    with pytest.raises(ValueError, match="scan_matching=True"):
+        Slam(plan, Pose(2.0, -1.5, 0.0)).match(Pose(2.0, -1.5, 0.0), np.full(91, 1.0))
 
 
 def test_calibrated_odometry_survives_a_half_turn_in_place():
