@@ -15,7 +15,10 @@ def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.ra
     """The closest frontier cell (by path length over the planning map) at least ``min_distance_m`` away.
 
     A frontier cell is explored, not an obstacle, and next to an unexplored cell. Returns None when the
-    map has no reachable frontier left. Ties are broken by ``rng`` when given.
+    map has no reachable frontier that far left. A nearer one is never chosen: the Option would arrive at
+    once, and where the depth camera cannot see the unexplored cell from there (a wall's face grazed by every
+    ray) it stays a frontier, and an explorer sent back to it turns on the spot for the rest of the episode.
+    Ties are broken by ``rng`` when given.
     """
     explored = sim.slam.explored
     obstacles = sim.obstacles()
@@ -31,9 +34,7 @@ def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.ra
     dist = distance_field(blocked, (int(rc[0]), int(rc[1])), sim.plan.resolution_m)
     candidates = frontier & np.isfinite(dist) & (dist >= min_distance_m)
     if not candidates.any():
-        candidates = frontier & np.isfinite(dist)
-        if not candidates.any():
-            return None
+        return None
     d = np.where(candidates, dist, np.inf)
     best = np.flatnonzero(d.ravel() <= d.min() + 1e-9)
     i = int(best[rng.integers(len(best))]) if rng is not None else int(best[0])

@@ -1,0 +1,41 @@
+"""Frontier exploration on a small room: which frontier the explorer is sent to, and when none."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from piprl.navigation.exploration import frontier_waypoint
+from piprl.navigation.simulator import SimConfig, WinSimulator
+from piprl.navigation.tasks import Target, Task
+from piprl.world import Action, Pose
+from tests.conftest import box_room
+
+
+def explored_room() -> WinSimulator:
+    plan = box_room(61, 41)  # 3 m × 2 m: a full turn in the middle sees all of it
+    sim = WinSimulator(Task("Z", plan.name, Pose(1.5, -1.0, 0.0), Target("Z1", 2.5, -1.0, 1, 0.0)),
+                       SimConfig(mode="fast"), plan=plan)
+    sim.reset(np.random.default_rng(0))
+    for _ in range(36):
+        sim.step(Action.LEFT)
+    return sim
+
+
+def test_a_frontier_is_found_far_enough_away():
+    sim = explored_room()
+    assert frontier_waypoint(sim) is None  # all seen
+    r, c = sim.plan.world_to_cell(0.3, -1.0)  # 1.2 m away
+    sim.slam.explored[r, c - 1:c + 2] = False
+    x, y = frontier_waypoint(sim)
+    assert math.hypot(x - 0.3, y + 1.0) < 0.15
+
+
+def test_a_frontier_the_robot_stands_at_is_never_chosen():
+    # a frontier within reach at once: the Option arrives, the camera may never see the unexplored cell from
+    # there, and an explorer sent back to it turned on the spot for 500 actions (V-SLAM on T9)
+    sim = explored_room()
+    r, c = sim.plan.world_to_cell(1.8, -1.0)  # 0.3 m away
+    sim.slam.explored[r, c] = False
+    assert frontier_waypoint(sim) is None
