@@ -271,38 +271,29 @@ class Planner:
         if len(way) == 0:
             return None
         cand = np.r_[way[::2], way[-1:], f.goal_cells[::2]] + (r0, c0)
-        gx, gy = self.plan.cell_to_world(cand[:, 0], cand[:, 1])
-        straight = np.hypot(gx - x_m, gy - y_m)
-        # an aim within two cells has no steady bearing: a centimetre of pose estimate swings it, and the robot
-        # turns left and right in place
-        far = straight > 2 * self.res
-        visible = self._visible(f, x_m, y_m, cand) & far
+        visible = self._visible(f, x_m, y_m, cand)
         if not visible.any():
-            # hugging an obstacle (on a map that may be wrong, in its squeeze band): aim as far along the way as
-            # the robot believes it can squeeze
-            visible = self._visible(f, x_m, y_m, cand, f.hard) & far
-        if not visible.any():  # the way's first cell past two cells
-            best = cand[np.flatnonzero(far)[0]] if far[:len(way[::2])].any() else way[-1] + (r0, c0)
+            best = way[0] + (r0, c0)
         else:
-            cand, straight = cand[visible], straight[visible]
+            cand = cand[visible]
+            gx, gy = self.plan.cell_to_world(cand[:, 0], cand[:, 1])
+            straight = np.hypot(gx - x_m, gy - y_m)
             cost = straight + f.distance[cand[:, 0] - r0, cand[:, 1] - c0]
             near_best = cost <= cost.min() + self.config.aim_slack_m  # as short as the best, within the slack
             best = cand[near_best][np.argmax(straight[near_best])]
         self._aim = (f.goal_rc, (int(best[0]), int(best[1])))
         return self._aim[1]
 
-    def _visible(self, f: _Field, x_m: float, y_m: float, cells: np.ndarray, grid: np.ndarray | None = None
-                 ) -> np.ndarray:
-        """``(K,)`` whether the straight segment from the robot to each of ``cells`` (``(K, 2)``) stays off the
-        window's ``grid`` (default ``f.soft``)."""
+    def _visible(self, f: _Field, x_m: float, y_m: float, cells: np.ndarray) -> np.ndarray:
+        """``(K,)`` whether the straight segment from the robot to each of ``cells`` (``(K, 2)``) stays clear."""
         rr, cc = self.grid_cell(x_m, y_m)
         gx, gy = self.plan.cell_to_world(cells[:, 0], cells[:, 1])
         longest = float(np.max(np.hypot(gx - x_m, gy - y_m)))
         n = max(2, math.ceil(2 * longest / self.res))
         t = (np.arange(n) + 1)[None, :] / n
         sr, sc = self.plan.world_to_cell(x_m + t * (gx[:, None] - x_m), y_m + t * (gy[:, None] - y_m))
-        hit, inside = f.lookup(f.soft if grid is None else grid, sr, sc)
-        return ~((hit | ~inside) & ((sr != rr) | (sc != cc))).any(axis=1)
+        soft, inside = f.lookup(f.soft, sr, sc)
+        return ~((soft | ~inside) & ((sr != rr) | (sc != cc))).any(axis=1)
 
     def _visible_from(self, f: _Field, xs: np.ndarray, ys: np.ndarray, cell: tuple[int, int]) -> np.ndarray:
         """``(N,)`` whether ``cell`` is in view from each of the points ``(xs, ys)``, each segment sampled as

@@ -222,20 +222,3 @@ def test_the_last_step_is_taken_without_turning_to_face_the_waypoint():
         a = math.radians(40.0)
         result = sim.drive_to((2.0 + 0.3 * math.cos(a), -1.5 + 0.3 * math.sin(a)))
         assert result.reason == "arrived" and result.actions == (Action.FORWARD,), mode
-
-
-def test_the_aim_beside_an_obstacle_is_not_the_next_cell():
-    # hugging a wall's end on a map with a squeeze band, the aim used to fall on the next cell (0.03 m away),
-    # whose bearing swings with every centimetre of pose estimate: the robot turned left and right in place
-    cells = box_room(81, 61).cells.copy()
-    cells[2:28, 40:42] = CellClass.WALL  # a wall down from the top, its end at row 27
-    plan = FloorPlan(cells, 0.05, (0.0, 0.0), "wall end")
-    planner = Planner(plan, InflatedMap(~plan.free, 0.10, 0.05, squeeze_m=0.05))
-    nearest = []
-    for x, y in itertools.product(np.arange(2.02, 2.20, 0.01), (-1.50, -1.52, -1.55)):
-        pose = Pose(float(x), y, 180.0)
-        planner.forget()
-        f = planner.field(planner.goal_cell((0.5, -0.5)), planner.grid_cell(pose.x_m, pose.y_m), 0.25)
-        ax, ay = plan.cell_to_world(*planner.short_term_goal(f, pose))
-        nearest.append(math.hypot(ax - pose.x_m, ay - pose.y_m))
-    assert min(nearest) > 2 * plan.resolution_m
