@@ -51,6 +51,10 @@ def main() -> None:
     args = ap.parse_args()
     seeds = seed_set(args.seeds)
     for agent in args.agents.split(","):
+        missing = [str(d / agent) for d in (args.before, args.after) if not (d / agent / "episodes.csv").is_file()]
+        if missing:
+            print(f"{agent}: no episodes.csv in {', '.join(missing)}")
+            continue
         (fb, nb, b), (fa, na, a) = read(args.before / agent, seeds), read(args.after / agent, seeds)
         print(f"{agent}: found {fb}/{nb} before, {fa}/{na} after")
         for c, name in CLASSES.items():
