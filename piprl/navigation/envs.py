@@ -75,6 +75,7 @@ class _WinEnv(gym.Env):
         # the detector's misses and the explorer's ties draw from their own streams, so adding a look or an
         # exploration never shifts the robot's noise
         self._look_rng, self._explore_rng = self.np_random.spawn(2)
+        self._spent_frontiers: list[tuple[float, float]] = []  # explore goals whose Option got nowhere
 
     def _episode_info(self, since: int | None = None) -> dict[str, Any]:
         sim = self.sim
@@ -192,7 +193,8 @@ class WinOptionEnv(WinWaypointEnv):
     - ``(0, k)`` (:data:`ANGLE`): the waypoint angle index ``k``, exactly :class:`WinWaypointEnv`'s action;
     - ``(1, [x_m, y_m])`` (:data:`WAYPOINT`): drive to a waypoint in world metres (reverse AoA, an approach);
     - ``(2, 0)`` (:data:`EXPLORE`): drive to the nearest frontier of the robot's map (SLAM's in full mode;
-      a random angle when no frontier is left).
+      a random angle when no frontier is left); a frontier whose Option ended within 10 cm of where it
+      started is not chosen again in the episode (nor any within 0.5 m of it).
 
     Observation, reward, ``info`` and reset options are :class:`WinWaypointEnv`'s; the reward is ``-c`` for
     whatever waypoint the Option drove to (``info["waypoint_xy_m"]``).
@@ -221,8 +223,13 @@ class WinOptionEnv(WinWaypointEnv):
             return self._drive((float(xy[0]), float(xy[1])))
         if kind == EXPLORE:
             rng = self._explore_rng
-            goal = frontier_waypoint(self.sim, rng=rng) or self.waypoint(float(rng.choice(WAYPOINT_ANGLES_DEG)))
-            return self._drive(goal)
+            frontier = frontier_waypoint(self.sim, rng=rng, avoid=self._spent_frontiers)
+            out = self._drive(frontier or self.waypoint(float(rng.choice(WAYPOINT_ANGLES_DEG))))
+            if frontier is not None and out[4]["program_state"]["option_blocked"]:
+                # the Option ended within 10 cm of where it started: sent there again, it would again (V-SLAM
+                # on R8 turned left and right for 130 actions towards one frontier)
+                self._spent_frontiers.append(frontier)
+            return out
         raise ValueError(f"unknown action kind {kind}; 0 angle, 1 waypoint, 2 explore")
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from scipy import ndimage
 
@@ -10,20 +12,25 @@ from piprl.navigation.planner import distance_field
 from piprl.navigation.simulator import WinSimulator
 
 
-def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.random.Generator | None = None
-                      ) -> tuple[float, float] | None:
+def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.random.Generator | None = None,
+                      avoid: Sequence[tuple[float, float]] = (), avoid_m: float = 0.5) -> tuple[float, float] | None:
     """The closest frontier cell (by path length over the planning map) at least ``min_distance_m`` away.
 
     A frontier cell is explored, not an obstacle, and next to an unexplored cell. Returns None when the
     map has no reachable frontier that far left. A nearer one is never chosen: the Option would arrive at
     once, and where the depth camera cannot see the unexplored cell from there (a wall's face grazed by every
     ray) it stays a frontier, and an explorer sent back to it turns on the spot for the rest of the episode.
-    Ties are broken by ``rng`` when given.
+    Frontier cells within ``avoid_m`` of a point of ``avoid`` (world metres: goals the robot could not get to)
+    are skipped. Ties are broken by ``rng`` when given.
     """
     explored = sim.slam.explored
     obstacles = sim.obstacles()
     free = explored & ~obstacles
     frontier = free & ndimage.binary_dilation(~explored) & ~inflate(obstacles, 0.15, sim.plan.resolution_m)
+    if len(avoid):
+        X, Y = sim.plan.cell_centres_m
+        for ax, ay in avoid:
+            frontier &= np.hypot(X - ax, Y - ay) > avoid_m
     if not frontier.any():
         return None
     pose = sim.pose_estimate

@@ -39,3 +39,14 @@ def test_a_frontier_the_robot_stands_at_is_never_chosen():
     r, c = sim.plan.world_to_cell(1.8, -1.0)  # 0.3 m away
     sim.slam.explored[r, c] = False
     assert frontier_waypoint(sim) is None
+
+
+def test_a_frontier_the_robot_could_not_get_to_is_skipped():
+    sim = explored_room()
+    for x in (0.3, 2.7):  # two frontiers, 1.2 m either side of the robot
+        r, c = sim.plan.world_to_cell(x, -1.0)
+        sim.slam.explored[r, c - 1:c + 2] = False
+    first = frontier_waypoint(sim)
+    other = frontier_waypoint(sim, avoid=[first])
+    assert other is not None and math.hypot(other[0] - first[0], other[1] - first[1]) > 2.0
+    assert frontier_waypoint(sim, avoid=[first, other]) is None
