@@ -12,27 +12,19 @@ the targets both ran. ``--seeds`` keeps only some repeats (compare 3 new repeats
 from __future__ import annotations
 
 import argparse
-import csv
-from collections import defaultdict
 from pathlib import Path
 
+from piprl.experiments.evaluate import read_episodes_csv
+from piprl.experiments.reproduce import CLASSES, npl_by_target
 from piprl.experiments.stats import difference_interval, mean_interval, per_target_means
-
-CLASSES = {"1": "LOS", "2": "1-NLOS", "3": "2+-NLOS"}
 
 
 def read(folder: Path, seeds: set[int] | None) -> tuple[int, int, dict[str, dict[str, dict[str, float]]]]:
     """(found, episodes, {column: {class: {target: mean over repeats}}}) of one evaluation folder."""
-    with open(folder / "episodes.csv", newline="") as f:
-        rows = [r for r in csv.DictReader(f) if seeds is None or int(r["seed"]) in seeds]
-    out: dict[str, dict[str, dict[str, float]]] = {}
-    for column in ("npl", "oracle_npl"):
-        by: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
-        for r in rows:
-            if r.get(column):
-                by[r["link_state"]][r["task"]].append(float(r[column]))
-        out[column] = {c: per_target_means(t) for c, t in by.items()}
-    return sum(r["success"] == "True" for r in rows), len(rows), out
+    episodes = [e for e in read_episodes_csv(folder / "episodes.csv") if seeds is None or e.seed in seeds]
+    means = {key: {c: per_target_means(t) for c, t in npl_by_target(episodes, key).items()}
+             for key in ("npl", "oracle_npl")}
+    return sum(e.success for e in episodes), len(episodes), means
 
 
 def seed_set(text: str | None) -> set[int] | None:
@@ -57,8 +49,8 @@ def main() -> None:
             continue
         (fb, nb, b), (fa, na, a) = read(args.before / agent, seeds), read(args.after / agent, seeds)
         print(f"{agent}: found {fb}/{nb} before, {fa}/{na} after")
-        for c, name in CLASSES.items():
-            line = [f"  {name:8s} NPL {mean_interval(b['npl'].get(c, {}))} -> {mean_interval(a['npl'].get(c, {}))}",
+        for c in CLASSES:
+            line = [f"  {c:8s} NPL {mean_interval(b['npl'].get(c, {}))} -> {mean_interval(a['npl'].get(c, {}))}",
                     f"change {difference_interval(a['npl'].get(c, {}), b['npl'].get(c, {}))}"]
             if agent != "oracle" and b["oracle_npl"].get(c) and a["oracle_npl"].get(c):
                 line.append(f"over the oracle {mean_interval(b['oracle_npl'][c]).estimate:.2f} -> "

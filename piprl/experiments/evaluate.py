@@ -290,6 +290,21 @@ def summarise(episodes: list[Episode]) -> list[dict]:
     return rows
 
 
+def read_episodes_csv(path: Path) -> list[Episode]:
+    """The episodes of an ``episodes.csv`` that :func:`write_reports` wrote (committed results keep only it)."""
+    from piprl.files import InputFileError, read_text
+
+    ints = {"link_state", "seed", "actions", "fewest_actions", "oracle_actions"}
+    out = []
+    for i, row in enumerate(csv.DictReader(read_text(path).splitlines()), 2):
+        try:
+            out.append(Episode(**{k: None if v == "" else v == "True" if k == "success" else int(v) if k in ints
+                                  else v if k in ("task", "map") else float(v) for k, v in row.items()}))
+        except (TypeError, ValueError):
+            raise InputFileError(path, f"line {i} is not an episode of this piprl") from None
+    return out
+
+
 def write_reports(episodes: list[Episode], out_dir: Path, config: dict) -> dict[str, Path]:
     """``npl.md`` (the table), ``episodes.csv`` and ``npl.json`` (table, episodes, configuration, seeds)."""
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -187,8 +187,8 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
 
 
 # ------------------------------------------------------------------------------------------------ results
-def _npl_by_target(episodes, key: str = "npl") -> dict[str, dict[str, list[float]]]:
-    """class -> task -> NPL of each repeat."""
+def npl_by_target(episodes, key: str = "npl") -> dict[str, dict[str, list[float]]]:
+    """class -> task -> NPL (or ``key``: ``oracle_npl``) of each repeat; episodes without it are left out."""
     from piprl.radio.classifier import CLASS_NAMES
 
     out: dict[str, dict[str, list[float]]] = {c: {} for c in CLASSES}
@@ -230,8 +230,8 @@ def collect_results(config: ReproduceConfig, out: Path, read_store) -> dict:
             res["missing"].append(f"evaluation of {name} ({len(episodes)}/{expected} episodes)")
         if not episodes:
             continue
-        means = {c: per_target_means(t) for c, t in _npl_by_target(episodes).items()}
-        oracle_means = {c: per_target_means(t) for c, t in _npl_by_target(episodes, "oracle_npl").items()}
+        means = {c: per_target_means(t) for c, t in npl_by_target(episodes).items()}
+        oracle_means = {c: per_target_means(t) for c, t in npl_by_target(episodes, "oracle_npl").items()}
         res["evaluation"][name] = {
             "episodes": len(episodes), "successes": sum(e.success for e in episodes),
             "summary": summarise(episodes), "per_target": means, "per_target_oracle": oracle_means,

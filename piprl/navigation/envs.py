@@ -75,7 +75,6 @@ class _WinEnv(gym.Env):
         # the detector's misses and the explorer's ties draw from their own streams, so adding a look or an
         # exploration never shifts the robot's noise
         self._look_rng, self._explore_rng = self.np_random.spawn(2)
-        self._spent_frontiers: list[tuple[float, float]] = []  # explore goals whose Option got nowhere
 
     def _episode_info(self, since: int | None = None) -> dict[str, Any]:
         sim = self.sim
@@ -211,6 +210,11 @@ class WinOptionEnv(WinWaypointEnv):
             spaces.Box(np.array([x0, y0]), np.array([x1, y1]), (2,), np.float64),
             spaces.Discrete(1)))
 
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        out = super().reset(seed=seed, options=options)
+        self._spent_frontiers: list[tuple[float, float]] = []  # explore goals whose Option got nowhere
+        return out
+
     def step(self, action):
         kind, value = action
         kind = int(kind)
@@ -224,12 +228,13 @@ class WinOptionEnv(WinWaypointEnv):
         if kind == EXPLORE:
             rng = self._explore_rng
             frontier = frontier_waypoint(self.sim, rng=rng, avoid=self._spent_frontiers)
-            out = self._drive(frontier or self.waypoint(float(rng.choice(WAYPOINT_ANGLES_DEG))))
-            if frontier is not None and out[4]["program_state"]["option_blocked"]:
+            obs, reward, terminated, truncated, info = self._drive(
+                frontier or self.waypoint(float(rng.choice(WAYPOINT_ANGLES_DEG))))
+            if frontier is not None and info["program_state"]["option_blocked"]:
                 # the Option ended within 10 cm of where it started: sent there again, it would again (V-SLAM
                 # on R8 turned left and right for 130 actions towards one frontier)
                 self._spent_frontiers.append(frontier)
-            return out
+            return obs, reward, terminated, truncated, info
         raise ValueError(f"unknown action kind {kind}; 0 angle, 1 waypoint, 2 explore")
 
 

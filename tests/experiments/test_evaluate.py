@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 
-from piprl.experiments.evaluate import Episode, summarise, write_reports
+from piprl.experiments.evaluate import Episode, read_episodes_csv, summarise, with_oracle, write_reports
 
 
 def episodes():
@@ -29,6 +29,12 @@ def test_reports(tmp_path):
     doc = json.loads(paths["json"].read_text())
     assert doc["config"]["seeds"] == [0, 1] and len(doc["episodes"]) == 4
     assert paths["csv"].read_text().splitlines()[0].startswith("task,map,link_state,seed,success")
+
+
+def test_episodes_csv_reads_back_as_written(tmp_path):
+    written = [*episodes()[:3], with_oracle(episodes()[3], 48)]  # with and without the oracle's columns
+    paths = write_reports(written, tmp_path, {"agent": "wan", "mode": "full", "repeats": 2, "seeds": [0, 1]})
+    assert read_episodes_csv(paths["csv"]) == written
 
 
 def test_shipped_policies_drive_the_default_agents():
