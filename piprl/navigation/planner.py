@@ -83,7 +83,8 @@ class _Field:
     distance: np.ndarray  # (r1 - r0, c1 - c0) metres to the goal region
     goal_cells: np.ndarray  # (G, 2) window cells of the goal region
     version: int  # the inflated map's version it was planned on
-    _down: list[int] | None = field(default=None, repr=False)  # steepest-descent successor of each cell
+    _down: dict[int, int] | None = field(default=None, repr=False)  # steepest-descent successors found so far
+    _flat: list[float] | None = field(default=None, repr=False)  # ``distance`` as a flat list, for the walks
 
     def lookup(self, grid: np.ndarray, r: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A window array's values at map cells ``(r, c)`` (any shape; arbitrary off the window), and whether
@@ -98,24 +99,28 @@ class _Field:
 
     def descend(self, r: int, c: int, max_cells: int) -> np.ndarray:
         """``(K, 2)`` window cells of the steepest way down from ``(r, c)`` towards the goal, at most
-        ``max_cells`` of them (8-connected: each is the neighbour with the least distance)."""
-        if self._down is None:
-            d = np.pad(self.distance, 1, constant_values=np.inf)
-            h, w = self.distance.shape
-            moves = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
-            shifted = np.stack([d[1 + dr:1 + dr + h, 1 + dc:1 + dc + w] for dr, dc in moves])
-            best = shifted.argmin(axis=0)
-            lower = np.take_along_axis(shifted, best[None], axis=0)[0] < self.distance
-            step = np.array([dr * w + dc for dr, dc in moves])[best]  # as a flat-index offset
-            self._down = np.where(lower, np.arange(h * w).reshape(h, w) + step, -1).ravel().tolist()
-        w = self.distance.shape[1]
+        ``max_cells`` of them (8-connected: each is the neighbour with the least distance, the first of equals in
+        row-major order, and strictly less than the cell's own)."""
+        h, w = self.distance.shape
+        if self._down is None:  # successors are found as the walks need them: a walk sees a sliver of the window
+            self._down, self._flat = {}, self.distance.ravel().tolist()
+        down, d = self._down, self._flat
         i, out = r * w + c, []
-        down = self._down
         for _ in range(max_cells):
-            i = down[i]
-            if i < 0:
+            nxt = down.get(i)
+            if nxt is None:
+                nxt, best = -1, d[i]
+                ri, ci = divmod(i, w)
+                for rr in (ri - 1, ri, ri + 1):
+                    if 0 <= rr < h:
+                        for cc in (ci - 1, ci, ci + 1):
+                            if 0 <= cc < w and (rr != ri or cc != ci) and d[rr * w + cc] < best:
+                                nxt, best = rr * w + cc, d[rr * w + cc]
+                down[i] = nxt
+            if nxt < 0:
                 break
-            out.append(i)
+            out.append(nxt)
+            i = nxt
         return np.c_[np.divmod(np.array(out, dtype=int), w)] if out else np.zeros((0, 2), dtype=int)
 
 
