@@ -108,7 +108,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     import torch
 
     from piprl.experiments.parallel import Backend
-    from piprl.experiments.reproduce import ReproduceConfig, reproduce
+    from piprl.experiments.reproduce import ReproduceConfig, export, reproduce
 
     torch.set_num_threads(1)
     config = ReproduceConfig.quick() if args.quick else ReproduceConfig()
@@ -128,6 +128,9 @@ def _reproduce(args: argparse.Namespace) -> int:
         print(f"continue with: piprl reproduce --out {out}" + (" --quick" if args.quick else "")
               + (f" {settings_command(args)}" if args.config or args.settings else ""))
     print(f"wrote {out / 'report' / 'report.md'} ({(time.monotonic() - t0) / 60:.1f} min)")
+    if args.export:
+        written = export(out, Path(args.export))
+        print(f"exported {len(written)} files to {args.export}" + (" (a partial run)" if res["missing"] else ""))
     return 0
 
 
@@ -178,5 +181,8 @@ def register(groups) -> None:
     r.add_argument("--jobs", type=positive_int, default=None, help="parallel processes (default: all cores)")
     r.add_argument("--backend", choices=BACKENDS, default="process", help="local processes (default) or Ray")
     r.add_argument("--address", help="with --backend ray: the cluster to join (default: start a local Ray)")
+    r.add_argument("--export", metavar="DIR", help="then copy the results users need (training.json, policies, "
+                                                   "npl.md, episodes.csv, the report; no checkpoints, logs or "
+                                                   "episode stores) to DIR, e.g. results/reproduce")
     add_settings_options(r)
     r.set_defaults(func=_reproduce)

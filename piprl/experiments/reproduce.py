@@ -9,6 +9,8 @@ any time: trainings resume from their checkpoints, evaluations keep the episodes
     out/report/report.md       Tables 1–3, the paper's numbers beside them, each ordering with its interval
     out/report/*.png           training curves, NPL per class with intervals
     out/report/results.json    every figure of the report
+
+:func:`export` copies what users need from it (no checkpoints, logs or episode stores) to a folder to commit.
 """
 
 from __future__ import annotations
@@ -138,7 +140,7 @@ def _status(out: Path, variant: str) -> tuple[int, int] | None:
 def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), max_minutes: float | None = None,
               progress: bool = True, log=print) -> dict:
     """Run what is missing, then write the report; returns the report's figures (``results.json``)."""
-    from piprl.experiments.evaluate import evaluate, evaluation_folder, read_store
+    from piprl.experiments.evaluate import evaluate, evaluation_folder, read_store, write_reports
 
     out = Path(out)
     stamp = out / "config.json"
@@ -181,9 +183,55 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
                                 deadline=deadline, config=config.sim)
             if name == "oracle":
                 oracle = episodes
+            write_reports(episodes, store.parent, evaluation_report(config, out, name, checkpoint))
     results = collect_results(config, out, read_store)
     write_report(results, out / "report")
     return results
+
+
+def evaluation_report(config: ReproduceConfig, out: Path, name: str, checkpoint: Path | None) -> dict:
+    """What an evaluation folder's ``npl.md``/``npl.json`` record of how it ran: the ``piprl evaluate`` command
+    that runs (or continues) exactly this evaluation, its seeds and settings."""
+    agent = VARIANTS[name][0] if name in VARIANTS else name
+    folder = out / "eval" / name
+    command = (f"piprl evaluate --agent {agent}" + (f" --checkpoint {checkpoint}" if checkpoint else "")
+               + f" --maps {config.eval_maps} --repeats {config.repeats} --mode {config.eval_mode} --seed {config.seed}"
+               + ("" if name == "oracle" else f" --oracle-from {out / 'eval' / 'oracle'}")
+               + (f" --config {folder / 'settings.yaml'}" if config.sim is not None else "")
+               + f" --out {folder}  # run by piprl reproduce")
+    return {"agent": agent, "checkpoint": str(checkpoint) if checkpoint else None, "tasks": None,
+            "maps": config.eval_maps, "repeats": config.repeats, "mode": config.eval_mode, "seed": config.seed,
+            "seeds": list(range(config.seed, config.seed + config.repeats)),
+            "settings": changed_settings(config.sim or SimConfig(), ignore=("mode",)), "command": command}
+
+
+# what a run folder holds that users need, by subfolder; the rest (checkpoints, TensorBoard logs, episode stores,
+# locks) is the run's working state
+EXPORTED = {"train": ("training.json", "policy.json", "policy.pt", "settings.yaml"),
+            "eval": ("npl.md", "episodes.csv", "run.json", "settings.yaml"),
+            "report": ("report.md", "results.json", "training.png", "npl.png")}
+
+
+def export(out: Path, dest: Path) -> list[Path]:
+    """Copy a run folder's results (:data:`EXPORTED`, plus ``config.json``) to ``dest``, keeping the layout;
+    files of ``dest`` that the run no longer has are left alone. Returns the files written."""
+    import shutil
+
+    out, dest = Path(out), Path(dest)
+    if not (out / "config.json").exists():
+        raise ValueError(f"{out} is not a piprl reproduce folder (no config.json)")
+    if dest.resolve() == out.resolve() or out.resolve() in dest.resolve().parents:
+        raise ValueError(f"--export {dest} lies inside the run folder {out}; choose a folder outside it")
+    written = []
+    sources = [out / "config.json"] + [f for sub, names in EXPORTED.items()
+                                       for f in sorted((out / sub).glob("*/*") if sub != "report"
+                                                       else (out / sub).glob("*")) if f.name in names]
+    for f in sources:
+        target = dest / f.relative_to(out)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(f, target)
+        written.append(target)
+    return written
 
 
 # ------------------------------------------------------------------------------------------------ results

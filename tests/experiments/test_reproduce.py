@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from piprl.experiments.evaluate import read_store
-from piprl.experiments.reproduce import ReproduceConfig, reproduce
+from piprl.experiments.evaluate import read_episodes_csv, read_store
+from piprl.experiments.reproduce import ReproduceConfig, export, reproduce
 
 TINY = ReproduceConfig(train_tasks="U1,U7", max_episodes=2, horizon=80, rotation_tasks=1, rotation_max_episodes=1,
                        num_envs=2, eval_maps="U", repeats=1, eval_mode="fast", variants=("piprl", "nprl"),
@@ -38,6 +38,25 @@ def test_tiny_reproduction_runs_resumes_and_reports(tmp_path):
     assert again["orderings"] == res["orderings"]
     with pytest.raises(ValueError, match="another configuration"):
         reproduce(ReproduceConfig(**{**TINY.__dict__, "repeats": 2}), out, progress=False, log=lambda s: None)
+    # each evaluation's table names the piprl evaluate command that runs it alone
+    table = (out / "eval" / "piprl" / "npl.md").read_text()
+    assert "NPL of piprl (fast mode, 1 repeats per target)" in table
+    def key(e):
+        return e.task, e.seed
+
+    assert sorted(read_episodes_csv(out / "eval" / "piprl" / "episodes.csv"), key=key) == \
+        sorted(read_store(out / "eval" / "piprl" / "episodes.jsonl"), key=key)
+    stamp = json.loads((out / "eval" / "piprl" / "npl.json").read_text())["config"]
+    assert stamp["command"].startswith(f"piprl evaluate --agent piprl --checkpoint {out / 'train' / 'piprl'}")
+    # the export: results only, the run folder's layout
+    written = {p.relative_to(tmp_path / "results").as_posix() for p in export(out, tmp_path / "results")}
+    assert {"config.json", "train/nprl/training.json", "train/piprl/policy.pt", "eval/oracle/npl.md",
+            "eval/wan/episodes.csv", "report/report.md", "report/npl.png"} <= written
+    assert not [w for w in written if w.endswith(("checkpoint.pt", ".jsonl", ".lock")) or "tensorboard" in w]
+    with pytest.raises(ValueError, match="inside the run folder"):
+        export(out, out / "results")
+    with pytest.raises(ValueError, match="not a piprl reproduce folder"):
+        export(tmp_path / "results" / "eval", tmp_path / "elsewhere")
 
 
 def test_a_stopped_reproduction_says_what_is_missing(tmp_path):
