@@ -329,6 +329,8 @@ def write_reports(episodes: list[Episode], out_dir: Path, config: dict) -> dict[
                 r = next((r for r in rows if r["map"] == m and r["class"] == c and "oracle_npl_mean" in r), None)
                 cells.append(f"{r['oracle_npl_mean']:.2f} ± {r['oracle_npl_std']:.2f}" if r else "-")
             lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    if config.get("command"):
+        lines += ["", f"Run by `{config['command']}`."]
     paths = {"md": out_dir / "npl.md", "csv": out_dir / "episodes.csv", "json": out_dir / "npl.json"}
     paths["md"].write_text("\n".join(lines) + "\n")
     with open(paths["csv"], "w", newline="") as f:

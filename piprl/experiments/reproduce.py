@@ -198,7 +198,7 @@ def evaluation_report(config: ReproduceConfig, out: Path, name: str, checkpoint:
                + f" --maps {config.eval_maps} --repeats {config.repeats} --mode {config.eval_mode} --seed {config.seed}"
                + ("" if name == "oracle" else f" --oracle-from {out / 'eval' / 'oracle'}")
                + (f" --config {folder / 'settings.yaml'}" if config.sim is not None else "")
-               + f" --out {folder}  # run by piprl reproduce")
+               + f" --out {folder}")
     return {"agent": agent, "checkpoint": str(checkpoint) if checkpoint else None, "tasks": None,
             "maps": config.eval_maps, "repeats": config.repeats, "mode": config.eval_mode, "seed": config.seed,
             "seeds": list(range(config.seed, config.seed + config.repeats)),

@@ -48,6 +48,7 @@ def test_tiny_reproduction_runs_resumes_and_reports(tmp_path):
         sorted(read_store(out / "eval" / "piprl" / "episodes.jsonl"), key=key)
     stamp = json.loads((out / "eval" / "piprl" / "npl.json").read_text())["config"]
     assert stamp["command"].startswith(f"piprl evaluate --agent piprl --checkpoint {out / 'train' / 'piprl'}")
+    assert f"Run by `{stamp['command']}`." in table
     # the export: results only, the run folder's layout
     written = {p.relative_to(tmp_path / "results").as_posix() for p in export(out, tmp_path / "results")}
     assert {"config.json", "train/nprl/training.json", "train/piprl/policy.pt", "eval/oracle/npl.md",
