@@ -4,6 +4,7 @@
 any time: trainings resume from their checkpoints, evaluations keep the episodes they stored.
 
     out/config.json            the configuration, settings included (a run continues only with the same one)
+    out/log.jsonl              one line per start: when, which piprl (version, git commit), what was left to do
     out/train/VARIANT/         piprl train folders: piprl, nprl, piprl-no-snr, piprl-no-link-state
     out/eval/AGENT/            piprl evaluate folders: oracle, wan, vslam and the trained variants
     out/report/report.md       Tables 1–3, the paper's numbers beside them, each ordering with its interval
@@ -119,6 +120,43 @@ def _train(variant: str, config: dict, out_dir: str, stop_at_unix_s: float | Non
     return {"variant": variant, "stages_done": trainer.stage_index, "stages": len(trainer.stages)}
 
 
+def code_version() -> str:
+    """piprl's version, and the git commit of its source tree when it runs from a checkout (``+dirty`` when
+    tracked files differ from it)."""
+    import subprocess
+
+    import piprl
+
+    root = Path(piprl.__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "diff", "--quiet", "HEAD", "--", "piprl"],
+                               capture_output=True, timeout=10).returncode != 0
+    except (OSError, subprocess.SubprocessError):
+        return f"piprl {piprl.__version__}"
+    return f"piprl {piprl.__version__} at {head}" + ("+dirty" if dirty else "")
+
+
+def _missing_parts(config: ReproduceConfig, out: Path) -> list[str]:
+    """The trainings not finished and the evaluations without all their episodes, as the run starts."""
+    left = [f"train/{v}" for v in config.variants if (s := _status(out, v)) is None or s[0] < s[1]]
+    expected = _expected_episodes(config)
+    for name in dict.fromkeys(("oracle", *config.baselines, *config.variants)):
+        store = out / "eval" / name / "episodes.jsonl"
+        if not store.exists() or len(store.read_text().splitlines()) < expected:
+            left.append(f"eval/{name}")
+    return left
+
+
+def _expected_episodes(config: ReproduceConfig) -> int:
+    from piprl.navigation.tasks import load_tasks
+    from piprl.world.maps import parse_map_range
+
+    all_tasks = load_tasks()
+    return sum(len(all_tasks[e.label].targets) for e in parse_map_range(config.eval_maps)) * config.repeats
+
+
 def train_command(cfg, out: Path) -> str:
     """The ``piprl train`` command that runs exactly this training (what ``piprl reproduce`` runs for a variant)."""
     lc = cfg.learner
@@ -154,6 +192,9 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
         out.mkdir(parents=True, exist_ok=True)
         stamp.write_text(json.dumps(config.to_dict(), indent=1) + "\n")
     deadline = time.monotonic() + max_minutes * 60 if max_minutes else None
+    with open(out / "log.jsonl", "a") as f:  # which code ran which part: a run may span several commits
+        f.write(json.dumps({"started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "code": code_version(),
+                            "max_minutes": max_minutes, "left": _missing_parts(config, out)}) + "\n")
 
     def left() -> float | None:
         return None if deadline is None else max(0.0, deadline - time.monotonic())
@@ -207,13 +248,14 @@ def evaluation_report(config: ReproduceConfig, out: Path, name: str, checkpoint:
 
 # what a run folder holds that users need, by subfolder; the rest (checkpoints, TensorBoard logs, episode stores,
 # locks) is the run's working state
-EXPORTED = {"train": ("training.json", "policy.json", "policy.pt", "settings.yaml"),
+EXPORTED = {".": ("config.json", "log.jsonl"),
+            "train": ("training.json", "policy.json", "policy.pt", "settings.yaml"),
             "eval": ("npl.md", "episodes.csv", "run.json", "settings.yaml"),
             "report": ("report.md", "results.json", "training.png", "npl.png")}
 
 
 def export(out: Path, dest: Path) -> list[Path]:
-    """Copy a run folder's results (:data:`EXPORTED`, plus ``config.json``) to ``dest``, keeping the layout;
+    """Copy a run folder's results (:data:`EXPORTED`) to ``dest``, keeping the layout;
     files of ``dest`` that the run no longer has are left alone. Returns the files written."""
     import shutil
 
@@ -223,9 +265,9 @@ def export(out: Path, dest: Path) -> list[Path]:
     if dest.resolve() == out.resolve() or out.resolve() in dest.resolve().parents:
         raise ValueError(f"--export {dest} lies inside the run folder {out}; choose a folder outside it")
     written = []
-    sources = [out / "config.json"] + [f for sub, names in EXPORTED.items()
-                                       for f in sorted((out / sub).glob("*/*") if sub != "report"
-                                                       else (out / sub).glob("*")) if f.name in names]
+    pattern = {".": "*", "train": "*/*", "eval": "*/*", "report": "*"}
+    sources = [f for sub, names in EXPORTED.items() for f in sorted((out / sub).glob(pattern[sub]))
+               if f.name in names]
     for f in sources:
         target = dest / f.relative_to(out)
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -252,7 +294,9 @@ def collect_results(config: ReproduceConfig, out: Path, read_store) -> dict:
     from piprl.experiments.evaluate import summarise
     from piprl.experiments.stats import difference_interval, mean_interval, per_target_means
 
-    res: dict = {"config": config.to_dict(), "training": {}, "evaluation": {}, "orderings": [], "missing": []}
+    res: dict = {"config": config.to_dict(), "training": {}, "evaluation": {}, "orderings": [], "missing": [],
+                 "log": [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines() if line.strip()]
+                 if (out / "log.jsonl").exists() else []}
     for v in config.variants:
         doc = out / "train" / v / "training.json"
         if not doc.exists():
@@ -269,11 +313,7 @@ def collect_results(config: ReproduceConfig, out: Path, read_store) -> dict:
         store = out / "eval" / name / "episodes.jsonl"
         episodes = [e for e in read_store(store) if e.seed < config.seed + config.repeats] if store.exists() else []
         if expected is None:
-            from piprl.navigation.tasks import load_tasks
-            from piprl.world.maps import parse_map_range
-
-            all_tasks = load_tasks()
-            expected = sum(len(all_tasks[e.label].targets) for e in parse_map_range(config.eval_maps)) * config.repeats
+            expected = _expected_episodes(config)
         if len(episodes) < expected:
             res["missing"].append(f"evaluation of {name} ({len(episodes)}/{expected} episodes)")
         if not episodes:
@@ -347,6 +387,10 @@ def write_report(res: dict, folder: Path) -> Path:
              f"Evaluation: maps {cfg['eval_maps']}, {cfg['repeats']} repeats per target, {cfg['eval_mode']} mode. "
              f"Simulator and radio settings: {_settings_text(cfg.get('sim'))}. "
              "Intervals are 95 % bootstrap intervals over targets (tasks, for episode counts).", ""]
+    runs = [r for r in res.get("log", []) if r.get("left")]  # the starts that had something to run
+    if runs:
+        lines += ["Run by: " + "; ".join(f"{r['code']} from {r['started']} ({', '.join(r['left'])} to do)"
+                                         for r in runs) + " (`log.jsonl`).", ""]
     if res["missing"]:
         lines += ["**Not complete yet** (run the same command again to continue): " + "; ".join(res["missing"]) + ".",
                   ""]

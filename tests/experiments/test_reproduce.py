@@ -31,6 +31,10 @@ def test_tiny_reproduction_runs_resumes_and_reports(tmp_path):
     claims = {o["claim"] for o in res["orderings"]}
     assert any(c.startswith("PiPRL < WAN") for c in claims) and any("episodes per task" in c for c in claims)
     assert json.loads((out / "report" / "results.json").read_text())["config"]["train_tasks"] == "U1,U7"
+    # the run log says which code ran what; the report names it
+    (first,) = [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines()]
+    assert first["code"].startswith("piprl ") and "train/piprl" in first["left"] and "eval/oracle" in first["left"]
+    assert f"Run by: {first['code']} from {first['started']}" in report
     # a second run finds everything done and changes nothing
     before = (out / "eval" / "wan" / "episodes.jsonl").read_text()
     again = reproduce(TINY, out, progress=False, log=lambda s: None)
@@ -51,9 +55,11 @@ def test_tiny_reproduction_runs_resumes_and_reports(tmp_path):
     assert f"Run by `{stamp['command']}`." in table
     # the export: results only, the run folder's layout
     written = {p.relative_to(tmp_path / "results").as_posix() for p in export(out, tmp_path / "results")}
-    assert {"config.json", "train/nprl/training.json", "train/piprl/policy.pt", "eval/oracle/npl.md",
+    (second,) = [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines()[1:2]]
+    assert second["left"] == []  # the second run found everything done
+    assert {"config.json", "log.jsonl", "train/nprl/training.json", "train/piprl/policy.pt", "eval/oracle/npl.md",
             "eval/wan/episodes.csv", "report/report.md", "report/npl.png"} <= written
-    assert not [w for w in written if w.endswith(("checkpoint.pt", ".jsonl", ".lock")) or "tensorboard" in w]
+    assert not [w for w in written if w.endswith(("checkpoint.pt", "episodes.jsonl", ".lock")) or "tensorboard" in w]
     with pytest.raises(ValueError, match="inside the run folder"):
         export(out, out / "results")
     with pytest.raises(ValueError, match="not a piprl reproduce folder"):
