@@ -122,7 +122,7 @@ def _train(variant: str, config: dict, out_dir: str, stop_at_unix_s: float | Non
 
 def code_version() -> str:
     """piprl's version, and the git commit of its source tree when it runs from a checkout (``+dirty`` when
-    tracked files differ from it)."""
+    tracked files under ``piprl/`` differ from it)."""
     import subprocess
 
     import piprl
@@ -142,11 +142,19 @@ def _missing_parts(config: ReproduceConfig, out: Path) -> list[str]:
     """The trainings not finished and the evaluations without all their episodes, as the run starts."""
     left = [f"train/{v}" for v in config.variants if (s := _status(out, v)) is None or s[0] < s[1]]
     expected = _expected_episodes(config)
-    for name in dict.fromkeys(("oracle", *config.baselines, *config.variants)):
-        store = out / "eval" / name / "episodes.jsonl"
-        if not store.exists() or len(store.read_text().splitlines()) < expected:
-            left.append(f"eval/{name}")
-    return left
+    return left + [f"eval/{name}" for name in _agents(config) if len(_stored_episodes(config, out, name)) < expected]
+
+
+def _agents(config: ReproduceConfig) -> list[str]:
+    """Every evaluated agent, the oracle first (the others are normalised by it)."""
+    return list(dict.fromkeys(("oracle", *config.baselines, *config.variants)))
+
+
+def _stored_episodes(config: ReproduceConfig, out: Path, name: str) -> list:
+    """The episodes of ``name``'s evaluation store that belong to this run's seeds."""
+    from piprl.experiments.evaluate import read_store
+
+    return [e for e in read_store(out / "eval" / name / "episodes.jsonl") if e.seed < config.seed + config.repeats]
 
 
 def _expected_episodes(config: ReproduceConfig) -> int:
@@ -178,7 +186,7 @@ def _status(out: Path, variant: str) -> tuple[int, int] | None:
 def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), max_minutes: float | None = None,
               progress: bool = True, log=print) -> dict:
     """Run what is missing, then write the report; returns the report's figures (``results.json``)."""
-    from piprl.experiments.evaluate import evaluate, evaluation_folder, read_store, write_reports
+    from piprl.experiments.evaluate import evaluate, evaluation_folder, write_reports
 
     out = Path(out)
     stamp = out / "config.json"
@@ -211,9 +219,8 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
 
     # 2. evaluations: the oracle first (every other agent is normalised by it), then the rest
     if trained and (deadline is None or left() > 0):
-        agents = list(dict.fromkeys(("oracle", *config.baselines, *config.variants)))
         oracle: list = []
-        for name in agents:
+        for name in _agents(config):
             if deadline is not None and left() <= 0:
                 break
             agent, checkpoint = (VARIANTS[name][0], out / "train" / name / "policy.pt") if name in VARIANTS \
@@ -225,7 +232,7 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
             if name == "oracle":
                 oracle = episodes
             write_reports(episodes, store.parent, evaluation_report(config, out, name, checkpoint))
-    results = collect_results(config, out, read_store)
+    results = collect_results(config, out)
     write_report(results, out / "report")
     return results
 
@@ -233,6 +240,8 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
 def evaluation_report(config: ReproduceConfig, out: Path, name: str, checkpoint: Path | None) -> dict:
     """What an evaluation folder's ``npl.md``/``npl.json`` record of how it ran: the ``piprl evaluate`` command
     that runs (or continues) exactly this evaluation, its seeds and settings."""
+    from piprl.experiments.evaluate import evaluation_stamp
+
     agent = VARIANTS[name][0] if name in VARIANTS else name
     folder = out / "eval" / name
     command = (f"piprl evaluate --agent {agent}" + (f" --checkpoint {checkpoint}" if checkpoint else "")
@@ -243,15 +252,16 @@ def evaluation_report(config: ReproduceConfig, out: Path, name: str, checkpoint:
     return {"agent": agent, "checkpoint": str(checkpoint) if checkpoint else None, "tasks": None,
             "maps": config.eval_maps, "repeats": config.repeats, "mode": config.eval_mode, "seed": config.seed,
             "seeds": list(range(config.seed, config.seed + config.repeats)),
-            "settings": changed_settings(config.sim or SimConfig(), ignore=("mode",)), "command": command}
+            "settings": evaluation_stamp(agent, config.eval_mode, checkpoint, config.sim)["settings"],
+            "command": command}
 
 
-# what a run folder holds that users need, by subfolder; the rest (checkpoints, TensorBoard logs, episode stores,
+# what a run folder holds that users need, by where it lies; the rest (checkpoints, TensorBoard logs, episode stores,
 # locks) is the run's working state
-EXPORTED = {".": ("config.json", "log.jsonl"),
-            "train": ("training.json", "policy.json", "policy.pt", "settings.yaml"),
-            "eval": ("npl.md", "episodes.csv", "run.json", "settings.yaml"),
-            "report": ("report.md", "results.json", "training.png", "npl.png")}
+EXPORTED = {"*": ("config.json", "log.jsonl"),
+            "train/*/*": ("training.json", "policy.json", "policy.pt", "settings.yaml"),
+            "eval/*/*": ("npl.md", "episodes.csv", "run.json", "settings.yaml"),
+            "report/*": ("report.md", "results.json", "training.png", "npl.png")}
 
 
 def export(out: Path, dest: Path) -> list[Path]:
@@ -265,9 +275,7 @@ def export(out: Path, dest: Path) -> list[Path]:
     if dest.resolve() == out.resolve() or out.resolve() in dest.resolve().parents:
         raise ValueError(f"--export {dest} lies inside the run folder {out}; choose a folder outside it")
     written = []
-    pattern = {".": "*", "train": "*/*", "eval": "*/*", "report": "*"}
-    sources = [f for sub, names in EXPORTED.items() for f in sorted((out / sub).glob(pattern[sub]))
-               if f.name in names]
+    sources = [f for pattern, names in EXPORTED.items() for f in sorted(out.glob(pattern)) if f.name in names]
     for f in sources:
         target = dest / f.relative_to(out)
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -289,7 +297,7 @@ def npl_by_target(episodes, key: str = "npl") -> dict[str, dict[str, list[float]
     return out
 
 
-def collect_results(config: ReproduceConfig, out: Path, read_store) -> dict:
+def collect_results(config: ReproduceConfig, out: Path) -> dict:
     """Everything the report shows, from the run folders as they are (a partial run gives a partial report)."""
     from piprl.experiments.evaluate import summarise
     from piprl.experiments.stats import difference_interval, mean_interval, per_target_means
@@ -306,14 +314,9 @@ def collect_results(config: ReproduceConfig, out: Path, read_store) -> dict:
         res["training"][v] = {"stages_done": d["stages_done"], "stages": d["stages"], "records": d["records"]}
         if d["stages_done"] < d["stages"]:
             res["missing"].append(f"training of {v} ({d['stages_done']}/{d['stages']} stages)")
-    expected = None
-    for name in ("oracle", *config.baselines, *config.variants):
-        if name in res["evaluation"]:
-            continue
-        store = out / "eval" / name / "episodes.jsonl"
-        episodes = [e for e in read_store(store) if e.seed < config.seed + config.repeats] if store.exists() else []
-        if expected is None:
-            expected = _expected_episodes(config)
+    expected = _expected_episodes(config)
+    for name in _agents(config):
+        episodes = _stored_episodes(config, out, name)
         if len(episodes) < expected:
             res["missing"].append(f"evaluation of {name} ({len(episodes)}/{expected} episodes)")
         if not episodes:

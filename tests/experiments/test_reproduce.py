@@ -45,11 +45,8 @@ def test_tiny_reproduction_runs_resumes_and_reports(tmp_path):
     # each evaluation's table names the piprl evaluate command that runs it alone
     table = (out / "eval" / "piprl" / "npl.md").read_text()
     assert "NPL of piprl (fast mode, 1 repeats per target)" in table
-    def key(e):
-        return e.task, e.seed
-
-    assert sorted(read_episodes_csv(out / "eval" / "piprl" / "episodes.csv"), key=key) == \
-        sorted(read_store(out / "eval" / "piprl" / "episodes.jsonl"), key=key)
+    assert sorted(read_episodes_csv(out / "eval" / "piprl" / "episodes.csv"), key=lambda e: (e.task, e.seed)) == \
+        sorted(read_store(out / "eval" / "piprl" / "episodes.jsonl"), key=lambda e: (e.task, e.seed))
     stamp = json.loads((out / "eval" / "piprl" / "npl.json").read_text())["config"]
     assert stamp["command"].startswith(f"piprl evaluate --agent piprl --checkpoint {out / 'train' / 'piprl'}")
     assert f"Run by `{stamp['command']}`." in table
