@@ -10,7 +10,7 @@ from piprl.cli.args import add_settings_options, maps, nonnegative_int, positive
 
 # option -> (TrainConfig or LearnerConfig field); None means "not given", so --resume can keep the stored value
 _OPTIONS = {"agent": "agent", "ablate": "ablate", "maps": "tasks", "tasks": "tasks_file",
-            "max_episodes": "max_episodes", "rotation_tasks": "rotation_tasks",
+            "max_episodes": "max_episodes", "min_episodes": "min_episodes", "rotation_tasks": "rotation_tasks",
             "rotation_max_episodes": "rotation_max_episodes", "mode": "mode", "horizon": "horizon", "seed": "seed",
             "num_envs": "num_envs"}
 
@@ -83,6 +83,9 @@ def register(groups) -> None:
     t.add_argument("--out", required=True, help="run folder: checkpoint, policy, training.json, tensorboard/")
     t.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     t.add_argument("--max-episodes", type=positive_int, help="most episodes per task (default 1000)")
+    t.add_argument("--min-episodes", type=nonnegative_int,
+                   help="no task ends before this many episodes, success criterion or not (default 0: the paper's "
+                        "protocol; equal to --max-episodes: every task trains exactly that long)")
     t.add_argument("--rotation-tasks", type=nonnegative_int,
                    help="NPRL: earlier tasks revisited after each task (default 2)")
     t.add_argument("--rotation-max-episodes", type=positive_int,

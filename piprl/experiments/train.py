@@ -32,6 +32,11 @@ class TrainConfig:
         window, min_successes: a task ends once at least ``min_successes`` of the last ``window`` episodes
             succeeded (paper: more than 6 of the last 10; the window is a running deque, so seven successes in
             a row end a task after seven episodes).
+        min_episodes: no task ends by the criterion before this many episodes (0: the paper's protocol;
+            NPRL's rotations keep the criterion alone). Where the criterion is met early (success within the
+            horizon is easy for a capable Option), this sets the training budget per task: ``min_episodes ==
+            max_episodes`` trains every task exactly that long. ``criterion_episodes`` then records the first
+            episode count at or past ``min_episodes`` at which the criterion held.
         rotation_tasks: NPRL only: after each task, retrain on this many random earlier tasks.
         rotation_max_episodes: most episodes of one rotation task (same success criterion).
         mode: environment fidelity for training (``fast``: noiseless motion, true map and paths).
@@ -50,6 +55,7 @@ class TrainConfig:
     max_episodes: int = 1000
     window: int = 10
     min_successes: int = 7
+    min_episodes: int = 0
     rotation_tasks: int = 2
     rotation_max_episodes: int = 100
     mode: Mode = "fast"
@@ -59,6 +65,9 @@ class TrainConfig:
     sim: SimConfig | None = None
 
     def __post_init__(self):
+        if not 0 <= self.min_episodes <= self.max_episodes:
+            raise ValueError(f"min_episodes must lie in [0, max_episodes = {self.max_episodes}], "
+                             f"got {self.min_episodes}")
         if self.sim is not None and (self.sim.mode, self.sim.horizon) != (self.mode, self.horizon):
             object.__setattr__(self, "sim", replace(self.sim, mode=self.mode, horizon=self.horizon))
 
@@ -237,7 +246,8 @@ class Trainer:
         launched = saved_at = rec.episodes
         stopped = False
         while True:
-            if rec.criterion_episodes is None and sum(window) >= cfg.min_successes:
+            if (rec.criterion_episodes is None and sum(window) >= cfg.min_successes
+                    and (stage.kind != "task" or rec.episodes >= cfg.min_episodes)):
                 rec.criterion_episodes = rec.episodes
             stopped = stopped or self._out_of_budget()
             more = rec.criterion_episodes is None and not stopped and launched < cap

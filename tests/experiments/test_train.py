@@ -98,3 +98,17 @@ def test_a_corrupt_checkpoint_falls_back_to_the_previous_one(tmp_path):
     (tmp_path / "checkpoint.prev.pt").write_bytes(b"")
     with pytest.raises(FileNotFoundError, match="no readable checkpoint"):
         Trainer(SMALL, tmp_path, resume=True)
+
+
+def test_min_episodes_keeps_a_solved_task_training(tmp_path):
+    # one success in a window of one: the criterion holds after every successful episode
+    base = TrainConfig(learner=LearnerConfig(agent="piprl"), tasks="U1", max_episodes=6, window=1, min_successes=1,
+                       horizon=60, num_envs=1)
+    quick = Trainer(base, tmp_path / "quick")
+    quick.run(progress=False)
+    assert quick.records[0].successes == quick.records[0].episodes == quick.records[0].criterion_episodes == 1
+    longer = Trainer(TrainConfig(**{**base.__dict__, "min_episodes": 4}), tmp_path / "longer")
+    longer.run(progress=False)
+    assert longer.records[0].episodes == longer.records[0].criterion_episodes == 4 and longer.records[0].solved
+    with pytest.raises(ValueError, match="min_episodes"):
+        TrainConfig(max_episodes=6, min_episodes=7)
