@@ -389,7 +389,8 @@ def write_report(res: dict, folder: Path) -> Path:
              f"{cfg['horizon']}, fast mode, {cfg['num_envs']} episodes side by side, seed {cfg['seed']}. "
              f"Evaluation: maps {cfg['eval_maps']}, {cfg['repeats']} repeats per target, {cfg['eval_mode']} mode. "
              f"Simulator and radio settings: {_settings_text(cfg.get('sim'))}. "
-             "Intervals are 95 % bootstrap intervals over targets (tasks, for episode counts).", ""]
+             "Intervals are 95 % bootstrap intervals over targets (tasks, for episode counts). Each trained agent is "
+             "one training run, so they leave out how much another training seed would move it.", ""]
     runs = [r for r in res.get("log", []) if r.get("left")]  # the starts that had something to run
     if runs:
         lines += ["Run by: " + "; ".join(f"{r['code']} from {r['started']} ({', '.join(r['left'])} to do)"
