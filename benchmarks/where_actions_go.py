@@ -41,7 +41,7 @@ def _attribute(task_id: str, agent_name: str, checkpoint: str | None, mode: str,
         episode = run_episode(env, agent, seed, record=record)
         path = env.sim.path  # the true pose after each action, the start first
         for before, now in itertools.pairwise(record):
-            start = path[min(before["actions"], len(path) - 1)]
+            start = path[before["actions"]]
             truth = int(env.sim.radio_map.link_state_at(start.x_m, start.y_m))
             by[(now["why"], before["link_state"], truth)] += now["actions"] - before["actions"]
             decisions[now["why"]] += 1

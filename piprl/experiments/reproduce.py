@@ -138,9 +138,14 @@ def code_version() -> str:
     return f"piprl {piprl.__version__} at {head}" + ("+dirty" if dirty else "")
 
 
+def _unfinished_trainings(config: ReproduceConfig, out: Path) -> list[str]:
+    """The variants whose training has not run through all its stages."""
+    return [v for v in config.variants if (s := _status(out, v)) is None or s[0] < s[1]]
+
+
 def _missing_parts(config: ReproduceConfig, out: Path) -> list[str]:
     """The trainings not finished and the evaluations without all their episodes, as the run starts."""
-    left = [f"train/{v}" for v in config.variants if (s := _status(out, v)) is None or s[0] < s[1]]
+    left = [f"train/{v}" for v in _unfinished_trainings(config, out)]
     expected = _expected_episodes(config)
     return left + [f"eval/{name}" for name in _agents(config) if len(_stored_episodes(config, out, name)) < expected]
 
@@ -208,7 +213,7 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
         return None if deadline is None else max(0.0, deadline - time.monotonic())
 
     # 1. trainings, side by side (one core each)
-    todo = [v for v in config.variants if (s := _status(out, v)) is None or s[0] < s[1]]
+    todo = _unfinished_trainings(config, out)
     if todo:
         log(f"training {', '.join(todo)} ({config.train_tasks}, at most {config.max_episodes} episodes per task)")
         stop_at = None if deadline is None else time.time() + left()
