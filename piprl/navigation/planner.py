@@ -6,13 +6,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import skfmm
-from scipy import ndimage
 
 from piprl.navigation.inflation import InflatedMap
+from piprl.navigation.kernels import (
+    cells_in_view,
+    first_stop,
+    forward_poses,
+    joined,
+    steepest_descent,
+    steps_clear,
+)
 from piprl.world.floorplan import ROBOT_RADIUS_M, FloorPlan
 from piprl.world.robot import Action, Pose, wrap_deg
 
@@ -83,8 +90,6 @@ class _Field:
     distance: np.ndarray  # (r1 - r0, c1 - c0) metres to the goal region
     goal_cells: np.ndarray  # (G, 2) window cells of the goal region
     version: int  # the inflated map's version it was planned on
-    _down: dict[int, int] | None = field(default=None, repr=False)  # steepest-descent successors found so far
-    _flat: list[float] | None = field(default=None, repr=False)  # ``distance`` as a flat list, for the walks
 
     def lookup(self, grid: np.ndarray, r: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A window array's values at map cells ``(r, c)`` (any shape; arbitrary off the window), and whether
@@ -99,29 +104,8 @@ class _Field:
 
     def descend(self, r: int, c: int, max_cells: int) -> np.ndarray:
         """``(K, 2)`` window cells of the steepest way down from ``(r, c)`` towards the goal, at most
-        ``max_cells`` of them (8-connected: each is the neighbour with the least distance, the first of equals in
-        row-major order, and strictly less than the cell's own)."""
-        h, w = self.distance.shape
-        if self._down is None:  # successors are found as the walks need them: a walk sees a sliver of the window
-            self._down, self._flat = {}, self.distance.ravel().tolist()
-        down, d = self._down, self._flat
-        i, out = r * w + c, []
-        for _ in range(max_cells):
-            nxt = down.get(i)
-            if nxt is None:
-                nxt, best = -1, d[i]
-                ri, ci = divmod(i, w)
-                for rr in (ri - 1, ri, ri + 1):
-                    if 0 <= rr < h:
-                        for cc in (ci - 1, ci, ci + 1):
-                            if 0 <= cc < w and (rr != ri or cc != ci) and d[rr * w + cc] < best:
-                                nxt, best = rr * w + cc, d[rr * w + cc]
-                down[i] = nxt
-            if nxt < 0:
-                break
-            out.append(nxt)
-            i = nxt
-        return np.c_[np.divmod(np.array(out, dtype=int), w)] if out else np.zeros((0, 2), dtype=int)
+        ``max_cells`` of them (:func:`~piprl.navigation.kernels.steepest_descent`)."""
+        return steepest_descent(self.distance, r, c, max_cells)
 
 
 class Planner:
@@ -139,22 +123,19 @@ class Planner:
         self.visited = np.zeros(plan.shape, dtype=bool)
         self._field: _Field | None = None
         self._aim: tuple[tuple[int, int], tuple[int, int]] | None = None  # (goal cell, aim cell)
-        n = max(1, math.ceil(config.forward_m / 0.01))  # the robot checks its forward move every 1 cm
-        self._forward_t = np.arange(1, n + 1) / n  # fractions of the step, as Robot.step samples them
+        # the robot checks its forward move every 1 cm, at the fractions (i + 1) / n, i < n (Robot.step)
+        self._forward_samples = max(1, math.ceil(config.forward_m / 0.01))
         self._turns = np.arange(-17, 19)  # every heading, as a number of 10° turns (left positive)
 
     # ---------------------------------------------------------------------------------- map
     def cell(self, x_m: float, y_m: float) -> tuple[int, int]:
-        """The cell of one world point (:meth:`FloorPlan.world_to_cell` for scalars, without NumPy)."""
-        ox, oy = self.plan.origin_m
-        return round((oy - y_m) / self.res), round((x_m - ox) / self.res)
+        """The cell of one world point (:meth:`FloorPlan.cell_of`)."""
+        return self.plan.cell_of(x_m, y_m)
 
     def grid_cell(self, x_m: float, y_m: float) -> tuple[int, int]:
         """:meth:`cell`, moved onto the grid: a pose estimate can drift past the edge of a map whose floor runs
         off it (a cropped SLAM map), and the planner plans from the nearest cell it has."""
-        h, w = self.plan.shape
-        r, c = self.cell(x_m, y_m)
-        return min(max(r, 0), h - 1), min(max(c, 0), w - 1)
+        return self.plan.cell_of(x_m, y_m, clip=True)
 
     def visit(self, x_m: float, y_m: float) -> None:
         """Record that the robot stood here; its cell stays traversable for the rest of the episode."""
@@ -249,8 +230,7 @@ class Planner:
         h, w = self.plan.shape
         _, _, blocked = self._blocked((0, h, 0, w), a)
         blocked[max(0, b[0] - 1):b[0] + 2, max(0, b[1] - 1):b[1] + 2] = False
-        labels, _ = ndimage.label(~blocked)
-        return bool(labels[a] != 0 and labels[a] == labels[b])
+        return joined(~blocked, a[0], a[1], b[0], b[1])
 
     # ------------------------------------------------------------------------------ control
     def short_term_goal(self, f: _Field, pose: Pose) -> tuple[int, int] | None:
@@ -268,8 +248,8 @@ class Planner:
         rr, cc = self.grid_cell(x_m, y_m)
         aim = self._aim
         if aim is not None and aim[0] == f.goal_rc and f.contains(aim[1]):
-            ax, ay = self.plan.cell_to_world(*aim[1])
-            far = math.hypot(float(ax) - x_m, float(ay) - y_m) > self.config.forward_m
+            ax, ay = self._centre(*aim[1])
+            far = math.hypot(ax - x_m, ay - y_m) > self.config.forward_m
             if far and self._visible(f, x_m, y_m, np.array([aim[1]]))[0]:
                 return aim[1]
         way = f.descend(rr - r0, cc - c0, self.config.lookahead_cells)
@@ -290,45 +270,22 @@ class Planner:
         return self._aim[1]
 
     def _visible(self, f: _Field, x_m: float, y_m: float, cells: np.ndarray) -> np.ndarray:
-        """``(K,)`` whether the straight segment from the robot to each of ``cells`` (``(K, 2)``) stays clear."""
+        """``(K,)`` whether the straight segment from the robot to each of ``cells`` (``(K, 2)``) stays clear
+        (:func:`~piprl.navigation.kernels.cells_in_view`)."""
         rr, cc = self.grid_cell(x_m, y_m)
-        gx, gy = self.plan.cell_to_world(cells[:, 0], cells[:, 1])
-        longest = float(np.max(np.hypot(gx - x_m, gy - y_m)))
-        n = max(2, math.ceil(2 * longest / self.res))
-        t = (np.arange(n) + 1)[None, :] / n
-        sr, sc = self.plan.world_to_cell(x_m + t * (gx[:, None] - x_m), y_m + t * (gy[:, None] - y_m))
-        soft, inside = f.lookup(f.soft, sr, sc)
-        return ~((soft | ~inside) & ((sr != rr) | (sc != cc))).any(axis=1)
-
-    def _visible_from(self, f: _Field, xs: np.ndarray, ys: np.ndarray, cell: tuple[int, int]) -> np.ndarray:
-        """``(N,)`` whether ``cell`` is in view from each of the points ``(xs, ys)``, each segment sampled as
-        :meth:`_visible` samples it alone."""
-        gx, gy = self._centre(*cell)
-        n = np.maximum(2, np.ceil(2 * np.hypot(gx - xs, gy - ys) / self.res)).astype(int)
-        row = np.repeat(np.arange(len(xs)), n)
-        starts = np.r_[0, np.cumsum(n)[:-1]]
-        t = (np.arange(n.sum()) - starts[row] + 1) / n[row]
-        x0, y0 = xs[row], ys[row]
-        sr, sc = self.plan.world_to_cell(x0 + t * (gx - x0), y0 + t * (gy - y0))
-        rr, cc = self.plan.world_to_cell(xs, ys)
-        soft, inside = f.lookup(f.soft, sr, sc)
-        hit = (soft | ~inside) & ((sr != rr[row]) | (sc != cc[row]))
-        return ~np.logical_or.reduceat(hit, starts)
+        r0, _r1, c0, _c1 = f.window
+        ox, oy = self.plan.origin_m
+        return cells_in_view(f.soft, r0, c0, float(ox), float(oy), float(self.res), float(x_m), float(y_m), rr, cc,
+                             np.ascontiguousarray(cells, dtype=np.int64))
 
     def forward_clear(self, f: _Field, pose: Pose, turns: np.ndarray | None = None) -> np.ndarray:
         """Whether a nominal forward step from ``pose``, turned first by ``turns`` × 10° (default: not turned),
         stays on cells the robot believes free (sampled every 1 cm, as the robot checks its own moves)."""
-        turns = np.zeros(1) if turns is None else np.asarray(turns, dtype=float)
-        th = np.radians(pose.heading_deg + 10.0 * turns)[:, None]
-        return self._clear_moves(f, np.full(th.shape, pose.x_m), np.full(th.shape, pose.y_m),
-                                 np.cos(th) * self.config.forward_m, np.sin(th) * self.config.forward_m)
-
-    def _clear_moves(self, f: _Field, x: np.ndarray, y: np.ndarray, wx: np.ndarray, wy: np.ndarray) -> np.ndarray:
-        """``(K,)`` whether the moves from ``(x, y)`` by ``(wx, wy)`` (``(K, 1)`` arrays, m) stay clear."""
-        r, c = self.plan.world_to_cell(x + self._forward_t * wx, y + self._forward_t * wy)
-        here_r, here_c = self.plan.world_to_cell(x, y)
-        hit, inside = f.lookup(f.hard, r, c)
-        return ~((hit & ((r != here_r) | (c != here_c))) | ~inside).any(axis=1)
+        headings = np.array([pose.heading_deg]) if turns is None else pose.heading_deg + 10.0 * np.asarray(turns)
+        r0, _r1, c0, _c1 = f.window
+        ox, oy = self.plan.origin_m
+        return steps_clear(f.hard, r0, c0, float(ox), float(oy), float(self.res), pose.x_m, pose.y_m,
+                           headings.astype(np.float64), self.config.forward_m, self._forward_samples)
 
     def action_towards(self, f: _Field, pose: Pose, stg_rc: tuple[int, int]) -> Action:
         """Forward when the aim is within the turn threshold and the step is clear (ANS). Otherwise turn, the
@@ -378,35 +335,22 @@ class Planner:
                 h = wrap_deg(h + turn)
                 out.append(Pose(pose.x_m, pose.y_m, h))
             return action, out
+        if limit <= 0:
+            return action, []
         ax, ay = self._centre(*stg_rc)
-        x, y, h = pose.x_m, pose.y_m, pose.heading_deg
-        poses: list[Pose] = []
-        chunk = 6  # most runs are short: test a few steps ahead first, more only if they all go on
-        while len(poses) < limit:
-            xs, ys, hs = [], [], []
-            for _ in range(min(chunk, limit - len(poses))):  # the robot's own arithmetic, step after step
-                th = math.radians(h)
-                step = self.config.forward_m
-                x, y, h = x + math.cos(th) * step, y + math.sin(th) * step, wrap_deg(h)
-                xs.append(x)
-                ys.append(y)
-                hs.append(h)
-            X, Y, H = np.array(xs), np.array(ys), np.array(hs)
-            # after each step the loop takes another only if nothing stops it and the controller agrees
-            dist = np.hypot(ax - X, ay - Y)
-            th = np.radians(H)[:, None]
-            go = (~stop(X, Y) & (dist > self.config.forward_m)
-                  & (np.abs(wrap_deg(np.degrees(np.arctan2(ay - Y, ax - X)) - H)) <= self._threshold(dist))
-                  & np.array([self._reaches(f, self.cell(a, b)) for a, b in zip(xs, ys, strict=True)]))
-            go &= self._visible_from(f, X, Y, stg_rc) if go.any() else go
-            go &= self._clear_moves(f, X[:, None], Y[:, None], np.cos(th) * self.config.forward_m,
-                                    np.sin(th) * self.config.forward_m) if go.any() else go
-            if not go.all():
-                poses += [Pose(xs[i], ys[i], hs[i]) for i in range(int(np.argmin(go)) + 1)]
-                break
-            poses += [Pose(a, b, c) for a, b, c in zip(xs, ys, hs, strict=True)]
-            chunk *= 4
-        return action, poses[:limit]
+        step = self.config.forward_m
+        P = forward_poses(pose.x_m, pose.y_m, pose.heading_deg, step, limit)  # (limit, 3): where each step ends
+        X, Y, H = P[:, 0], P[:, 1], P[:, 2]
+        # after each step the controller takes another only if nothing stops it, the aim is ahead and in view,
+        # the way is known from there and the next step is clear (the costly tests only as far as needed)
+        dist = np.hypot(ax - X, ay - Y)
+        go = (~stop(X, Y) & (dist > step)
+              & (np.abs(wrap_deg(np.degrees(np.arctan2(ay - Y, ax - X)) - H)) <= self._threshold(dist)))
+        ox, oy = self.plan.origin_m
+        last = first_stop(P, int(np.argmin(go)) if not go.all() else limit, f.window, self.plan.shape,
+                          self.config.stg_cells, f.distance, f.soft, f.hard, ax, ay, step, self._forward_samples,
+                          float(ox), float(oy), float(self.res))
+        return action, [Pose(x, y, h) for x, y, h in P[:last + 1].tolist()]
 
     def collision_cells(self, pose: Pose) -> list[tuple[int, int]]:
         """After a blocked forward move, the cells it most likely hit: just beyond the front of the robot's disc,

@@ -12,6 +12,7 @@ from scipy import ndimage
 
 from piprl.checks import check_ranges
 from piprl.navigation.inflation import InflatedMap
+from piprl.navigation.kernels import clear_run_m
 from piprl.navigation.npl import fewest_actions
 from piprl.navigation.planner import Planner, PlannerConfig
 from piprl.navigation.tasks import Task
@@ -224,9 +225,7 @@ class WinSimulator:
 
     def distance_to_target_m(self, x_m: float, y_m: float) -> float:
         """Geodesic distance on the true map from a point to the target (nearest reachable cell if blocked)."""
-        r, c = self.plan.world_to_cell(x_m, y_m)
-        h, w = self.plan.shape
-        r, c = int(np.clip(r, 0, h - 1)), int(np.clip(c, 0, w - 1))
+        r, c = self.plan.cell_of(x_m, y_m, clip=True)
         d = self.target_distance[r, c]
         if np.isfinite(d):
             return float(d)
@@ -371,14 +370,11 @@ class WinSimulator:
         free, as for the planner. 0 when the first step is already blocked.
         """
         p, res = self.pose_estimate, self.plan.resolution_m
-        steps = np.arange(1, int(max_m / res) + 1) * res
         th = math.radians(angle_deg)
-        r, c = self.plan.world_to_cell(p.x_m + steps * math.cos(th), p.y_m + steps * math.sin(th))
         h, w = self.plan.shape
-        soft = self.inflated.soft(0, h, 0, w)
-        hit = ~self.plan.inside(r, c) | soft[np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)]
-        first = np.flatnonzero(hit)
-        return float(steps[first[0] - 1]) if len(first) and first[0] > 0 else (0.0 if len(first) else float(max_m))
+        ox, oy = self.plan.origin_m
+        return clear_run_m(self.inflated.soft(0, h, 0, w), float(ox), float(oy), float(res), float(p.x_m),
+                           float(p.y_m), math.cos(th), math.sin(th), int(max_m / res), float(max_m))
 
     @_task_cached
     def _true_inflated(self) -> InflatedMap:

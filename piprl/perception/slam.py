@@ -10,6 +10,7 @@ import numpy as np
 from piprl.world.depth import DepthSensorConfig
 from piprl.world.floorplan import FloorPlan
 from piprl.world.noise import ODOMETRY_NOISE
+from piprl.world.raycast import integrate_scan
 from piprl.world.robot import Action, Pose
 
 
@@ -77,6 +78,7 @@ class Slam:
         self.logodds = np.zeros(plan.shape, dtype=np.float32)
         self.explored = np.zeros(plan.shape, dtype=bool)
         self.changed = np.zeros(0, dtype=np.int64)  # cells the last scan turned obstacle or free (flat indices)
+        self._mark = np.zeros(plan.shape, dtype=np.uint8)  # scratch for integrate (zeros between calls)
         self.pose = start
         res = plan.resolution_m
         self._ray_steps = np.arange(0.0, depth.max_range_m, res / 2)  # (K,)
@@ -117,30 +119,13 @@ class Slam:
         """Ray-cast one depth scan taken at ``pose`` into the map."""
         cfg = self.config
         ang = np.radians(pose.heading_deg + self.depth.ray_offsets_deg)
-        steps = self._ray_steps
-        r = np.asarray(scan_m)[:, None]
-        xs = pose.x_m + np.cos(ang)[:, None] * steps[None, :]
-        ys = pose.y_m + np.sin(ang)[:, None] * steps[None, :]
-        rows, cols = self.frame.world_to_cell(xs, ys)
-        ok = self.frame.inside(rows, cols)
-        free = ok & (steps[None, :] < r - self.frame.resolution_m / 2)
-        # cells repeat (rays share cells near the robot): fancy-index updates apply once per distinct cell anyway
-        cells = rows[free] * self.frame.shape[1] + cols[free]
-        hit = np.asarray(scan_m) < self.depth.max_range_m - 1e-6
-        hx = pose.x_m + np.cos(ang[hit]) * r[hit, 0]
-        hy = pose.y_m + np.sin(ang[hit]) * r[hit, 0]
-        hr, hc = self.frame.world_to_cell(hx, hy)
-        inside = self.frame.inside(hr, hc)
-        hcells = np.unique(hr[inside] * self.frame.shape[1] + hc[inside])
-        touched = np.r_[cells, hcells]  # its state is read before and after, so repeats change nothing
-        was = self.logodds.flat[touched] > cfg.obstacle_logodds
-        self.explored.flat[cells] = True
-        self.logodds.flat[cells] += cfg.miss_logodds
-        self.logodds.flat[hcells] += cfg.hit_logodds  # a hit outweighs the rays passing through
-        self.explored.flat[hcells] = True
-        self.logodds.flat[touched] = np.clip(self.logodds.flat[touched], -cfg.clamp_logodds, cfg.clamp_logodds)
-        now = self.logodds.flat[touched] > cfg.obstacle_logodds
-        self.changed = np.unique(touched[was != now])  # flat indices of cells that turned obstacle or free
+        ox, oy = self.frame.origin_m
+        f32 = np.float32
+        self.changed = integrate_scan(  # flat indices of cells that turned obstacle or free
+            self.logodds, self.explored, self._mark, float(ox), float(oy), float(self.frame.resolution_m),
+            float(pose.x_m), float(pose.y_m), np.cos(ang), np.sin(ang), self._ray_steps,
+            np.asarray(scan_m, dtype=np.float64), float(self.depth.max_range_m), f32(cfg.miss_logodds),
+            f32(cfg.hit_logodds), f32(cfg.clamp_logodds), f32(cfg.obstacle_logodds))
         if len(self.changed) and self.config.scan_matching:
             self._update_field(self.changed, self.logodds.flat[self.changed] > cfg.obstacle_logodds)
 

@@ -80,6 +80,8 @@ class RadioMap:
 
     def nearest(self, x_m, y_m) -> np.ndarray:
         """Index of the nearest receiver of the lattice to each world point."""
+        if np.ndim(x_m) == 0 and np.ndim(y_m) == 0:  # one point (the simulator's hot path): no arrays to build
+            return np.asarray(self._tree.query((x_m, y_m))[1])
         _, i = self._tree.query(np.c_[np.ravel(x_m), np.ravel(y_m)])
         return i.reshape(np.shape(x_m))
 

@@ -8,6 +8,7 @@ from functools import cached_property
 import numpy as np
 
 from piprl.world.floorplan import FloorPlan
+from piprl.world.raycast import first_hits
 from piprl.world.robot import Pose
 
 
@@ -58,13 +59,6 @@ class DepthSensor:
 
     def scan(self, pose: Pose) -> np.ndarray:
         ang = np.radians(pose.heading_deg + self.config.ray_offsets_deg)  # (N,)
-        xs = pose.x_m + np.cos(ang)[:, None] * self._ranges[None, :]  # (N, K)
-        ys = pose.y_m + np.sin(ang)[:, None] * self._ranges[None, :]
-        row, col = self.plan.world_to_cell(xs, ys)
-        h, w = self.plan.shape
-        hit = self._blocked[np.clip(row + 1, 0, h + 1), np.clip(col + 1, 0, w + 1)]
-        first = np.where(hit.any(axis=1), hit.argmax(axis=1), -1)
-        out = np.full(len(ang), self.config.max_range_m)
-        found = first >= 0
-        out[found] = self._ranges[first[found]]
-        return np.minimum(out, self.config.max_range_m)
+        ox, oy = self.plan.origin_m
+        return first_hits(self._blocked, float(ox), float(oy), float(self.plan.resolution_m), float(pose.x_m),
+                          float(pose.y_m), np.cos(ang), np.sin(ang), self._ranges, float(self.config.max_range_m))

@@ -100,6 +100,16 @@ class FloorPlan:
         row = np.rint((self.origin_m[1] - np.asarray(y_m, dtype=float)) / self.resolution_m).astype(int)
         return row, col
 
+    def cell_of(self, x_m: float, y_m: float, clip: bool = False) -> tuple[int, int]:
+        """:meth:`world_to_cell` for one point, in plain Python (the same rounding: half to even); ``clip`` moves
+        the cell onto the grid."""
+        ox, oy = self.origin_m
+        r, c = round((oy - y_m) / self.resolution_m), round((x_m - ox) / self.resolution_m)
+        if clip:
+            h, w = self.shape
+            r, c = min(max(r, 0), h - 1), min(max(c, 0), w - 1)
+        return r, c
+
     def cell_to_world(self, row, col) -> tuple[np.ndarray, np.ndarray]:
         """World ``(x, y)`` in metres of cell centres."""
         x = self.origin_m[0] + np.asarray(col, dtype=float) * self.resolution_m

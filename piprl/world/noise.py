@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -27,8 +28,17 @@ class GaussianMixture:
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         """One draw, shape ``(3,)``."""
-        k = rng.choice(len(self.weights), p=np.asarray(self.weights) / sum(self.weights))
-        return rng.normal(self.means[k], self.stds[k])
+        cdf, means, stds = self._arrays
+        # what rng.choice(K, p=weights) draws (one uniform against the cumulative weights), without its checks
+        k = int(cdf.searchsorted(rng.random(), side="right"))
+        return rng.normal(means[k], stds[k])
+
+    @cached_property
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The cumulative weights ``(K,)`` normalised as ``Generator.choice`` normalises them, means and stds."""
+        cdf = (np.asarray(self.weights) / sum(self.weights)).cumsum()
+        cdf /= cdf[-1]
+        return cdf, np.asarray(self.means, dtype=float), np.asarray(self.stds, dtype=float)
 
     @property
     def mean(self) -> np.ndarray:

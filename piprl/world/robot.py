@@ -11,6 +11,7 @@ import numpy as np
 
 from piprl.world.floorplan import ROBOT_RADIUS_M, FloorPlan
 from piprl.world.noise import ACTUATION_NOISE, ODOMETRY_NOISE
+from piprl.world.raycast import first_contact
 
 
 class Action(IntEnum):
@@ -162,11 +163,12 @@ class Robot:
     def _advance(self, x: float, y: float, wx: float, wy: float) -> tuple[float, float, bool]:
         """Move by ``(wx, wy)`` (world frame, m) in ``collision_step_m`` steps; stop at the last clear one."""
         n = max(1, math.ceil(math.hypot(wx, wy) / self.config.collision_step_m))
-        t = np.arange(1, n + 1) / n
-        blocked = np.flatnonzero(self.plan.distance_to_obstacle_m(x + t * wx, y + t * wy) < self.config.radius_m)
-        if blocked.size == 0:
+        ox, oy = self.plan.origin_m
+        first = first_contact(self.plan.clearance_m, float(ox), float(oy), float(self.plan.resolution_m), float(x),
+                              float(y), float(wx), float(wy), n, float(self.config.radius_m))
+        if first < 0:
             return x + wx, y + wy, False
-        frac = blocked[0] / n  # the last clear sub-step
+        frac = first / n  # the last clear sub-step
         return x + frac * wx, y + frac * wy, True
 
     def _slide(self, x: float, y: float, rx: float, ry: float) -> tuple[float, float]:
