@@ -7,6 +7,8 @@ import math
 import numpy as np
 from scipy import ndimage
 
+from piprl.navigation.kernels import stamp_discs
+
 
 def _disc(radius_m: float, resolution_m: float) -> np.ndarray:
     """``(2k+1, 2k+1)`` bool: offsets whose cell lies within ``radius_m`` of a cell centre (edge to centre)."""
@@ -74,13 +76,9 @@ class InflatedMap:
         flat[cells] = value
         self.version += 1
         r, c = np.divmod(cells, self.shape[1])
-        w = self.shape[1] + 2 * self.k
         for counts, inflated, offsets in zip(self._counts, self._inflated, self._offsets, strict=True):
-            idx = ((r[:, None] + self.k + offsets[None, :, 0]) * w
-                   + (c[:, None] + self.k + offsets[None, :, 1])).ravel()
-            np.add.at(counts.ravel(), idx, 1 if value else -1)
             inflated.setflags(write=True)
-            inflated.ravel()[idx] = counts.ravel()[idx] > 0
+            stamp_discs(counts, inflated, r + self.k, c + self.k, offsets, 1 if value else -1)
             inflated.setflags(write=False)
 
     def update(self, cells: np.ndarray, values: np.ndarray) -> None:

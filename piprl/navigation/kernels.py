@@ -140,26 +140,27 @@ def steps_clear(hard: np.ndarray, r0: int, c0: int, origin_x_m: float, origin_y_
 
 
 @njit(cache=True, nogil=True)
-def joined(free: np.ndarray, a_r: int, a_c: int, b_r: int, b_c: int) -> bool:
-    """Whether 4-connected ``free`` cells (``(H, W)`` bool) join cell ``a`` to cell ``b`` (both free): a flood
-    fill from ``a`` that stops when it reaches ``b``."""
+def reaches(free: np.ndarray, r: int, c: int, goal: np.ndarray) -> bool:
+    """Whether 4-connected ``free`` cells (``(H, W)`` bool) join cell ``(r, c)`` to any cell of ``goal`` (``(H, W)``
+    bool): a flood fill from ``(r, c)`` that stops at the first goal cell. Fast Marching's front reaches a cell
+    exactly when this holds (its stencil steps along the grid's axes)."""
     h, w = free.shape
-    if not (free[a_r, a_c] and free[b_r, b_c]):
+    if not free[r, c]:
         return False
     seen = np.zeros((h, w), dtype=np.bool_)
     queue = np.empty(h * w, dtype=np.int64)
-    queue[0], seen[a_r, a_c] = a_r * w + a_c, True
-    head, tail, goal = 0, 1, b_r * w + b_c
+    queue[0], seen[r, c] = r * w + c, True
+    head, tail = 0, 1
     while head < tail:
         cell = queue[head]
         head += 1
-        if cell == goal:
+        i, j = cell // w, cell % w
+        if goal[i, j]:
             return True
-        r, c = cell // w, cell % w
-        for rr, cc in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
-            if 0 <= rr < h and 0 <= cc < w and free[rr, cc] and not seen[rr, cc]:
-                seen[rr, cc] = True
-                queue[tail] = rr * w + cc
+        for ii, jj in ((i - 1, j), (i + 1, j), (i, j - 1), (i, j + 1)):
+            if 0 <= ii < h and 0 <= jj < w and free[ii, jj] and not seen[ii, jj]:
+                seen[ii, jj] = True
+                queue[tail] = ii * w + jj
                 tail += 1
     return False
 
@@ -178,3 +179,15 @@ def clear_run_m(soft: np.ndarray, origin_x_m: float, origin_y_m: float, res_m: f
         if not (0 <= r < h and 0 <= c < w) or soft[r, c]:
             return (j - 1) * res_m
     return none_m
+
+
+@njit(cache=True, nogil=True)
+def stamp_discs(counts: np.ndarray, inflated: np.ndarray, rows: np.ndarray, cols: np.ndarray, offsets: np.ndarray,
+                delta: int) -> None:
+    """Add ``delta`` to ``counts`` over the disc ``offsets`` (``(D, 2)``) round each cell ``(rows[i], cols[i])``
+    (already shifted into the padded grid), and set ``inflated`` to ``counts > 0`` where they changed."""
+    for i in range(len(rows)):
+        for d in range(len(offsets)):
+            r, c = rows[i] + offsets[d, 0], cols[i] + offsets[d, 1]
+            counts[r, c] += delta
+            inflated[r, c] = counts[r, c] > 0

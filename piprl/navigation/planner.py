@@ -16,7 +16,7 @@ from piprl.navigation.kernels import (
     cells_in_view,
     first_stop,
     forward_poses,
-    joined,
+    reaches,
     steepest_descent,
     steps_clear,
 )
@@ -60,10 +60,12 @@ class PlannerConfig:
 
 
 def distance_field(blocked: np.ndarray, goal_rc: tuple[int, int], resolution_m: float,
-                   goal_region: np.ndarray | None = None, speed: np.ndarray | None = None) -> np.ndarray:
+                   goal_region: np.ndarray | None = None, speed: np.ndarray | None = None,
+                   must_reach: tuple[int, int] | None = None) -> np.ndarray | None:
     """``(H, W)`` Fast-Marching distance in metres over unblocked cells to ``goal_rc`` (or to the cells of the
     ``(H, W)`` bool ``goal_region``, which then read 0); ``inf`` where the goal cannot be reached. With an
-    ``(H, W)`` ``speed`` (1 = free), a metre through a cell of speed ``s`` counts ``1 / s`` metres."""
+    ``(H, W)`` ``speed`` (1 = free), a metre through a cell of speed ``s`` counts ``1 / s`` metres. With
+    ``must_reach``, None without marching when the front cannot reach that cell."""
     blocked = blocked.copy()
     r, c = goal_rc
     blocked[max(0, r - 1):r + 2, max(0, c - 1):c + 2] = False  # the front needs room to start from
@@ -71,6 +73,8 @@ def distance_field(blocked: np.ndarray, goal_rc: tuple[int, int], resolution_m: 
     goal[goal_rc] = True
     if goal_region is not None:
         goal |= goal_region & ~blocked
+    if must_reach is not None and not reaches(~blocked, *must_reach, goal):
+        return None
     phi = np.ma.MaskedArray(np.where(goal, -1.0, 1.0), blocked)
     d = skfmm.distance(phi, dx=resolution_m) if speed is None else skfmm.travel_time(phi, speed, dx=resolution_m)
     out = np.where(np.ma.getmaskarray(d), np.inf, np.ma.getdata(d) + resolution_m / 2)
@@ -205,9 +209,11 @@ class Planner:
             region[g] = True
             band = soft & ~hard
             speed = np.where(band, self.config.squeeze_speed, 1.0) if band.any() else None
-            distance = distance_field(blocked, g, self.res, region, speed)
-            f = _Field(goal_rc, window, hard, soft, blocked, distance, np.argwhere(region), self.inflated.version)
-            if self._reaches(f, robot_rc):
+            # a window the way leaves is found by a flood fill, not by marching all of it for nothing
+            distance = distance_field(blocked, g, self.res, region, speed, (robot_rc[0] - r0, robot_rc[1] - c0))
+            f = None if distance is None else _Field(goal_rc, window, hard, soft, blocked, distance,
+                                                     np.argwhere(region), self.inflated.version)
+            if f is not None and self._reaches(f, robot_rc):
                 self._field = f
                 return f
             whole = window == (0, self.plan.shape[0], 0, self.plan.shape[1])
@@ -230,7 +236,9 @@ class Planner:
         h, w = self.plan.shape
         _, _, blocked = self._blocked((0, h, 0, w), a)
         blocked[max(0, b[0] - 1):b[0] + 2, max(0, b[1] - 1):b[1] + 2] = False
-        return joined(~blocked, a[0], a[1], b[0], b[1])
+        goal = np.zeros((h, w), dtype=bool)
+        goal[b] = True
+        return reaches(~blocked, a[0], a[1], goal)
 
     # ------------------------------------------------------------------------------ control
     def short_term_goal(self, f: _Field, pose: Pose) -> tuple[int, int] | None:
@@ -255,7 +263,7 @@ class Planner:
         way = f.descend(rr - r0, cc - c0, self.config.lookahead_cells)
         if len(way) == 0:
             return None
-        cand = np.r_[way[::2], way[-1:], f.goal_cells[::2]] + (r0, c0)
+        cand = np.add(np.concatenate((way[::2], way[-1:], f.goal_cells[::2])), (r0, c0))
         visible = self._visible(f, x_m, y_m, cand)
         if not visible.any():
             best = way[0] + (r0, c0)

@@ -432,17 +432,30 @@ class WinSimulator:
     def sense(self) -> tuple[np.ndarray, PathEstimate, int]:
         """The 17 features, the path estimate and the link-state estimate at the robot's current pose."""
         pose = self.robot.pose
-        if self.config.mode == "fast":
+        if self.config.mode == "fast":  # a receiver's reading never changes: made once per task and receiver
             i = int(self.radio_map.nearest(pose.x_m, pose.y_m))
-            p = self.radio_map.paths
-            snr = beamformed_snr_db(p.power_dbm[i, :5], self.config.radio)
-            ok = np.isfinite(snr) & (snr >= self.config.radio.outage_snr_db)
-            est = PathEstimate(np.where(ok, p.aoa_deg[i, :5], np.nan), np.where(ok, p.aod_deg[i, :5], np.nan),
-                               np.where(ok, snr, np.nan))
-            state = int(self.radio_map.link_state[i])
-        else:
-            channel = self.radio_map.channel_at(pose.x_m, pose.y_m)
-            window = self.sweep.measure(channel, pose.heading_deg, self.rng)
-            est = self.sweep.estimate(window, self.pose_estimate.heading_deg)
-            state = self.classifier.predict(est)
+            if i not in self._readings:
+                self._readings[i] = self._reading(i)
+            feats, est, state = self._readings[i]
+            return feats.copy(), est, state
+        channel = self.radio_map.channel_at(pose.x_m, pose.y_m)
+        window = self.sweep.measure(channel, pose.heading_deg, self.rng)
+        est = self.sweep.estimate(window, self.pose_estimate.heading_deg)
+        state = self.classifier.predict(est)
+        return wireless_features(est, state), est, state
+
+    @_task_cached
+    def _readings(self) -> dict[int, tuple[np.ndarray, PathEstimate, int]]:
+        """Fast mode's readings by receiver, made as they are first needed."""
+        return {}
+
+    def _reading(self, i: int) -> tuple[np.ndarray, PathEstimate, int]:
+        """Fast mode's reading at receiver ``i``: its five strongest paths (those above the outage threshold) and
+        its true link state."""
+        p = self.radio_map.paths
+        snr = beamformed_snr_db(p.power_dbm[i, :5], self.config.radio)
+        ok = np.isfinite(snr) & (snr >= self.config.radio.outage_snr_db)
+        est = PathEstimate(np.where(ok, p.aoa_deg[i, :5], np.nan), np.where(ok, p.aod_deg[i, :5], np.nan),
+                           np.where(ok, snr, np.nan))
+        state = int(self.radio_map.link_state[i])
         return wireless_features(est, state), est, state

@@ -14,7 +14,7 @@ from piprl.navigation.kernels import (
     clear_run_m,
     first_stop,
     forward_poses,
-    joined,
+    reaches,
     steepest_descent,
     steps_clear,
 )
@@ -122,17 +122,43 @@ def test_steepest_descent_as_the_python_walk(plan):
     assert len(steepest_descent(d, *goal, 400)) == 0
 
 
-def test_joined_as_labelling(plan):
+def split(plan) -> np.ndarray:
+    """The traversable cells, with a wall down the middle of the map: two sides the front cannot cross."""
     free = plan.traversable(0.10)
+    free[:, plan.shape[1] // 2 - 2:plan.shape[1] // 2 + 2] = False
+    return free
+
+
+def test_reaches_as_labelling(plan):
+    free = split(plan)
     labels, _ = ndimage.label(free)
     rng = np.random.default_rng(3)
-    cells = np.argwhere(free)[rng.integers(free.sum(), size=(40, 2))]
+    cells = np.argwhere(free)[rng.integers(free.sum(), size=(40, 3))]
     answers = set()
-    for a, b in cells:
-        expected = bool(labels[tuple(a)] == labels[tuple(b)])
-        assert joined(free, *map(int, a), *map(int, b)) == expected
+    for a, b, c in cells:
+        goal = np.zeros(plan.shape, dtype=bool)
+        goal[tuple(b)] = goal[tuple(c)] = True
+        expected = bool(labels[tuple(a)] in (labels[tuple(b)], labels[tuple(c)]))
+        assert reaches(free, *map(int, a), goal) == expected
         answers.add(expected)
-    assert not joined(free, 0, 0, *map(int, cells[0][0]))  # a blocked corner joins nothing
+    assert answers == {True, False}
+    assert not reaches(free, 0, 0, free)  # a blocked corner reaches nothing
+
+
+def test_a_window_the_front_cannot_cross_is_not_marched(plan):
+    blocked = ~split(plan)
+    rng = np.random.default_rng(5)
+    cells = np.argwhere(~blocked)[rng.integers((~blocked).sum(), size=(30, 2))]
+    skipped = 0
+    for goal, robot in cells:
+        marched = distance_field(blocked, tuple(goal), plan.resolution_m)
+        d = distance_field(blocked, tuple(goal), plan.resolution_m, must_reach=tuple(robot))
+        if d is None:
+            skipped += 1
+            assert not np.isfinite(marched[tuple(robot)])
+        else:
+            assert np.array_equal(d, marched) and np.isfinite(d[tuple(robot)])
+    assert 0 < skipped < len(cells)
 
 
 def test_forward_poses_as_the_controllers_arithmetic():
