@@ -143,8 +143,9 @@ class Planner:
 
     def visit(self, x_m: float, y_m: float) -> None:
         """Record that the robot stood here; its cell stays traversable for the rest of the episode."""
-        r, c = self.cell(x_m, y_m)
-        if self.plan.inside(r, c):
+        r, c = self.plan.cell_of(x_m, y_m)
+        h, w = self.visited.shape
+        if 0 <= r < h and 0 <= c < w:
             self.visited[r, c] = True
 
     def _window(self, a: tuple[int, int], b: tuple[int, int], margin_cells: int) -> tuple[int, int, int, int]:

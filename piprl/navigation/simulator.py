@@ -310,8 +310,9 @@ class WinSimulator:
         self.planner.forget()  # one distance field per waypoint, planned from where the Option starts
         poses_held: dict[tuple[int, int, int], int] = {}
         checked = len(self.estimates) - 1
+        run_looped = False  # a batched run counts its own poses and says whether the last one looped
         while True:
-            looped = False
+            looped, run_looped = run_looped, False
             for i in range(checked, len(self.estimates)):
                 if i in self._blocked_at:
                     continue
@@ -350,7 +351,10 @@ class WinSimulator:
                     taken.append(turn)
                 return "unreachable", taken
             if self.fast and self.batch:
-                taken += self._run(f, pose, stg, steps - len(taken), waypoint_xy, (gx, gy), taken, poses_held)
+                run, run_looped = self._run(f, pose, stg, steps - len(taken), waypoint_xy, (gx, gy), taken,
+                                            poses_held)
+                taken += run
+                checked = len(self.estimates)
                 continue
             action = self.planner.action_towards(f, pose, stg)
             self.step(action)
@@ -382,9 +386,10 @@ class WinSimulator:
         return InflatedMap(self.true_obstacles, self.config.planner.radius_m, self.plan.resolution_m)
 
     def _run(self, f, pose: Pose, stg: tuple[int, int], budget: int, waypoint_xy: tuple[float, float],
-             goal_xy: tuple[float, float], taken: list[Action], poses_held: dict) -> list[Action]:
+             goal_xy: tuple[float, float], taken: list[Action], poses_held: dict) -> tuple[list[Action], bool]:
         """Fast mode: the run of identical actions the controller takes from here, applied at once (exactly what
-        one decision per action would do on the exact map with exact motion)."""
+        one decision per action would do on the exact map with exact motion), and whether its last pose is one
+        held a third time. The run's poses are counted in ``poses_held``."""
         cfg = self.config
         limit = min(budget, cfg.horizon - self.actions)
         turning = 0
@@ -407,12 +412,12 @@ class WinSimulator:
                 if self._arrives_ahead(f, p, waypoint_xy, goal_xy):
                     poses = poses[:i + 1]
                     break
-        held = dict(poses_held)
+        looped = False
         for i, p in enumerate(poses):  # the loop rule looks again at a pose held for the third time
             key = _pose_key(p.x_m, p.y_m, p.heading_deg)
-            held[key] = held.get(key, 0) + 1
-            if held[key] >= self.LOOP_VISITS:
-                poses = poses[:i + 1]
+            poses_held[key] = poses_held.get(key, 0) + 1
+            if poses_held[key] >= self.LOOP_VISITS:
+                poses, looped = poses[:i + 1], True
                 break
         for p in poses:
             self.robot.pose = p
@@ -420,7 +425,7 @@ class WinSimulator:
             self.path.append(p)
             self.estimates.append((p.x_m, p.y_m, p.heading_deg))
             self.planner.visit(p.x_m, p.y_m)
-        return [action] * len(poses)
+        return [action] * len(poses), looped
 
     @staticmethod
     def _stuck(taken: list[Action]) -> bool:
