@@ -11,6 +11,9 @@ from piprl.navigation.inflation import inflate
 from piprl.navigation.planner import distance_field
 from piprl.navigation.simulator import WinSimulator
 
+_BANDS_M = (4.0, 16.0)  # Fast Marching's reach, tried in turn before the whole map
+_BAND_MARGIN_M = 0.5
+
 
 def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.random.Generator | None = None,
                       avoid: Sequence[tuple[float, float]] = (), avoid_m: float = 0.5) -> tuple[float, float] | None:
@@ -38,8 +41,14 @@ def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.ra
     h, w = sim.plan.shape
     blocked = sim.inflated.soft(0, h, 0, w).copy()
     blocked[rc] = False
-    dist = distance_field(blocked, (int(rc[0]), int(rc[1])), sim.plan.resolution_m)
-    candidates = frontier & np.isfinite(dist) & (dist >= min_distance_m)
+    for narrow_m in (*_BANDS_M, None):
+        # the nearest frontier is usually close: march only as far as it, which gives exactly the distances
+        # the whole march gives up to there (a margin keeps clear of the band's edge)
+        dist = distance_field(blocked, (int(rc[0]), int(rc[1])), sim.plan.resolution_m, narrow_m=narrow_m)
+        candidates = frontier & np.isfinite(dist) & (dist >= min_distance_m)
+        nearest = dist[candidates].min() if candidates.any() else np.inf
+        if narrow_m is None or nearest + 1e-9 < narrow_m - _BAND_MARGIN_M:
+            break
     if not candidates.any():
         return None
     d = np.where(candidates, dist, np.inf)

@@ -61,11 +61,12 @@ class PlannerConfig:
 
 def distance_field(blocked: np.ndarray, goal_rc: tuple[int, int], resolution_m: float,
                    goal_region: np.ndarray | None = None, speed: np.ndarray | None = None,
-                   must_reach: tuple[int, int] | None = None) -> np.ndarray | None:
+                   must_reach: tuple[int, int] | None = None, narrow_m: float | None = None) -> np.ndarray | None:
     """``(H, W)`` Fast-Marching distance in metres over unblocked cells to ``goal_rc`` (or to the cells of the
     ``(H, W)`` bool ``goal_region``, which then read 0); ``inf`` where the goal cannot be reached. With an
     ``(H, W)`` ``speed`` (1 = free), a metre through a cell of speed ``s`` counts ``1 / s`` metres. With
-    ``must_reach``, None without marching when the front cannot reach that cell."""
+    ``must_reach``, None without marching when the front cannot reach that cell. With ``narrow_m``, the march
+    stops there: cells farther read ``inf`` too, the others exactly what the whole march gives them."""
     blocked = blocked.copy()
     r, c = goal_rc
     blocked[max(0, r - 1):r + 2, max(0, c - 1):c + 2] = False  # the front needs room to start from
@@ -76,7 +77,9 @@ def distance_field(blocked: np.ndarray, goal_rc: tuple[int, int], resolution_m: 
     if must_reach is not None and not reaches(~blocked, *must_reach, goal):
         return None
     phi = np.ma.MaskedArray(np.where(goal, -1.0, 1.0), blocked)
-    d = skfmm.distance(phi, dx=resolution_m) if speed is None else skfmm.travel_time(phi, speed, dx=resolution_m)
+    narrow = {} if narrow_m is None else {"narrow": narrow_m}
+    d = (skfmm.distance(phi, dx=resolution_m, **narrow) if speed is None
+         else skfmm.travel_time(phi, speed, dx=resolution_m, **narrow))
     out = np.where(np.ma.getmaskarray(d), np.inf, np.ma.getdata(d) + resolution_m / 2)
     out[goal] = 0.0
     return out

@@ -50,3 +50,27 @@ def test_a_frontier_the_robot_could_not_get_to_is_skipped():
     other = frontier_waypoint(sim, avoid=[first])
     assert other is not None and math.hypot(other[0] - first[0], other[1] - first[1]) > 2.0
     assert frontier_waypoint(sim, avoid=[first, other]) is None
+
+
+def test_the_march_stops_at_the_nearest_frontier_with_the_same_choice(monkeypatch):
+    # the explorer marches only as far as the nearest frontier (4 m, then 16 m, then all of the map); on a big
+    # map part-explored from many poses it picks exactly what the whole march picks, near and far
+    from piprl.navigation import exploration
+    from piprl.navigation.tasks import task_by_id
+
+    sim = WinSimulator(task_by_id("U1"), SimConfig(mode="fast"))
+    sim.reset(np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    picks = []
+    for _ in range(12):
+        a = math.radians(float(rng.uniform(-180, 180)))
+        p = sim.pose_estimate
+        sim.drive_to((p.x_m + 3 * math.cos(a), p.y_m + 3 * math.sin(a)))
+        for min_m in (1.0, 5.0, 12.0):
+            banded = frontier_waypoint(sim, min_m, np.random.default_rng(2))
+            monkeypatch.setattr(exploration, "_BANDS_M", ())
+            whole = frontier_waypoint(sim, min_m, np.random.default_rng(2))
+            monkeypatch.undo()
+            assert banded == whole
+            picks.append(banded)
+    assert any(p is not None for p in picks) and len(set(picks)) > 5
