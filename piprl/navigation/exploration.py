@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy import ndimage
 
-from piprl.navigation.inflation import inflate
+from piprl.navigation.inflation import inflated_at
 from piprl.navigation.planner import distance_field
 from piprl.navigation.simulator import WinSimulator
 
@@ -29,13 +29,17 @@ def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.ra
     explored = sim.slam.explored
     obstacles = sim.obstacles()
     free = explored & ~obstacles
-    frontier = free & ndimage.binary_dilation(~explored) & ~inflate(obstacles, 0.15, sim.plan.resolution_m)
+    # the few cells next to the unexplored are tested for clearance and avoidance, not the whole map
+    rows, cols = np.nonzero(free & ndimage.binary_dilation(~explored))
+    keep = ~inflated_at(obstacles, rows, cols, 0.15, sim.plan.resolution_m)
     if len(avoid):
-        X, Y = sim.plan.cell_centres_m
+        X, Y = (a[rows, cols] for a in sim.plan.cell_centres_m)
         for ax, ay in avoid:
-            frontier &= np.hypot(X - ax, Y - ay) > avoid_m
-    if not frontier.any():
+            keep &= np.hypot(X - ax, Y - ay) > avoid_m
+    if not keep.any():
         return None
+    frontier = np.zeros(explored.shape, dtype=bool)
+    frontier[rows[keep], cols[keep]] = True
     pose = sim.pose_estimate
     rc = sim.plan.world_to_cell(pose.x_m, pose.y_m)
     h, w = sim.plan.shape

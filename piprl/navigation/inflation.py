@@ -30,6 +30,17 @@ def inflate(obstacle: np.ndarray, radius_m: float, resolution_m: float) -> np.nd
     return ndimage.binary_dilation(padded, structure=disc)[k:k + obstacle.shape[0], k:k + obstacle.shape[1]]
 
 
+def inflated_at(obstacle: np.ndarray, rows: np.ndarray, cols: np.ndarray, radius_m: float,
+                resolution_m: float) -> np.ndarray:
+    """``(K,)`` bool: :func:`inflate` at the cells ``(rows, cols)`` only (each tested against the disc's cells)."""
+    disc = _disc(radius_m, resolution_m)
+    offsets = np.argwhere(disc) - disc.shape[0] // 2
+    r, c = rows[:, None] + offsets[:, 0], cols[:, None] + offsets[:, 1]
+    h, w = obstacle.shape
+    inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+    return np.where(inside, obstacle[np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)], True).any(axis=1)
+
+
 class InflatedMap:
     """An obstacle map and its inflation by ``radius_m`` (``hard`` by ``radius_m - squeeze_m``), updated as
     cells turn obstacle or free.

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from piprl.navigation.inflation import InflatedMap, inflate
+from piprl.navigation.inflation import InflatedMap, inflate, inflated_at
 from piprl.navigation.planner import Planner
 from piprl.navigation.simulator import SimConfig, WinSimulator
 from piprl.navigation.tasks import Target, Task, load_tasks
@@ -222,3 +222,16 @@ def test_the_last_step_is_taken_without_turning_to_face_the_waypoint():
         a = math.radians(40.0)
         result = sim.drive_to((2.0 + 0.3 * math.cos(a), -1.5 + 0.3 * math.sin(a)))
         assert result.reason == "arrived" and result.actions == (Action.FORWARD,), mode
+
+
+def test_inflation_at_a_few_cells_is_the_whole_maps():
+    plan = load_bundled("Hometown")
+    rng = np.random.default_rng(0)
+    obstacle = ~plan.free
+    obstacle.ravel()[rng.integers(obstacle.size, size=2000)] = True
+    rows, cols = rng.integers(plan.shape[0], size=5000), rng.integers(plan.shape[1], size=5000)
+    rows[:50], cols[:50] = 0, rng.integers(plan.shape[1], size=50)  # the grid's edge counts as an obstacle
+    for radius in (0.10, 0.15):
+        whole = inflate(obstacle, radius, plan.resolution_m)
+        got = inflated_at(obstacle, rows, cols, radius, plan.resolution_m)
+        assert np.array_equal(got, whole[rows, cols]) and got.any() and not got.all()
