@@ -98,13 +98,6 @@ class _Field:
     goal_cells: np.ndarray  # (G, 2) window cells of the goal region
     version: int  # the inflated map's version it was planned on
 
-    def lookup(self, grid: np.ndarray, r: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """A window array's values at map cells ``(r, c)`` (any shape; arbitrary off the window), and whether
-        each cell lies on the window."""
-        r0, r1, c0, c1 = self.window
-        inside = (r >= r0) & (r < r1) & (c >= c0) & (c < c1)
-        return grid.ravel()[np.where(inside, (r - r0) * (c1 - c0) + (c - c0), 0)], inside
-
     def contains(self, rc: tuple[int, int]) -> bool:
         r0, r1, c0, c1 = self.window
         return r0 <= rc[0] < r1 and c0 <= rc[1] < c1

@@ -463,4 +463,6 @@ class WinSimulator:
         est = PathEstimate(np.where(ok, p.aoa_deg[i, :5], np.nan), np.where(ok, p.aod_deg[i, :5], np.nan),
                            np.where(ok, snr, np.nan))
         state = int(self.radio_map.link_state[i])
+        for a in (est.aoa_deg, est.aod_deg, est.snr_db):
+            a.setflags(write=False)  # kept for the task: every later reading at this receiver returns it
         return wireless_features(est, state), est, state
