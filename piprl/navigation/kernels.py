@@ -13,11 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-
-@njit(cache=True, nogil=True)
-def _cell(x_m: float, y_m: float, origin_x_m: float, origin_y_m: float, res_m: float) -> tuple[int, int]:
-    """The nearest cell ``(row, col)`` of a world point (``FloorPlan.world_to_cell``)."""
-    return int(np.rint((origin_y_m - y_m) / res_m)), int(np.rint((x_m - origin_x_m) / res_m))
+from piprl.world.raycast import nearest_cell
 
 
 @njit(cache=True, nogil=True)
@@ -26,7 +22,7 @@ def _segment_clear(grid: np.ndarray, r0: int, c0: int, origin_x_m: float, origin
     h, w = grid.shape
     for i in range(n):
         t = (i + 1) / n
-        r, c = _cell(x + t * dx, y + t * dy, origin_x_m, origin_y_m, res_m)
+        r, c = nearest_cell(x + t * dx, y + t * dy, origin_x_m, origin_y_m, res_m)
         if r == here_r and c == here_c:
             continue
         rr, cc = r - r0, c - c0
@@ -110,7 +106,7 @@ def first_stop(poses: np.ndarray, m: int, window: tuple[int, int, int, int], map
     k = margin_cells
     for i in range(m):
         x, y = poses[i, 0], poses[i, 1]
-        r, c = _cell(x, y, origin_x_m, origin_y_m, res_m)
+        r, c = nearest_cell(x, y, origin_x_m, origin_y_m, res_m)
         inside = (r0 <= r < r1 and c0 <= c < c1 and (r0 == 0 or r - k >= r0) and (r1 == h or r + k < r1)
                   and (c0 == 0 or c - k >= c0) and (c1 == w or c + k < c1))
         if not inside or not np.isfinite(distance[r - r0, c - c0]):
@@ -130,7 +126,7 @@ def steps_clear(hard: np.ndarray, r0: int, c0: int, origin_x_m: float, origin_y_
                 x_m: float, y_m: float, headings_deg: np.ndarray, step_m: float, samples: int) -> np.ndarray:
     """``(K,)`` whether a step of ``step_m`` from ``(x_m, y_m)`` along each of ``headings_deg`` stays clear of
     ``hard`` (a window as in :func:`cells_in_view`; the robot's own cell never blocks), sampled ``samples`` times."""
-    here_r, here_c = _cell(x_m, y_m, origin_x_m, origin_y_m, res_m)
+    here_r, here_c = nearest_cell(x_m, y_m, origin_x_m, origin_y_m, res_m)
     out = np.empty(len(headings_deg), dtype=np.bool_)
     for k in range(len(headings_deg)):
         th = math.radians(headings_deg[k])
@@ -174,8 +170,7 @@ def clear_run_m(soft: np.ndarray, origin_x_m: float, origin_y_m: float, res_m: f
     h, w = soft.shape
     for j in range(1, samples + 1):
         s = j * res_m
-        r = int(np.rint((origin_y_m - (y_m + s * sin)) / res_m))
-        c = int(np.rint(((x_m + s * cos) - origin_x_m) / res_m))
+        r, c = nearest_cell(x_m + s * cos, y_m + s * sin, origin_x_m, origin_y_m, res_m)
         if not (0 <= r < h and 0 <= c < w) or soft[r, c]:
             return (j - 1) * res_m
     return none_m

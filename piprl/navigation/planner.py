@@ -119,7 +119,7 @@ class Planner:
 
     def __init__(self, plan: FloorPlan, inflated: InflatedMap, config: PlannerConfig = PlannerConfig()):
         self.plan, self.inflated, self.config = plan, inflated, config
-        self.res = plan.resolution_m
+        self.res = float(plan.resolution_m)
         self.visited = np.zeros(plan.shape, dtype=bool)
         self._field: _Field | None = None
         self._aim: tuple[tuple[int, int], tuple[int, int]] | None = None  # (goal cell, aim cell)
@@ -279,8 +279,7 @@ class Planner:
         (:func:`~piprl.navigation.kernels.cells_in_view`)."""
         rr, cc = self.grid_cell(x_m, y_m)
         r0, _r1, c0, _c1 = f.window
-        ox, oy = self.plan.origin_m
-        return cells_in_view(f.soft, r0, c0, float(ox), float(oy), float(self.res), float(x_m), float(y_m), rr, cc,
+        return cells_in_view(f.soft, r0, c0, *self.plan.grid_frame, float(x_m), float(y_m), rr, cc,
                              np.ascontiguousarray(cells, dtype=np.int64))
 
     def forward_clear(self, f: _Field, pose: Pose, turns: np.ndarray | None = None) -> np.ndarray:
@@ -288,8 +287,7 @@ class Planner:
         stays on cells the robot believes free (sampled every 1 cm, as the robot checks its own moves)."""
         headings = np.array([pose.heading_deg]) if turns is None else pose.heading_deg + 10.0 * np.asarray(turns)
         r0, _r1, c0, _c1 = f.window
-        ox, oy = self.plan.origin_m
-        return steps_clear(f.hard, r0, c0, float(ox), float(oy), float(self.res), pose.x_m, pose.y_m,
+        return steps_clear(f.hard, r0, c0, *self.plan.grid_frame, pose.x_m, pose.y_m,
                            headings.astype(np.float64), self.config.forward_m, self._forward_samples)
 
     def action_towards(self, f: _Field, pose: Pose, stg_rc: tuple[int, int]) -> Action:
@@ -322,7 +320,7 @@ class Planner:
                           np.degrees(np.arctan2(self.config.lateral_tolerance_m, np.maximum(distance_m, 1e-6))))
 
     def _centre(self, r: int, c: int) -> tuple[float, float]:
-        ox, oy = self.plan.origin_m
+        ox, oy, _ = self.plan.grid_frame
         return ox + c * self.res, oy - r * self.res
 
     def run(self, f: _Field, pose: Pose, stg_rc: tuple[int, int], limit: int,
@@ -351,10 +349,9 @@ class Planner:
         dist = np.hypot(ax - X, ay - Y)
         go = (~stop(X, Y) & (dist > step)
               & (np.abs(wrap_deg(np.degrees(np.arctan2(ay - Y, ax - X)) - H)) <= self._threshold(dist)))
-        ox, oy = self.plan.origin_m
         last = first_stop(P, int(np.argmin(go)) if not go.all() else limit, f.window, self.plan.shape,
                           self.config.stg_cells, f.distance, f.soft, f.hard, ax, ay, step, self._forward_samples,
-                          float(ox), float(oy), float(self.res))
+                          *self.plan.grid_frame)
         return action, [Pose(x, y, h) for x, y, h in P[:last + 1].tolist()]
 
     def collision_cells(self, pose: Pose) -> list[tuple[int, int]]:

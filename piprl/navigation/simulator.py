@@ -376,9 +376,8 @@ class WinSimulator:
         p, res = self.pose_estimate, self.plan.resolution_m
         th = math.radians(angle_deg)
         h, w = self.plan.shape
-        ox, oy = self.plan.origin_m
-        return clear_run_m(self.inflated.soft(0, h, 0, w), float(ox), float(oy), float(res), float(p.x_m),
-                           float(p.y_m), math.cos(th), math.sin(th), int(max_m / res), float(max_m))
+        return clear_run_m(self.inflated.soft(0, h, 0, w), *self.plan.grid_frame, float(p.x_m), float(p.y_m),
+                           math.cos(th), math.sin(th), int(max_m / res), float(max_m))
 
     @_task_cached
     def _true_inflated(self) -> InflatedMap:

@@ -119,13 +119,12 @@ class Slam:
         """Ray-cast one depth scan taken at ``pose`` into the map."""
         cfg = self.config
         ang = np.radians(pose.heading_deg + self.depth.ray_offsets_deg)
-        ox, oy = self.frame.origin_m
         f32 = np.float32
         self.changed = integrate_scan(  # flat indices of cells that turned obstacle or free
-            self.logodds, self.explored, self._mark, float(ox), float(oy), float(self.frame.resolution_m),
-            float(pose.x_m), float(pose.y_m), np.cos(ang), np.sin(ang), self._ray_steps,
-            np.asarray(scan_m, dtype=np.float64), float(self.depth.max_range_m), f32(cfg.miss_logodds),
-            f32(cfg.hit_logodds), f32(cfg.clamp_logodds), f32(cfg.obstacle_logodds))
+            self.logodds, self.explored, self._mark, *self.frame.grid_frame, float(pose.x_m), float(pose.y_m),
+            np.cos(ang), np.sin(ang), self._ray_steps, np.asarray(scan_m, dtype=np.float64),
+            float(self.depth.max_range_m), f32(cfg.miss_logodds), f32(cfg.hit_logodds), f32(cfg.clamp_logodds),
+            f32(cfg.obstacle_logodds))
         if len(self.changed) and self.config.scan_matching:
             self._update_field(self.changed, self.logodds.flat[self.changed] > cfg.obstacle_logodds)
 

@@ -59,6 +59,5 @@ class DepthSensor:
 
     def scan(self, pose: Pose) -> np.ndarray:
         ang = np.radians(pose.heading_deg + self.config.ray_offsets_deg)  # (N,)
-        ox, oy = self.plan.origin_m
-        return first_hits(self._blocked, float(ox), float(oy), float(self.plan.resolution_m), float(pose.x_m),
-                          float(pose.y_m), np.cos(ang), np.sin(ang), self._ranges, float(self.config.max_range_m))
+        return first_hits(self._blocked, *self.plan.grid_frame, float(pose.x_m), float(pose.y_m), np.cos(ang),
+                          np.sin(ang), self._ranges, float(self.config.max_range_m))

@@ -100,6 +100,13 @@ class FloorPlan:
         row = np.rint((self.origin_m[1] - np.asarray(y_m, dtype=float)) / self.resolution_m).astype(int)
         return row, col
 
+    @cached_property
+    def grid_frame(self) -> tuple[float, float, float]:
+        """``(x_m, y_m, resolution_m)``: the centre of cell ``(0, 0)`` and the cell size, as the compiled grid loops
+        (:mod:`piprl.world.raycast`, :mod:`piprl.navigation.kernels`) take them."""
+        ox, oy = self.origin_m
+        return float(ox), float(oy), float(self.resolution_m)
+
     def cell_of(self, x_m: float, y_m: float, clip: bool = False) -> tuple[int, int]:
         """:meth:`world_to_cell` for one point, in plain Python (the same rounding: half to even); ``clip`` moves
         the cell onto the grid."""

@@ -11,6 +11,12 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
+def nearest_cell(x_m: float, y_m: float, origin_x_m: float, origin_y_m: float, res_m: float) -> tuple[int, int]:
+    """The nearest cell ``(row, col)`` of a world point (``FloorPlan.world_to_cell``, the same rounding)."""
+    return int(np.rint((origin_y_m - y_m) / res_m)), int(np.rint((x_m - origin_x_m) / res_m))
+
+
+@njit(cache=True, nogil=True)
 def first_hits(blocked: np.ndarray, origin_x_m: float, origin_y_m: float, res_m: float, x_m: float, y_m: float,
                cos: np.ndarray, sin: np.ndarray, ranges_m: np.ndarray, max_range_m: float) -> np.ndarray:
     """``(N,)`` distance along each ray ``(cos[i], sin[i])`` from ``(x_m, y_m)`` to its first sample (at
@@ -23,9 +29,9 @@ def first_hits(blocked: np.ndarray, origin_x_m: float, origin_y_m: float, res_m:
     for i in range(len(cos)):
         d = max_range_m
         for j in range(len(ranges_m)):
-            r = int(np.rint((origin_y_m - (y_m + sin[i] * ranges_m[j])) / res_m)) + 1
-            c = int(np.rint(((x_m + cos[i] * ranges_m[j]) - origin_x_m) / res_m)) + 1
-            if blocked[min(max(r, 0), hp - 1), min(max(c, 0), wp - 1)]:
+            r, c = nearest_cell(x_m + cos[i] * ranges_m[j], y_m + sin[i] * ranges_m[j], origin_x_m, origin_y_m,
+                                res_m)
+            if blocked[min(max(r + 1, 0), hp - 1), min(max(c + 1, 0), wp - 1)]:
                 d = ranges_m[j]
                 break
         out[i] = min(d, max_range_m)
@@ -52,8 +58,7 @@ def integrate_scan(logodds: np.ndarray, explored: np.ndarray, mark: np.ndarray, 
         for j in range(len(steps_m)):
             if not steps_m[j] < scan_m[i] - res_m / 2:
                 break  # the steps grow: no later one passes either
-            r = int(np.rint((origin_y_m - (y_m + sin[i] * steps_m[j])) / res_m))
-            c = int(np.rint(((x_m + cos[i] * steps_m[j]) - origin_x_m) / res_m))
+            r, c = nearest_cell(x_m + cos[i] * steps_m[j], y_m + sin[i] * steps_m[j], origin_x_m, origin_y_m, res_m)
             if 0 <= r < h and 0 <= c < w and mark[r, c] == 0:
                 mark[r, c] = 1
                 touched[n_free] = r * w + c
@@ -61,8 +66,7 @@ def integrate_scan(logodds: np.ndarray, explored: np.ndarray, mark: np.ndarray, 
     n = n_free
     for i in range(len(cos)):
         if scan_m[i] < max_range_m - 1e-6:
-            r = int(np.rint((origin_y_m - (y_m + sin[i] * scan_m[i])) / res_m))
-            c = int(np.rint(((x_m + cos[i] * scan_m[i]) - origin_x_m) / res_m))
+            r, c = nearest_cell(x_m + cos[i] * scan_m[i], y_m + sin[i] * scan_m[i], origin_x_m, origin_y_m, res_m)
             if 0 <= r < h and 0 <= c < w and mark[r, c] & 2 == 0:
                 if mark[r, c] == 0:
                     touched[n] = r * w + c
@@ -98,8 +102,7 @@ def first_contact(clearance_m: np.ndarray, origin_x_m: float, origin_y_m: float,
     h, w = clearance_m.shape
     for i in range(n):
         t = (i + 1) / n
-        r = int(np.rint((origin_y_m - (y_m + t * wy_m)) / res_m))
-        c = int(np.rint(((x_m + t * wx_m) - origin_x_m) / res_m))
+        r, c = nearest_cell(x_m + t * wx_m, y_m + t * wy_m, origin_x_m, origin_y_m, res_m)
         if (clearance_m[r, c] if 0 <= r < h and 0 <= c < w else 0.0) < radius_m:
             return i
     return -1

@@ -163,9 +163,8 @@ class Robot:
     def _advance(self, x: float, y: float, wx: float, wy: float) -> tuple[float, float, bool]:
         """Move by ``(wx, wy)`` (world frame, m) in ``collision_step_m`` steps; stop at the last clear one."""
         n = max(1, math.ceil(math.hypot(wx, wy) / self.config.collision_step_m))
-        ox, oy = self.plan.origin_m
-        first = first_contact(self.plan.clearance_m, float(ox), float(oy), float(self.plan.resolution_m), float(x),
-                              float(y), float(wx), float(wy), n, float(self.config.radius_m))
+        first = first_contact(self.plan.clearance_m, *self.plan.grid_frame, float(x), float(y), float(wx), float(wy),
+                              n, float(self.config.radius_m))
         if first < 0:
             return x + wx, y + wy, False
         frac = first / n  # the last clear sub-step
