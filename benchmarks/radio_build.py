@@ -16,12 +16,22 @@ from piprl.radio.scene import sionna_scene
 from piprl.radio.tracer import receiver_grid, trace
 from piprl.world import load_bundled
 
-SETTINGS = {
-    "default (3k rays, depth 3, diffraction)": {},
-    "walls only, no diffraction": {"diffraction": False},
-    "depth 2": {"max_depth": 2},
+SETTINGS = {  # the default first, then one change each
+    "default": {},
+    "no refraction (opaque walls)": {"refraction": False},
+    "no diffraction": {"diffraction": False},
+    "depth 4": {"max_depth": 4},
+    "depth 6": {"max_depth": 6},
     "10k rays": {"samples_per_src": 10_000},
+    "wall core loss 30 dB/m": {"wall_core_db_per_m": 30.0},
 }
+
+
+def describe(config: RadioConfig) -> str:
+    """The settings that set a trace's cost, from the configuration itself."""
+    on = lambda flag: "on" if flag else "off"  # noqa: E731
+    return (f"{config.samples_per_src:,} rays, depth {config.max_depth}, refraction {on(config.refraction)}, "
+            f"diffraction {on(config.diffraction)}")
 
 
 def run(repeats: int, which: list[str]) -> None:
@@ -38,8 +48,8 @@ def run(repeats: int, which: list[str]) -> None:
             paths = trace(plan, tx, rx, config, scene=scene)
             times.append(time.perf_counter() - t0)
         per_rx = (paths.power_dbm == paths.power_dbm).sum(1).mean()
-        print(f"{name:<42} median {statistics.median(times):6.1f} s over {repeats} (min {min(times):.1f}), "
-              f"{len(rx)} receivers, {per_rx:.1f} paths kept per receiver")
+        print(f"{name} ({describe(config)}): median {statistics.median(times):.1f} s over {repeats} "
+              f"(min {min(times):.1f}), {len(rx)} receivers, {per_rx:.1f} paths kept per receiver")
 
 
 if __name__ == "__main__":
