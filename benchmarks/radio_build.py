@@ -30,8 +30,9 @@ SETTINGS = {  # the default first, then one change each
 def describe(config: RadioConfig) -> str:
     """The settings that set a trace's cost, from the configuration itself."""
     on = lambda flag: "on" if flag else "off"  # noqa: E731
+    core = f", {config.wall_core_db_per_m:g} dB/m inside walls" if config.wall_core_db_per_m else ""
     return (f"{config.samples_per_src:,} rays, depth {config.max_depth}, refraction {on(config.refraction)}, "
-            f"diffraction {on(config.diffraction)}")
+            f"diffraction {on(config.diffraction)}{core}")
 
 
 def run(repeats: int, which: list[str]) -> None:
