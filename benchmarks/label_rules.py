@@ -1,0 +1,126 @@
+"""Link-state label rules side by side: agreement with WAN's Bowlus labels, and how well the classifier learns each.
+
+A receiver's link state depends on how a path through a wall or a piece of furniture counts. Rules compared:
+
+- ``crossing>=2`` (piprl's, :func:`~piprl.radio.tracer.path_order`): any crossing makes a path at least second
+  order; the class is the lowest order among detectable paths;
+- ``crossing=1``: each crossing (a refraction in and out) counts as one interaction, like a bounce;
+- ``strongest``, ``strongest crossing=1``: the class of the strongest detectable path alone (WAN's README:
+  "if the strongest path is LOS or NLOS"), with either count.
+
+For each rule: same class with WAN on Bowlus (transmitter 3), then the classifier trained as ``piprl radio
+classifier --train`` trains it (500 estimates per task radio map of A–O, seed 0) and tested on P–U (seed 1),
+all rules on the same estimates. ``--save RULE --out W.pt`` keeps that rule's classifier, for ``--set
+classifier=W.pt`` on ``piprl evaluate``. About 4 minutes with the radio maps cached. The last line is JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from piprl.radio.radiomap import beamformed_snr_db
+from piprl.radio.tracer import DIFFRACTION, REFRACTION, SPECULAR
+
+RULES = ("crossing>=2", "crossing=1", "strongest", "strongest crossing=1")
+WAN_CSV = Path(__file__).resolve().parents[2] / "shared" / "data" / "wan_bowlus" / "Bowlus_Tx_3_beam_search.csv.gz"
+
+
+def labels(paths, config) -> np.ndarray:
+    """``(N, len(RULES))`` link state of each receiver under each rule (0 outage, 1 LOS, 2 1-NLOS, 3 2+-NLOS)."""
+    bounces = ((paths.interactions == SPECULAR) | (paths.interactions == DIFFRACTION)).sum(-1)
+    crossings = ((paths.interactions == REFRACTION).sum(-1) + 1) // 2  # a crossing is a refraction in and out
+    one_each = np.where(paths.nlos_order < 0, -1, bounces + crossings).astype(int)
+    snr = beamformed_snr_db(paths.power_dbm, config)
+    detectable = np.nan_to_num(snr, nan=-np.inf) >= config.outage_snr_db
+    heard = detectable.any(axis=1)
+    strongest = np.argmax(detectable, axis=1)  # slots are sorted strongest first
+    rows = np.arange(len(heard))
+    out = []
+    nlos_order = paths.nlos_order.astype(int)  # int8 would wrap the "no path" sentinel below
+    for order in (nlos_order, one_each):
+        out.append(np.where(detectable, order, 99).min(axis=1))
+    out += [nlos_order[rows, strongest], one_each[rows, strongest]]
+    return np.stack([np.where(~heard, 0, np.minimum(o, 2) + 1) for o in out], axis=1).astype(int)
+
+
+class _Labelled:
+    """A radio map whose ``link_state`` packs every rule's label into one integer (base 4), so one pass of
+    :func:`~piprl.radio.training.sample_estimates` labels the same estimates under every rule."""
+
+    def __init__(self, rm, config):
+        self.paths, self.channel_at = rm.paths, rm.channel_at
+        self.link_state = labels(rm.paths, config) @ (4 ** np.arange(len(RULES)))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--save", choices=RULES, help="keep this rule's classifier (with --out)")
+    ap.add_argument("--out", help="where --save writes the classifier weights")
+    ap.add_argument("--per-map", type=int, default=500)
+    ap.add_argument("--cache-dir", default=None, help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")
+    args = ap.parse_args()
+    if bool(args.save) != bool(args.out):
+        ap.error("--save and --out go together")
+    if args.per_map < 1:
+        ap.error("--per-map must be 1 or more")
+
+    import torch
+
+    from piprl.cli.radio import _task_jobs
+    from piprl.experiments.wan_reference import read_wan_csv
+    from piprl.radio.cache import load_or_build
+    from piprl.radio.classifier import LinkStateClassifier, confusion, train
+    from piprl.radio.config import RadioConfig
+    from piprl.radio.training import sample_estimates
+    from piprl.world import load_bundled
+
+    torch.set_num_threads(1)
+    config, cache = RadioConfig(), Path(args.cache_dir) if args.cache_dir else None
+    rows = {r: {} for r in RULES}
+    if WAN_CSV.is_file():
+        wan = read_wan_csv(WAN_CSV)
+        rm = load_or_build(load_bundled("Bowlus"), (7.3, -9.3), config, cache)
+        index = {(round(x, 2), round(y, 2)): i for i, (x, y) in enumerate(rm.paths.rx_xy_m)}
+        ours = np.array([index.get((round(x, 2), round(y, 2)), -1) for x, y in wan["xy"]])
+        theirs, ls = wan["link_state"][ours >= 0], labels(rm.paths, config)[ours[ours >= 0]]
+        for k, r in enumerate(RULES):
+            m = confusion(theirs, ls[:, k])
+            rows[r]["bowlus_same_class"] = round(float((theirs == ls[:, k]).mean()), 4)
+            rows[r]["bowlus_recall"] = [round(float(m[c, c] / max(m[c].sum(), 1)), 3) for c in range(4)]
+
+    def estimates(maps: str, seed: int):
+        radio_maps = [_Labelled(load_or_build(load_bundled(s), tx, config, cache), config)
+                      for s, txs in _task_jobs(maps).items() for tx in txs]
+        data = sample_estimates(radio_maps, args.per_map, seed=seed, desc=f"{maps} estimates")
+        return data.x, (data.y[:, None] // 4 ** np.arange(len(RULES))) % 4
+
+    x_train, y_train = estimates("A-O", 0)
+    x_test, y_test = estimates("P-U", 1)
+    detected = np.abs(x_test).sum(axis=1) > 0
+    for k, r in enumerate(RULES):
+        clf = LinkStateClassifier.from_model(train(x_train, y_train[:, k], seed=0), {
+            "command": f"python benchmarks/label_rules.py --save '{r}' --per-map {args.per_map}",
+            "radio_config": config.digest(), "seed": 0, "label_rule": r})
+        pred = np.where(detected, np.argmax(clf.probabilities(x_test), axis=1), 0)
+        m = confusion(y_test[:, k], pred)
+        rows[r].update(classifier_accuracy=round(float((pred == y_test[:, k]).mean()), 4),
+                       classifier_recall=[round(float(m[c, c] / max(m[c].sum(), 1)), 3) for c in range(4)],
+                       class_shares=[round(float(v), 3) for v in np.bincount(y_test[:, k], minlength=4) / len(pred)])
+        if r == args.save:
+            clf.save(args.out)
+            print(f"wrote {args.out} ({r})")
+    print(f"{'rule':<22} {'Bowlus same':>11} {'classifier':>10}  recall outage/LOS/1-NLOS/2+-NLOS   test shares")
+    for r, v in rows.items():
+        same = f"{v['bowlus_same_class']:.1%}" if "bowlus_same_class" in v else "-"
+        print(f"{r:<22} {same:>11} {v['classifier_accuracy']:>10.3f}  "
+              + " / ".join(f"{x:.2f}" for x in v["classifier_recall"]) + "   "
+              + " / ".join(f"{x:.2f}" for x in v["class_shares"]))
+    print(json.dumps({"per_map": args.per_map, "rules": rows}))
+
+
+if __name__ == "__main__":
+    main()
