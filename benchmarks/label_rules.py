@@ -2,8 +2,8 @@
 
 A receiver's link state depends on how a path through a wall or a piece of furniture counts. Rules compared:
 
-- ``crossing>=2`` (piprl's, :func:`~piprl.radio.tracer.path_order`): any crossing makes a path at least second
-  order; the class is the lowest order among detectable paths;
+- ``crossing>=2`` (piprl's, :func:`~piprl.radio.radiomap.true_link_state`): any crossing makes a path at least
+  second order; the class is the lowest order among detectable paths;
 - ``crossing=1``: each crossing (a refraction in and out) counts as one interaction, like a bounce;
 - ``strongest``, ``strongest crossing=1``: the class of the strongest detectable path alone (WAN's README:
   "if the strongest path is LOS or NLOS"), with either count.
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from piprl.radio.radiomap import beamformed_snr_db
+from piprl.radio.radiomap import beamformed_snr_db, true_link_state
 from piprl.radio.tracer import DIFFRACTION, REFRACTION, SPECULAR
 
 RULES = ("crossing>=2", "crossing=1", "strongest", "strongest crossing=1")
@@ -39,12 +39,10 @@ def labels(paths, config) -> np.ndarray:
     heard = detectable.any(axis=1)
     strongest = np.argmax(detectable, axis=1)  # slots are sorted strongest first
     rows = np.arange(len(heard))
-    out = []
-    nlos_order = paths.nlos_order.astype(int)  # int8 would wrap the "no path" sentinel below
-    for order in (nlos_order, one_each):
-        out.append(np.where(detectable, order, 99).min(axis=1))
-    out += [nlos_order[rows, strongest], one_each[rows, strongest]]
-    return np.stack([np.where(~heard, 0, np.minimum(o, 2) + 1) for o in out], axis=1).astype(int)
+    orders = [np.where(detectable, one_each, 99).min(axis=1), paths.nlos_order[rows, strongest],
+              one_each[rows, strongest]]
+    other = [np.where(~heard, 0, np.minimum(o, 2) + 1) for o in orders]
+    return np.stack([true_link_state(paths, config), *other], axis=1).astype(int)
 
 
 class _Labelled:
@@ -71,7 +69,7 @@ def main() -> None:
     import torch
 
     from piprl.cli.radio import _task_jobs
-    from piprl.experiments.wan_reference import read_wan_csv
+    from piprl.experiments.wan_reference import WAN_TX3_XY_M, read_wan_csv, receivers_on_lattice
     from piprl.radio.cache import load_or_build
     from piprl.radio.classifier import LinkStateClassifier, confusion, train
     from piprl.radio.config import RadioConfig
@@ -83,9 +81,8 @@ def main() -> None:
     rows = {r: {} for r in RULES}
     if WAN_CSV.is_file():
         wan = read_wan_csv(WAN_CSV)
-        rm = load_or_build(load_bundled("Bowlus"), (7.3, -9.3), config, cache)
-        index = {(round(x, 2), round(y, 2)): i for i, (x, y) in enumerate(rm.paths.rx_xy_m)}
-        ours = np.array([index.get((round(x, 2), round(y, 2)), -1) for x, y in wan["xy"]])
+        rm = load_or_build(load_bundled("Bowlus"), WAN_TX3_XY_M, config, cache)
+        ours = receivers_on_lattice(rm, wan["xy"])
         theirs, ls = wan["link_state"][ours >= 0], labels(rm.paths, config)[ours[ours >= 0]]
         for k, r in enumerate(RULES):
             m = confusion(theirs, ls[:, k])

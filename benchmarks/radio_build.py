@@ -11,6 +11,7 @@ import dataclasses
 import statistics
 import time
 
+from piprl.experiments.wan_reference import WAN_TX3_XY_M
 from piprl.radio.config import RadioConfig
 from piprl.radio.scene import sionna_scene
 from piprl.radio.tracer import receiver_grid, trace
@@ -37,7 +38,7 @@ def describe(config: RadioConfig) -> str:
 
 def run(repeats: int, which: list[str]) -> None:
     plan = load_bundled("Bowlus")
-    tx = (7.3, -9.3)
+    tx = WAN_TX3_XY_M
     for name in which:
         config = dataclasses.replace(RadioConfig(), **SETTINGS[name])
         scene = sionna_scene(plan, config)

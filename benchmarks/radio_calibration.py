@@ -35,9 +35,9 @@ def _config(settings: dict) -> RadioConfig:
 
 
 def _compare(csv: str, settings: dict, cache_dir: str | None) -> dict:
-    from piprl.experiments.wan_reference import compare_with_wan
+    from piprl.experiments.wan_reference import WAN_TX3_XY_M, compare_with_wan
 
-    r = compare_with_wan(Path(csv), (7.3, -9.3), Path(cache_dir) if cache_dir else None, _config(settings))
+    r = compare_with_wan(Path(csv), WAN_TX3_XY_M, Path(cache_dir) if cache_dir else None, _config(settings))
     recall = r["recall"]
     row = {**settings, "same_class": r["same_class"], "recall": recall, "outage_share": r["outage_share"]["piprl"],
            "wan_outage_share": r["outage_share"]["wan"],

@@ -27,6 +27,17 @@ def read_wan_csv(path: Path) -> dict[str, np.ndarray]:
             "aoa_deg": np.stack([col(f"aoaAzResult_{k}") for k in range(1, 6)], axis=1)}
 
 
+WAN_TX3_XY_M = (7.3, -9.3)  # WAN's "Tx 3": the third row of its position file (README, "The radio")
+
+
+def receivers_on_lattice(rm, wan_xy_m: np.ndarray) -> np.ndarray:
+    """``(M,)`` index of each WAN receiver in ``rm``'s receiver lattice, -1 where our plan has no free cell.
+
+    The lattices coincide (0.15 m, same origin), so positions match to the centimetre."""
+    index = {(round(x, 2), round(y, 2)): i for i, (x, y) in enumerate(rm.paths.rx_xy_m)}
+    return np.array([index.get((round(x, 2), round(y, 2)), -1) for x, y in wan_xy_m])
+
+
 def compare_with_wan(csv_path: Path, tx_xy_m: tuple[float, float], cache_dir: Path | None = None,
                      config: RadioConfig = RadioConfig(), seed: int = 0) -> dict:
     """Our true link state and strongest-path SNR against WAN's, on WAN's receivers.
@@ -40,8 +51,7 @@ def compare_with_wan(csv_path: Path, tx_xy_m: tuple[float, float], cache_dir: Pa
     wan = read_wan_csv(csv_path)
     plan = load_bundled("Bowlus")
     rm = load_or_build(plan, tx_xy_m, config, cache_dir)
-    index = {(round(x, 2), round(y, 2)): i for i, (x, y) in enumerate(rm.paths.rx_xy_m)}
-    ours = np.array([index.get((round(x, 2), round(y, 2)), -1) for x, y in wan["xy"]])
+    ours = receivers_on_lattice(rm, wan["xy"])
     matched = ours >= 0
     theirs_state, our_state = wan["link_state"][matched], rm.link_state[ours[matched]]
     m = confusion(theirs_state, our_state)
