@@ -56,6 +56,8 @@ class _Labelled:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("csv", nargs="?", type=Path, default=WAN_CSV,
+                    help=f"WAN's Bowlus_Tx_3_beam_search.csv.gz (default: {WAN_CSV}; without it no Bowlus column)")
     ap.add_argument("--save", choices=RULES, help="keep this rule's classifier (with --out)")
     ap.add_argument("--out", help="where --save writes the classifier weights")
     ap.add_argument("--per-map", type=int, default=500)
@@ -79,8 +81,10 @@ def main() -> None:
     torch.set_num_threads(1)
     config, cache = RadioConfig(), Path(args.cache_dir) if args.cache_dir else None
     rows = {r: {} for r in RULES}
-    if WAN_CSV.is_file():
-        wan = read_wan_csv(WAN_CSV)
+    if not args.csv.is_file():
+        print(f"label_rules: no WAN reference at {args.csv}, so no agreement with WAN (pass its path)")
+    else:
+        wan = read_wan_csv(args.csv)
         rm = load_or_build(load_bundled("Bowlus"), WAN_TX3_XY_M, config, cache)
         ours = receivers_on_lattice(rm, wan["xy"])
         theirs, ls = wan["link_state"][ours >= 0], labels(rm.paths, config)[ours[ours >= 0]]
