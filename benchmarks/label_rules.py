@@ -2,47 +2,48 @@
 
 A receiver's link state depends on how a path through a wall or a piece of furniture counts. Rules compared:
 
-- ``crossing>=2`` (piprl's, :func:`~piprl.radio.radiomap.true_link_state`): any crossing makes a path at least
-  second order; the class is the lowest order among detectable paths;
-- ``crossing=1``: each crossing (a refraction in and out) counts as one interaction, like a bounce;
-- ``strongest``, ``strongest crossing=1``: the class of the strongest detectable path alone (WAN's README:
+- ``one``, ``second``, ``none``: the values of ``RadioConfig.crossing_order`` (a crossing counts one
+  interaction, like a bounce; it makes the path at least second order; it counts nothing); the class is the
+  lowest order among detectable paths (:func:`~piprl.radio.radiomap.true_link_state`);
+- ``strongest one``, ``strongest second``: the class of the strongest detectable path alone (WAN's README:
   "if the strongest path is LOS or NLOS"), with either count.
 
 For each rule: same class with WAN on Bowlus (transmitter 3), then the classifier trained as ``piprl radio
 classifier --train`` trains it (500 estimates per task radio map of A–O, seed 0) and tested on P–U (seed 1),
-all rules on the same estimates. ``--save RULE --out W.pt`` keeps that rule's classifier, for ``--set
-classifier=W.pt`` on ``piprl evaluate``. About 4 minutes with the radio maps cached. The last line is JSON.
+all rules on the same estimates and the radio maps of the configured ``crossing_order`` (which decides what
+the tracer keeps: the strongest path of order 0 and of order 1 always). ``--save RULE --out W.pt`` keeps that
+rule's classifier, for ``--set classifier=W.pt`` on ``piprl evaluate``. About 4 minutes with the radio maps
+cached. The last line is JSON.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 
 from piprl.radio.radiomap import beamformed_snr_db, true_link_state
-from piprl.radio.tracer import DIFFRACTION, REFRACTION, SPECULAR
+from piprl.radio.tracer import path_order
 
-RULES = ("crossing>=2", "crossing=1", "strongest", "strongest crossing=1")
+RULES = ("one", "second", "none", "strongest one", "strongest second")
 WAN_CSV = Path(__file__).resolve().parents[2] / "shared" / "data" / "wan_bowlus" / "Bowlus_Tx_3_beam_search.csv.gz"
 
 
 def labels(paths, config) -> np.ndarray:
     """``(N, len(RULES))`` link state of each receiver under each rule (0 outage, 1 LOS, 2 1-NLOS, 3 2+-NLOS)."""
-    bounces = ((paths.interactions == SPECULAR) | (paths.interactions == DIFFRACTION)).sum(-1)
-    crossings = ((paths.interactions == REFRACTION).sum(-1) + 1) // 2  # a crossing is a refraction in and out
-    one_each = np.where(paths.nlos_order < 0, -1, bounces + crossings).astype(int)
+    order = {r: np.where(paths.nlos_order < 0, -1, path_order(paths.interactions, r)).astype(np.int8)
+             for r in ("one", "second", "none")}
     snr = beamformed_snr_db(paths.power_dbm, config)
     detectable = np.nan_to_num(snr, nan=-np.inf) >= config.outage_snr_db
     heard = detectable.any(axis=1)
     strongest = np.argmax(detectable, axis=1)  # slots are sorted strongest first
     rows = np.arange(len(heard))
-    orders = [np.where(detectable, one_each, 99).min(axis=1), paths.nlos_order[rows, strongest],
-              one_each[rows, strongest]]
-    other = [np.where(~heard, 0, np.minimum(o, 2) + 1) for o in orders]
-    return np.stack([true_link_state(paths, config), *other], axis=1).astype(int)
+    by_lowest = [true_link_state(dataclasses.replace(paths, nlos_order=order[r]), config) for r in order]
+    by_strongest = [np.where(~heard, 0, np.minimum(order[r][rows, strongest], 2) + 1) for r in ("one", "second")]
+    return np.stack([*by_lowest, *by_strongest], axis=1).astype(int)
 
 
 class _Labelled:

@@ -25,7 +25,7 @@ from piprl.world.floorplan import FloorPlan
 from piprl.world.maps import MapEntry, is_bundled, load_scene, parse_map_range
 from piprl.world.robot import Pose
 
-TASKS_VERSION = 2  # 2: targets confirmed on radio maps whose walls let 28 GHz through
+TASKS_VERSION = 3  # 2: walls that let 28 GHz through; 3: a crossing of a wall counts one interaction
 TASK_FILE = f"tasks_v{TASKS_VERSION}.json"
 CLASS_QUOTA = {LinkState.LOS: 3, LinkState.NLOS1: 3, LinkState.NLOS2: 4}  # targets 1-3, 4-6, 7-10
 _LABEL = re.compile(r"[A-Za-z0-9_-]*[A-Za-z_-]")  # a task id is its map's label and a number
@@ -270,7 +270,9 @@ def load_tasks(path: str | Path | None = None) -> dict[str, MapTasks]:
     doc = read_json(path)
     if not isinstance(doc, dict) or doc.get("version") != TASKS_VERSION:
         found = doc.get("version") if isinstance(doc, dict) else type(doc).__name__
-        raise InputFileError(path, f"not a version-{TASKS_VERSION} task file (version {found!r})")
+        hint = ("; its targets' link states were chosen under an older radio, so make a new one with `piprl tasks "
+                "generate`" if isinstance(found, int) and found < TASKS_VERSION else "")
+        raise InputFileError(path, f"not a version-{TASKS_VERSION} task file (version {found!r}){hint}")
     if not isinstance(doc.get("maps"), dict) or not doc["maps"]:
         raise InputFileError(path, "'maps' must be an object of map label: tasks")
     return {str(label): _map_tasks(path, str(label), m) for label, m in doc["maps"].items()}

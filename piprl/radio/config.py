@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from piprl.checks import check_ranges
 
+CROSSING_ORDERS = ("one", "second", "none")
 BOLTZMANN_NOISE_DBM_PER_HZ = -174.0
 SPEED_OF_LIGHT_M_S = 299_792_458.0
 
@@ -32,6 +33,14 @@ class RadioConfig:
     wood. ``wall_core_db_per_m`` can add a loss per metre a ray runs inside a wall region (a wall's core, or
     for thick regions the outside of the building); 0 by default.
 
+    A path's NLOS order counts its reflections and diffractions, and ``crossing_order`` says what a crossing of
+    a wall or a piece of furniture (a refraction into a prism and one out) adds: ``"one"`` (the default), one
+    interaction, as Wireless InSite counts a transmission; ``"second"``, it makes the path at least second
+    order; ``"none"``, nothing. On WAN's Bowlus labels the three agree with 93.4 %, 93.5 % and 70.6 % of
+    receivers; "one" is the default because the link-state classifier learns it far better (0.861 against
+    0.774 on P-U; ``benchmarks/label_rules.py``): under "second" a path through one board is labelled
+    higher-order although its angles and delay look like a line of sight.
+
     Attributes:
         frequency_hz: carrier frequency.
         bandwidth_hz: measurement bandwidth (also the delay resolution, 1 / bandwidth).
@@ -49,6 +58,7 @@ class RadioConfig:
         max_depth: most interactions per path.
         diffraction: first-order edge diffraction on wedges.
         refraction: transmission through walls and furniture.
+        crossing_order: what a crossing of a wall or furniture adds to a path's NLOS order (``CROSSING_ORDERS``).
         wall_core_db_per_m: extra loss per metre a path runs inside a wall region, dB/m.
         samples_per_src: rays shot per transmitter.
         rx_spacing_cells: receivers on every n-th cell (3 × 5 cm = WAN's 0.15 m grid).
@@ -78,6 +88,7 @@ class RadioConfig:
     max_depth: int = 5
     diffraction: bool = True
     refraction: bool = True
+    crossing_order: str = "one"
     wall_core_db_per_m: float = 0.0
     samples_per_src: int = 3_000
     rx_spacing_cells: int = 3
@@ -95,6 +106,9 @@ class RadioConfig:
             if getattr(self, name) >= self.ceiling_height_m:
                 raise ValueError(f"RadioConfig.{name}: must be below the ceiling ({self.ceiling_height_m} m), "
                                  f"got {getattr(self, name)}")
+        if self.crossing_order not in CROSSING_ORDERS:
+            raise ValueError(f"RadioConfig.crossing_order: one of {', '.join(CROSSING_ORDERS)}, got "
+                             f"{self.crossing_order!r}")
         if len(self.rx_offset_cells) != 2 or min(self.rx_offset_cells) < 0:
             raise ValueError(f"RadioConfig.rx_offset_cells: must be two cell counts of 0 or more, got "
                              f"{self.rx_offset_cells!r}")

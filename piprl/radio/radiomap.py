@@ -16,8 +16,8 @@ from piprl.radio.tracer import TracedPaths
 
 
 class LinkState(IntEnum):
-    """WAN's link states. NLOS order is the fewest interactions (reflections or diffractions) of any
-    detectable path."""
+    """WAN's link states. NLOS order is the fewest interactions (reflections, diffractions and crossings of
+    walls or furniture, as ``RadioConfig.crossing_order`` counts them) of any detectable path."""
 
     OUTAGE = 0
     LOS = 1
@@ -34,7 +34,8 @@ def beamformed_snr_db(power_dbm: np.ndarray, radio: RadioConfig, arrays: ArrayCo
 
 def true_link_state(paths: TracedPaths, radio: RadioConfig) -> np.ndarray:
     """``(N,)`` int8 :class:`LinkState` per receiver: the lowest NLOS order of any detectable path
-    (:func:`~piprl.radio.tracer.path_order`: a path through a wall or furniture is higher-order NLOS).
+    (:func:`~piprl.radio.tracer.path_order`, which counts crossings of walls and furniture as
+    ``radio.crossing_order`` says).
 
     A path is detectable when its beamformed SNR reaches ``radio.outage_snr_db``: -10 dB by default,
     about -112 dBm received with isotropic antennas and about the detection limit of the WAN estimator

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from piprl.radio.config import RadioConfig
+from piprl.radio.config import CROSSING_ORDERS, RadioConfig
 from piprl.radio.llvm import import_sionna
 from piprl.radio.scene import sionna_scene
 from piprl.world.floorplan import FloorPlan
@@ -104,17 +104,20 @@ def trace(plan: FloorPlan, tx_xy_m: tuple[float, float], rx_xy_m: np.ndarray, co
     return TracedPaths(rx_xy_m=rx_xy_m, **fields)
 
 
-def path_order(interactions: np.ndarray) -> np.ndarray:
+def path_order(interactions: np.ndarray, crossing_order: str = "one") -> np.ndarray:
     """The NLOS order of paths from their ``(..., D)`` interaction types: the number of reflections and
-    diffractions, but a path through a wall or a piece of furniture (any refraction) is at least second order.
-
-    WAN's Bowlus labels decide it: counting a transmission this way agrees with WAN's classes best (93.5 % of
-    receivers, against 93.4 % when a wall crossing counts as one interaction and 70.6 % when it does not count),
-    and it keeps WAN's rooms behind walls higher-order NLOS (81 % against 66 % and 1 %).
-    """
+    diffractions, plus what crossings of walls and furniture add (``RadioConfig.crossing_order``): ``"one"``
+    each (a crossing is a refraction in and one out, so an odd count rounds up), ``"second"`` at least order
+    2 for a path with any refraction, ``"none"`` nothing."""
     bounces = ((interactions == SPECULAR) | (interactions == DIFFRACTION)).sum(axis=-1)
-    through = (interactions == REFRACTION).any(axis=-1)
-    return np.where(through, np.maximum(bounces, 2), bounces)
+    refractions = (interactions == REFRACTION).sum(axis=-1)
+    if crossing_order == "one":
+        return bounces + (refractions + 1) // 2
+    if crossing_order == "second":
+        return np.where(refractions > 0, np.maximum(bounces, 2), bounces)
+    if crossing_order == "none":
+        return bounces
+    raise ValueError(f"crossing_order: one of {', '.join(CROSSING_ORDERS)}, got {crossing_order!r}")
 
 
 def inside_wall_m(inter: np.ndarray, objects: np.ndarray, vertices: np.ndarray, tx_xyz, rx_xyz: np.ndarray,
@@ -167,7 +170,7 @@ def _strongest(paths, n_rx: int, config: RadioConfig, tx_xyz, rx_xyz: np.ndarray
         core_db = config.wall_core_db_per_m * inside_wall_m(inter, objects, vertices, tx_xyz, rx_xyz, wall_id)
     gain = np.abs(a.astype(np.complex128)) ** 2
     power = np.where(keep, 10 * np.log10(np.maximum(gain, 1e-300)) + config.tx_power_dbm - core_db, -np.inf)
-    degree = path_order(inter)
+    degree = path_order(inter, config.crossing_order)
     protected = np.zeros(power.shape, dtype=bool)
     rows = np.arange(n_rx)
     for o in (0, 1) if n_paths else ():
@@ -199,7 +202,7 @@ def _strongest(paths, n_rx: int, config: RadioConfig, tx_xyz, rx_xyz: np.ndarray
         "delay_s": field(tau, np.nan),
         "aoa_deg": field(phi_r, np.nan),
         "aod_deg": field(phi_t, np.nan),
-        "nlos_order": np.where(kept, path_order(inter_sorted), -1).astype(np.int8),
+        "nlos_order": np.where(kept, path_order(inter_sorted, config.crossing_order), -1).astype(np.int8),
         "interactions": inter_sorted,
         "objects": kinds_sorted,
     }

@@ -195,7 +195,7 @@ def test_generate_tasks_for_a_users_floor_plan(building, tmp_path, capsys):
 def test_gymnasium_makes_an_environment_of_a_users_task(building):
     import gymnasium as gym
 
-    env = gym.make("piprl/WinOption-v0", task="offices1", tasks_file=str(building / "tasks.json"), mode="fast",
+    env = gym.make("piprl/WinOption-v1", task="offices1", tasks_file=str(building / "tasks.json"), mode="fast",
                    render_mode="rgb_array")
     obs, _ = env.reset(seed=0)
     assert env.unwrapped.task.scene == str(building / "offices.yaml") and obs is not None

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import shapely
 
-from piprl.radio.cache import load_or_build, radio_map_path
+from piprl.radio.cache import load_or_build, radio_map_key, radio_map_path
 from piprl.radio.config import RadioConfig
 from piprl.radio.radiomap import LinkState
-from piprl.radio.tracer import SPECULAR, receiver_grid, trace
+from piprl.radio.tracer import NONE, REFRACTION, SPECULAR, path_order, receiver_grid, trace
 from piprl.world import CellClass, FloorPlan
 from tests.conftest import box_room
 
@@ -80,6 +80,33 @@ def test_two_rooms_los_and_first_order_nlos():
     assert (state[(rx[:, 0] > 4.2) & seen & ~hidden] == LinkState.LOS).all()
     assert not (state[right_hidden] == LinkState.LOS).any()
     assert (state[right_hidden] == LinkState.NLOS1).mean() > 0.9
+
+
+@pytest.mark.parametrize("rule, expected", [("one", [0, 1, 1, 3]), ("second", [0, 2, 2, 2]), ("none", [0, 0, 0, 1])])
+def test_path_order_counts_a_crossing_as_the_radio_says(rule, expected):
+    R, S, _ = REFRACTION, SPECULAR, NONE
+    inter = np.array([[_, _, _, _], [R, R, _, _], [R, _, _, _], [S, R, R, R]], dtype=np.uint8)  # odd: one face
+    assert path_order(inter, rule).tolist() == expected
+    with pytest.raises(ValueError, match="crossing_order"):
+        RadioConfig(crossing_order="twice")
+
+
+def test_a_closed_wall_is_first_order_when_a_crossing_counts_one():
+    plan = two_rooms()
+    plan = FloorPlan(np.where(np.arange(plan.shape[1])[None, :] // 2 == 40, CellClass.WALL, plan.cells),
+                     plan.resolution_m, plan.origin_m, "closed-rooms")  # the door bricked up
+    tx = (1.5, -1.0)
+    rx = np.array([[6.0, -1.0], [7.0, -3.0], [5.0, -2.0]])  # behind the wall, every path crosses it
+    states = {}
+    for rule in ("one", "second"):
+        paths = trace(plan, tx, rx, RadioConfig(crossing_order=rule))
+        found = np.isfinite(paths.power_dbm)
+        assert found.any(axis=1).all() and (paths.nlos_order[found] >= 1).all()
+        states[rule] = np.where(found, paths.nlos_order, 99).min(axis=1)
+    assert states["one"].tolist() == [1, 1, 1]  # the straight path through the wall
+    assert states["second"].tolist() == [2, 2, 2]
+    assert radio_map_key(plan, tx, RadioConfig(crossing_order="one")) != radio_map_key(
+        plan, tx, RadioConfig(crossing_order="second"))  # the cache never mixes them up
 
 
 def test_corrupt_and_stale_cache_files_are_rebuilt(tmp_path, caplog):
