@@ -5,6 +5,7 @@ A receiver's link state depends on how a path through a wall or a piece of furni
 - ``one``, ``second``, ``none``: the values of ``RadioConfig.crossing_order`` (a crossing counts one
   interaction, like a bounce; it makes the path at least second order; it counts nothing); the class is the
   lowest order among detectable paths (:func:`~piprl.radio.radiomap.true_link_state`);
+- ``walls second``: a wall crossing makes the path at least second order, a furniture crossing counts one;
 - ``strongest one``, ``strongest second``: the class of the strongest detectable path alone (WAN's README:
   "if the strongest path is LOS or NLOS"), with either count.
 
@@ -26,16 +27,19 @@ from pathlib import Path
 import numpy as np
 
 from piprl.radio.radiomap import beamformed_snr_db, true_link_state
-from piprl.radio.tracer import path_order
+from piprl.radio.tracer import REFRACTION, WALL, path_order
 
-RULES = ("one", "second", "none", "strongest one", "strongest second")
+RULES = ("one", "second", "none", "walls second", "strongest one", "strongest second")
 WAN_CSV = Path(__file__).resolve().parents[2] / "shared" / "data" / "wan_bowlus" / "Bowlus_Tx_3_beam_search.csv.gz"
 
 
 def labels(paths, config) -> np.ndarray:
     """``(N, len(RULES))`` link state of each receiver under each rule (0 outage, 1 LOS, 2 1-NLOS, 3 2+-NLOS)."""
-    order = {r: np.where(paths.nlos_order < 0, -1, path_order(paths.interactions, r)).astype(np.int8)
-             for r in ("one", "second", "none")}
+    wall_crossing = (paths.interactions == REFRACTION) & (paths.objects == WALL)
+    through_wall, furniture_only = wall_crossing.any(-1), np.where(wall_crossing, 0, paths.interactions)
+    order = {r: path_order(paths.interactions, r) for r in ("one", "second", "none")}
+    order["walls second"] = np.where(through_wall, np.maximum(path_order(furniture_only, "one"), 2), order["one"])
+    order = {r: np.where(paths.nlos_order < 0, -1, o).astype(np.int8) for r, o in order.items()}
     snr = beamformed_snr_db(paths.power_dbm, config)
     detectable = np.nan_to_num(snr, nan=-np.inf) >= config.outage_snr_db
     heard = detectable.any(axis=1)

@@ -13,7 +13,7 @@ from piprl.navigation.envs import ANGLE
 
 class PolicyFunctionAgent:
     """A plain policy ``f(obs) -> k`` of :class:`~piprl.navigation.envs.WinWaypointEnv` (a waypoint angle index
-    0…35, as any library trained on ``piprl/WinWaypoint-v1`` predicts it) as an evaluation agent."""
+    0…35, as any library trained on ``piprl/WinWaypoint-v0`` predicts it) as an evaluation agent."""
 
     def __init__(self, policy, name: str):
         self.policy, self.name = policy, name

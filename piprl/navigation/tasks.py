@@ -25,7 +25,7 @@ from piprl.world.floorplan import FloorPlan
 from piprl.world.maps import MapEntry, is_bundled, load_scene, parse_map_range
 from piprl.world.robot import Pose
 
-TASKS_VERSION = 3  # 2: walls that let 28 GHz through; 3: a crossing of a wall counts one interaction
+TASKS_VERSION = 2  # 2: targets confirmed on radio maps whose walls let 28 GHz through
 TASK_FILE = f"tasks_v{TASKS_VERSION}.json"
 CLASS_QUOTA = {LinkState.LOS: 3, LinkState.NLOS1: 3, LinkState.NLOS2: 4}  # targets 1-3, 4-6, 7-10
 _LABEL = re.compile(r"[A-Za-z0-9_-]*[A-Za-z_-]")  # a task id is its map's label and a number

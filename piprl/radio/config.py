@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from piprl.checks import check_ranges
 
-CROSSING_ORDERS = ("one", "second", "none")
+CROSSING_ORDERS = ("second", "one", "none")
 BOLTZMANN_NOISE_DBM_PER_HZ = -174.0
 SPEED_OF_LIGHT_M_S = 299_792_458.0
 
@@ -34,12 +34,14 @@ class RadioConfig:
     for thick regions the outside of the building); 0 by default.
 
     A path's NLOS order counts its reflections and diffractions, and ``crossing_order`` says what a crossing of
-    a wall or a piece of furniture (a refraction into a prism and one out) adds: ``"one"`` (the default), one
-    interaction, as Wireless InSite counts a transmission; ``"second"``, it makes the path at least second
-    order; ``"none"``, nothing. On WAN's Bowlus labels the three agree with 93.4 %, 93.5 % and 70.6 % of
-    receivers; "one" is the default because the link-state classifier learns it far better (0.861 against
-    0.774 on P-U; ``benchmarks/label_rules.py``): under "second" a path through one board is labelled
-    higher-order although its angles and delay look like a line of sight.
+    a wall or a piece of furniture (a refraction into a prism and one out) adds: ``"second"`` (the default)
+    makes the path at least second order; ``"one"`` counts it as one interaction, as Wireless InSite counts a
+    transmission; ``"none"`` adds nothing. On WAN's Bowlus labels they agree with 93.5 %, 93.4 % and 70.6 % of
+    receivers. ``"second"`` is the default because first-order NLOS must mean a path the robot can walk
+    back along (the paper's reverse-AoA prior and DESIGN.md: one reflection or diffraction): under ``"one"`` a
+    room behind one wall is first-order and reverse AoA walks into the wall and back (``results/crossing_one``).
+    ``"one"`` is learned better by the link-state classifier (0.861 on P-U against 0.774;
+    ``benchmarks/label_rules.py``).
 
     Attributes:
         frequency_hz: carrier frequency.
@@ -58,7 +60,7 @@ class RadioConfig:
         max_depth: most interactions per path.
         diffraction: first-order edge diffraction on wedges.
         refraction: transmission through walls and furniture.
-        crossing_order: what a crossing of a wall or furniture adds to a path's NLOS order (``CROSSING_ORDERS``).
+        crossing_order: what a crossing of a wall or furniture adds to a path's NLOS order: second, one or none.
         wall_core_db_per_m: extra loss per metre a path runs inside a wall region, dB/m.
         samples_per_src: rays shot per transmitter.
         rx_spacing_cells: receivers on every n-th cell (3 × 5 cm = WAN's 0.15 m grid).
@@ -88,7 +90,7 @@ class RadioConfig:
     max_depth: int = 5
     diffraction: bool = True
     refraction: bool = True
-    crossing_order: str = "one"
+    crossing_order: str = "second"
     wall_core_db_per_m: float = 0.0
     samples_per_src: int = 3_000
     rx_spacing_cells: int = 3
@@ -124,12 +126,19 @@ class RadioConfig:
 
     def digest(self) -> str:
         """A short content hash of every field."""
-        text = json.dumps(dataclasses.asdict(self), sort_keys=True)
+        text = json.dumps(_hashed(dataclasses.asdict(self)), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def trace_fields(self) -> dict:
         """The fields that change ray-traced paths (noise and detection settings do not)."""
-        return {k: v for k, v in dataclasses.asdict(self).items() if k not in _NOT_TRACED}
+        return {k: v for k, v in _hashed(dataclasses.asdict(self)).items() if k not in _NOT_TRACED}
 
 
+def _hashed(fields: dict) -> dict:
+    """The fields as hashed: a field added later is left out at the value that does what piprl did before it
+    existed, so radio maps, task files and classifiers made before keep their names."""
+    return {k: v for k, v in fields.items() if k not in _BEFORE or _BEFORE[k] != v}
+
+
+_BEFORE = {"crossing_order": "second"}
 _NOT_TRACED = frozenset({"bandwidth_hz", "noise_figure_db", "outage_snr_db"})

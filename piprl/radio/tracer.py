@@ -104,11 +104,11 @@ def trace(plan: FloorPlan, tx_xy_m: tuple[float, float], rx_xy_m: np.ndarray, co
     return TracedPaths(rx_xy_m=rx_xy_m, **fields)
 
 
-def path_order(interactions: np.ndarray, crossing_order: str = "one") -> np.ndarray:
+def path_order(interactions: np.ndarray, crossing_order: str = "second") -> np.ndarray:
     """The NLOS order of paths from their ``(..., D)`` interaction types: the number of reflections and
-    diffractions, plus what crossings of walls and furniture add (``RadioConfig.crossing_order``): ``"one"``
-    each (a crossing is a refraction in and one out, so an odd count rounds up), ``"second"`` at least order
-    2 for a path with any refraction, ``"none"`` nothing."""
+    diffractions, plus what crossings of walls and furniture add (``RadioConfig.crossing_order``): ``"second"``
+    makes a path with any refraction at least second order, ``"one"`` adds one per crossing (a refraction in and
+    one out, so an odd count rounds up), ``"none"`` nothing."""
     bounces = ((interactions == SPECULAR) | (interactions == DIFFRACTION)).sum(axis=-1)
     refractions = (interactions == REFRACTION).sum(axis=-1)
     if crossing_order == "one":

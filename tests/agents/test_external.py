@@ -67,7 +67,7 @@ def test_a_stable_baselines3_policy_is_scored(agents_module):
     sb3 = pytest.importorskip("stable_baselines3")
     import gymnasium as gym
 
-    env = gym.make("piprl/WinWaypoint-v1", task="U1", mode="fast")
+    env = gym.make("piprl/WinWaypoint-v0", task="U1", mode="fast")
     model = sb3.PPO("MlpPolicy", env, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
     model.learn(32)
     model.save(agents_module / "tiny_ppo")

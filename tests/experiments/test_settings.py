@@ -124,6 +124,15 @@ def test_a_task_file_made_under_other_radio_settings_is_said(tmp_path, caplog):
     assert "chosen under other radio settings" in caplog.text
 
 
+def test_the_shipped_task_file_and_classifier_were_made_under_the_default_radio():
+    # RadioConfig gained crossing_order later; at "second" (what piprl did before) it is left out of the hash
+    from piprl.radio.classifier import LinkStateClassifier, default_weights_path
+
+    assert check_task_radio(None, RadioConfig())
+    assert LinkStateClassifier.load(default_weights_path()).info["radio_config"] == RadioConfig().digest()
+    assert RadioConfig(crossing_order="one").digest() != RadioConfig().digest()
+
+
 def test_radio_settings_reach_the_radio_commands(tmp_path, capsys):
     plan = tmp_path / "room.json"
     plan.write_text(json.dumps({"bounds_m": [0, 0, 4, 3], "walls": [[[0, 0], [4, 0], [4, 0.1], [0, 0.1]],

@@ -19,7 +19,7 @@ SMALL_TASK = "U1"  # Hometown, the smallest bundled map
 
 
 @pytest.mark.parametrize("mode", ["full", "fast"])
-@pytest.mark.parametrize("env_id", ["piprl/WinWaypoint-v1", "piprl/WinOption-v1", "piprl/WinLowLevel-v1"])
+@pytest.mark.parametrize("env_id", ["piprl/WinWaypoint-v0", "piprl/WinOption-v0", "piprl/WinLowLevel-v0"])
 def test_check_env(env_id, mode):
     env = gym.make(env_id, task=SMALL_TASK, mode=mode)
     check_env(env.unwrapped, skip_render_check=True)

@@ -39,8 +39,8 @@ def offices() -> FloorPlan:
 
 
 # two of the ten targets `piprl tasks generate offices.yaml` chose (the whole run traces for minutes)
-START = Pose(1.55, -1.6, 50.0)  # in the left room: the right room is two walls away
-TARGETS = (Target("offices1", 1.7, -6.25, 1, 4.65), Target("offices7", 9.95, -1.15, 3, 14.75))
+START = Pose(6.65, -2.35, 50.0)
+TARGETS = (Target("offices1", 5.3, -5.2, 1, 3.151), Target("offices7", 1.25, -4.6, 3, 7.159))
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +101,7 @@ def test_every_command_takes_the_task_file(building, tmp_path, capsys):
                  "--out", str(png), "--animate", str(gif)]) == 0
     out = capsys.readouterr()
     assert "offices1 (LOS from the start): found" in out.out and png.stat().st_size > 10_000
-    assert "piprl: tracing the radio map of offices for a transmitter at (1.70, -6.25) m" in out.err  # said once
+    assert "piprl: tracing the radio map of offices for a transmitter at (5.30, -5.20) m" in out.err  # said once
     from PIL import Image
 
     with Image.open(gif) as im:  # the start and one frame per decision
@@ -162,15 +162,15 @@ def test_evaluate_and_train_run_with_the_settings_and_store_them(building, tmp_p
 
 def test_a_one_off_transmitter_needs_no_task_file(building, tmp_path, capsys):
     png = tmp_path / "one.png"
-    assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "9.95,-1.15", "--agent", "oracle",
+    assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "1.25,-4.6", "--agent", "oracle",
                  "--mode", "fast", "--out", str(png)]) == 0
     assert "offices1 (" in capsys.readouterr().out and png.exists()  # a start drawn with --seed
-    assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "9.95,-1.15", "--start", "1.55,-1.6,50",
+    assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "1.25,-4.6", "--start", "6.65,-2.35,50",
                  "--agent", "oracle", "--mode", "fast", "--out", str(png)]) == 0
     assert "offices1 (2+-NLOS from the start): found" in capsys.readouterr().out  # as offices7 of the task file
     assert main(["demo", "--map", str(building / "offices.yaml")]) == 2
     assert "needs both --map FILE and --tx X,Y" in capsys.readouterr().err
-    assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "9.95,-1.15", "--start", "0.02,-0.02,0",
+    assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "1.25,-4.6", "--start", "0.02,-0.02,0",
                  "--out", str(png)]) == 2
     assert "is not open floor" in capsys.readouterr().err
 
@@ -185,9 +185,9 @@ def test_generate_tasks_for_a_users_floor_plan(building, tmp_path, capsys):
     """The whole generator on the user's ROS map with a fixed start (minutes: every target is traced)."""
     out = tmp_path / "generated.json"
     assert main(["tasks", "generate", str(building / "offices.yaml"), "--out", str(out), "--start",
-                 "1.55,-1.6,50", "--jobs", "1"]) == 0
+                 "6.65,-2.35,50", "--jobs", "1"]) == 0
     m = load_tasks(out)["offices"]
-    assert (m.start.x_m, m.start.y_m, m.start.heading_deg) == (1.55, -1.6, 50.0)
+    assert (m.start.x_m, m.start.y_m, m.start.heading_deg) == (6.65, -2.35, 50.0)
     assert [t.link_state for t in m.targets] == [1] * 3 + [2] * 3 + [3] * 4
     assert [t.id for t in m.targets] == [f"offices{i}" for i in range(1, 11)]
 
@@ -195,7 +195,7 @@ def test_generate_tasks_for_a_users_floor_plan(building, tmp_path, capsys):
 def test_gymnasium_makes_an_environment_of_a_users_task(building):
     import gymnasium as gym
 
-    env = gym.make("piprl/WinOption-v1", task="offices1", tasks_file=str(building / "tasks.json"), mode="fast",
+    env = gym.make("piprl/WinOption-v0", task="offices1", tasks_file=str(building / "tasks.json"), mode="fast",
                    render_mode="rgb_array")
     obs, _ = env.reset(seed=0)
     assert env.unwrapped.task.scene == str(building / "offices.yaml") and obs is not None
