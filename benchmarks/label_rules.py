@@ -3,8 +3,8 @@
 A receiver's link state depends on how a path through a wall or a piece of furniture counts. Rules compared:
 
 - ``one``, ``second``, ``none``: the values of ``RadioConfig.crossing_order`` (a crossing counts one
-  interaction, like a bounce; it makes the path at least second order; it counts nothing); the class is the
-  lowest order among detectable paths (:func:`~piprl.radio.radiomap.true_link_state`);
+  interaction, like a bounce; it makes the path at least second order, the default; it counts nothing); the
+  class is the lowest order among detectable paths (:func:`~piprl.radio.radiomap.true_link_state`);
 - ``walls second``: a wall crossing makes the path at least second order, a furniture crossing counts one;
 - ``strongest one``, ``strongest second``: the class of the strongest detectable path alone (WAN's README:
   "if the strongest path is LOS or NLOS"), with either count.
