@@ -14,8 +14,8 @@ import statistics
 import time
 
 import numpy as np
-import torch
 
+from piprl.experiments.parallel import one_core
 from piprl.navigation.envs import WinLowLevelEnv, WinWaypointEnv
 
 
@@ -46,7 +46,7 @@ def low_level_rate(env: WinLowLevelEnv, seed: int, steps: int) -> float:
 
 
 def run(repeats: int, task: str) -> dict:
-    torch.set_num_threads(1)
+    one_core()
     out: dict = {"task": task, "repeats": repeats}
     for mode, decisions in (("fast", 200), ("full", 30)):
         way = WinWaypointEnv(task, mode=mode)

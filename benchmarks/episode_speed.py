@@ -11,14 +11,13 @@ import json
 import statistics
 import time
 
-import torch
-
 from piprl.experiments.evaluate import make_agent, run_episode
+from piprl.experiments.parallel import one_core
 from piprl.navigation.envs import WinOptionEnv
 
 
 def run(agent_name: str, tasks: list[str], seeds: list[int], repeats: int) -> dict:
-    torch.set_num_threads(1)
+    one_core()
     totals, actions = [], 0
     for _ in range(repeats):
         t0, actions = time.perf_counter(), 0

@@ -73,9 +73,8 @@ def main() -> None:
     if args.per_map < 1:
         ap.error("--per-map must be 1 or more")
 
-    import torch
-
     from piprl.cli.radio import _task_jobs
+    from piprl.experiments.parallel import one_core
     from piprl.experiments.wan_reference import WAN_TX3_XY_M, read_wan_csv, receivers_on_lattice
     from piprl.radio.cache import load_or_build
     from piprl.radio.classifier import LinkStateClassifier, confusion, train
@@ -83,7 +82,7 @@ def main() -> None:
     from piprl.radio.training import sample_estimates
     from piprl.world import load_bundled
 
-    torch.set_num_threads(1)
+    one_core()
     config, cache = RadioConfig(), Path(args.cache_dir) if args.cache_dir else None
     rows = {r: {} for r in RULES}
     if not args.csv.is_file():

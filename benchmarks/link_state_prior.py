@@ -23,6 +23,8 @@ from collections import Counter
 import numpy as np
 import torch
 
+from piprl.experiments.parallel import one_core
+
 RULES = {"outage worst": lambda a, b: (4 if b == 0 else b) > (4 if a == 0 else a),
          "outage ignored": lambda a, b: a != 0 and b != 0 and b > a,
          "outage best": lambda a, b: b > a}
@@ -87,7 +89,7 @@ if __name__ == "__main__":
     p.add_argument("--horizon", type=int, default=1000)
     p.add_argument("--seed", type=int, default=0)
     a = p.parse_args()
-    torch.set_num_threads(1)
+    one_core()
     s = summarise(transitions(a.maps, a.episodes, a.horizon, a.seed))
     n = max(s["neural_transitions"], 1)
     print(f"{s['neural_transitions']} neural transitions in {s['episodes_with_neural_decisions']} episodes "

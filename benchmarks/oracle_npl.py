@@ -19,14 +19,13 @@ from piprl.world.maps import parse_map_range
 
 
 def _episodes(task_id: str, mode: str, slide: bool, seeds: list[int]) -> list[tuple]:
-    import torch
-
     from piprl.agents.baselines import OracleAgent
     from piprl.experiments.evaluate import run_episode
+    from piprl.experiments.parallel import one_core
     from piprl.navigation.envs import WinOptionEnv
     from piprl.navigation.simulator import SimConfig
 
-    torch.set_num_threads(1)
+    one_core()
     env = WinOptionEnv(task_id, mode=mode, config=dataclasses.replace(SimConfig(mode=mode), slide=slide))
     return [(task_id, env.task.target.link_state, s, e.success, e.actions, e.fewest_actions)
             for s in seeds for e in [run_episode(env, OracleAgent(), s)]]

@@ -11,9 +11,8 @@ import json
 import statistics
 import time
 
-import torch
-
 from piprl.agents.learner import Learner, LearnerConfig
+from piprl.experiments.parallel import one_core
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import SimConfig
 
@@ -42,7 +41,7 @@ def measure(agent: str, envs: list[WinOptionEnv], episodes: int, seed: int) -> t
 
 
 def run(task: str, episodes: int, repeats: int, horizon: int, batches: list[int]) -> dict:
-    torch.set_num_threads(1)
+    one_core()
     results = {}
     config = SimConfig(mode="fast", horizon=horizon)
     envs = [WinOptionEnv(task, mode="fast", config=config) for _ in range(max(batches))]

@@ -25,12 +25,11 @@ STATES = ("outage", "LOS", "1-NLOS", "2+-NLOS")
 
 def _attribute(task_id: str, agent_name: str, checkpoint: str | None, mode: str, seeds: list[int]) -> dict:
     """Actions by ``(why, estimate, truth)`` over ``seeds`` of one task, with the episodes' totals."""
-    import torch
-
     from piprl.experiments.evaluate import make_agent, run_episode
+    from piprl.experiments.parallel import one_core
     from piprl.navigation.envs import WinOptionEnv
 
-    torch.set_num_threads(1)
+    one_core()
     env = WinOptionEnv(task_id, mode=mode)
     agent = make_agent(agent_name, checkpoint)
     by: collections.Counter = collections.Counter()

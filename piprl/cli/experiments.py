@@ -105,12 +105,10 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    import torch
-
-    from piprl.experiments.parallel import Backend
+    from piprl.experiments.parallel import Backend, one_core
     from piprl.experiments.reproduce import ReproduceConfig, export, reproduce
 
-    torch.set_num_threads(1)
+    one_core()
     config = ReproduceConfig.quick() if args.quick else ReproduceConfig()
     if args.config or args.settings:
         settings, chosen = settings_of(args)

@@ -71,20 +71,21 @@ def _classifier(args: argparse.Namespace) -> int:
     from piprl.radio.cache import load_or_build
     from piprl.radio.classifier import CLASS_NAMES, LinkStateClassifier, default_weights_path
     from piprl.radio.training import evaluate, fit, sample_estimates
-    from piprl.world import load_bundled
+    from piprl.world import load_scene
 
     config = settings_of(args)[0].radio
     cache = Path(args.cache_dir) if args.cache_dir else None
 
     def radio_maps(maps: str):
-        return [load_or_build(load_bundled(scene), tx, config, cache)
-                for scene, txs in _task_jobs(maps).items() for tx in txs]
+        return [load_or_build(load_scene(scene), tx, config, cache)
+                for scene, txs in _task_jobs(maps, args.tasks).items() for tx in txs]
 
     test = sample_estimates(radio_maps(args.test_maps), args.per_map, seed=args.seed + 1, desc="test estimates")
     if args.train:
         train = sample_estimates(radio_maps(args.train_maps), args.per_map, seed=args.seed, desc="train estimates")
-        command = (f"piprl radio classifier --train --train-maps {args.train_maps} --test-maps {args.test_maps} "
-                   f"--per-map {args.per_map} --seed {args.seed} {settings_command(args)}")
+        tasks = f"--tasks {args.tasks} " if args.tasks else ""
+        command = (f"piprl radio classifier --train {tasks}--train-maps {args.train_maps} --test-maps "
+                   f"{args.test_maps} --per-map {args.per_map} --seed {args.seed} {settings_command(args)}")
         info = {"command": command.strip(),
                 "radio_config": config.digest(), "seed": args.seed}
         clf = fit(train, test, args.seed, info)
@@ -139,8 +140,10 @@ def register(groups) -> None:
     c = radio.add_parser("classifier", help="report (or --train) the link-state classifier")
     c.add_argument("--report", action="store_true", help="print accuracy and confusion (the default)")
     c.add_argument("--train", action="store_true", help="retrain and write the weights first")
-    c.add_argument("--train-maps", default="A-O")
-    c.add_argument("--test-maps", default="P-U")
+    c.add_argument("--train-maps", default="A-O", help="maps of the task file whose targets it trains on")
+    c.add_argument("--test-maps", default="P-U", help="maps of the task file whose targets it is tested on")
+    c.add_argument("--tasks", help="a task file of your own maps, or one made under other radio settings "
+                                   "(default: the shipped one)")
     c.add_argument("--per-map", type=positive_int, default=500, help="estimates per radio map")
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--weights", help="weights to report on (default: the shipped ones)")

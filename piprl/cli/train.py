@@ -16,11 +16,10 @@ _OPTIONS = {"agent": "agent", "ablate": "ablate", "maps": "tasks", "tasks": "tas
 
 
 def _train(args: argparse.Namespace) -> int:
-    import torch
-
+    from piprl.experiments.parallel import one_core
     from piprl.experiments.train import TrainConfig, Trainer, config_with, load_checkpoint
 
-    torch.set_num_threads(1)
+    one_core()
     if args.tasks is not None:
         from pathlib import Path
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from piprl.experiments.parallel import Backend, run_jobs
+from piprl.experiments.parallel import Backend, one_core, run_jobs
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import Task, check_task_radio, load_tasks, select_maps, split_task_id
@@ -111,11 +111,9 @@ def with_oracle(episode: Episode, oracle_actions: int) -> Episode:
 def _run_task(agent_name: str, task: Task, seeds: list[int], config: SimConfig, cache_dir: str | None,
               checkpoint: str | None = None, oracle_actions: dict[int, int] | None = None) -> list[Episode]:
     """One task's episodes, each with the oracle's actions on the same seed (run here unless given)."""
-    import torch
-
     from piprl.agents.baselines import OracleAgent
 
-    torch.set_num_threads(1)  # one process per core
+    one_core()
     env = WinOptionEnv(task, cache_dir=cache_dir, config=config)
     agent = make_agent(agent_name, checkpoint)
     known = oracle_actions or {}

@@ -1,8 +1,8 @@
 """Running independent jobs in parallel: local processes by default, or Ray (a local one, or a cluster).
 
 Jobs are top-level functions and their arguments (picklable); results come back as each job finishes, so
-callers can store them at once and a stopped run loses only the jobs still running. Every job sets
-``torch.set_num_threads(1)`` itself where it uses PyTorch: one core per job.
+callers can store them at once and a stopped run loses only the jobs still running. Every job calls
+:func:`one_core` itself: one core per job.
 """
 
 from __future__ import annotations
@@ -15,6 +15,18 @@ from dataclasses import dataclass
 from typing import Any
 
 BACKENDS = ("process", "ray")
+
+
+def one_core() -> None:
+    """Keep this process to one thread: PyTorch's, and the BLAS and OpenMP pools NumPy's linear algebra uses
+    (the path estimator's SVD at every wireless reading). A run's jobs already fill the cores, and a second
+    BLAS thread per job made each reading 3x slower on the busy 2-core machine
+    (``python benchmarks/radio_query.py --busy 1``)."""
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    torch.set_num_threads(1)
+    threadpool_limits(1)
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from piprl.experiments.parallel import Backend, run_jobs
+from piprl.experiments.parallel import Backend, one_core, run_jobs
 from piprl.experiments.settings import changed_settings, settings_from_dict, settings_to_dict
 from piprl.files import read_json
 from piprl.navigation.simulator import SimConfig
@@ -106,11 +106,9 @@ class ReproduceConfig:
 def _train(variant: str, config: dict, out_dir: str, stop_at_unix_s: float | None) -> dict:
     """Worker: train (or continue) one variant until ``stop_at_unix_s`` (wall clock: a job may start late, when
     a worker frees up, or on another machine of a Ray cluster); how far it got."""
-    import torch
-
     from piprl.experiments.train import Trainer
 
-    torch.set_num_threads(1)
+    one_core()
     cfg = ReproduceConfig.from_dict(config).train_config(variant)
     out = Path(out_dir)
     trainer = Trainer(cfg, out, command=train_command(cfg, out), resume=(out / "checkpoint.pt").exists())

@@ -7,7 +7,7 @@ import importlib.util
 
 import pytest
 
-from piprl.experiments.parallel import Backend, run_jobs
+from piprl.experiments.parallel import Backend, one_core, run_jobs
 
 
 def square_plus(x: int, y: int) -> int:
@@ -17,10 +17,24 @@ def square_plus(x: int, y: int) -> int:
 JOBS = [(i, 10 * i) for i in range(6)]
 
 
+def threads_after_one_core(_: int) -> tuple[int, list[int]]:
+    import torch
+    from threadpoolctl import threadpool_info
+
+    one_core()
+    return torch.get_num_threads(), [p["num_threads"] for p in threadpool_info()]
+
+
 def test_process_backend_returns_every_job_once():
     got = dict(run_jobs(square_plus, JOBS, Backend(workers=2)))
     assert got == {i: square_plus(*j) for i, j in enumerate(JOBS)}
     assert dict(run_jobs(square_plus, JOBS, Backend(workers=1))) == got
+
+
+def test_a_job_keeps_to_one_thread():
+    # a worker process of its own, so the limit does not stay on the test process
+    for _, (torch_threads, blas_threads) in run_jobs(threads_after_one_core, [(0,), (1,)], Backend(workers=2)):
+        assert torch_threads == 1 and blas_threads and set(blas_threads) == {1}
 
 
 def test_stopping_early_cancels_the_rest():

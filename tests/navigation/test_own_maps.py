@@ -208,3 +208,13 @@ def test_gymnasium_makes_an_environment_of_a_users_task(building):
 
     with pytest.raises(ValueError, match="renders 'rgb_array'"):
         WinOptionEnv("offices1", tasks_file=building / "tasks.json", render_mode="ansi")
+
+
+def test_a_classifier_trained_on_a_users_task_file(building, tmp_path, capsys):
+    from piprl.radio.classifier import LinkStateClassifier
+
+    out = tmp_path / "weights.pt"
+    assert main(["radio", "classifier", "--train", "--tasks", str(building / "tasks.json"), "--train-maps", "offices",
+                 "--test-maps", "offices", "--per-map", "40", "--out", str(out)]) == 0
+    assert "link-state classifier on maps offices: accuracy" in capsys.readouterr().out
+    assert f"--tasks {building / 'tasks.json'} --train-maps offices" in LinkStateClassifier.load(out).info["command"]
