@@ -20,7 +20,7 @@ BACKENDS = ("process", "ray")
 def one_core() -> None:
     """Keep this process to one thread: PyTorch's, and the BLAS and OpenMP pools NumPy's linear algebra uses
     (the path estimator's SVD at every wireless reading). A run's jobs already fill the cores, and a second
-    BLAS thread per job made each reading 3x slower on the busy 2-core machine
+    BLAS thread per job made each reading 2.4x slower on the busy 2-core machine
     (``python benchmarks/radio_query.py --busy 1``)."""
     import torch
     from threadpoolctl import threadpool_limits
