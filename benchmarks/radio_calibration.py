@@ -19,6 +19,7 @@ import argparse
 import dataclasses
 import itertools
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -46,14 +47,6 @@ def _compare(csv: str, settings: dict, cache_dir: str | None) -> dict:
                     and recall["outage"] >= TARGETS["outage_recall"]
                     and row["outage_share"] <= TARGETS["outage_share_max"])
     return row
-
-
-def _task_outage(scene: str, tx: tuple[float, float], settings: dict, cache_dir: str | None) -> float:
-    from piprl.radio.cache import load_or_build
-    from piprl.world import load_bundled
-
-    rm = load_or_build(load_bundled(scene), tx, _config(settings), Path(cache_dir) if cache_dir else None)
-    return float((rm.link_state == 0).mean())
 
 
 def main() -> None:
@@ -84,21 +77,18 @@ def main() -> None:
     for i, row in run_jobs(_compare, [(args.csv, s, args.cache_dir) for s in grid], backend):
         rows[i] = row
     if args.task_outage:
-        from piprl.navigation.tasks import load_tasks, select_maps
+        from piprl.cli.radio import _task_jobs
+        from piprl.radio.batch import build_many, outage_by_scene
 
-        targets = [(m.scene, (t.x_m, t.y_m)) for m in select_maps("all", load_tasks()) for t in m.targets]
-        jobs = [(scene, tx, s, args.cache_dir) for s in grid for scene, tx in targets]
-        shares = np.zeros(len(jobs))
-        for i, share in run_jobs(_task_outage, jobs, backend):
-            shares[i] = share
-        scenes = np.array([scene for scene, _ in targets])
-        for k, per_map in enumerate(shares.reshape(len(grid), len(targets))):
-            by_scene = {sc: float(per_map[scenes == sc].mean()) for sc in dict.fromkeys(scenes)}
+        for row, settings in zip(rows, grid, strict=True):
+            results = build_many(_task_jobs("all"), _config(settings), Path(args.cache_dir) if args.cache_dir else None,
+                                 processes=args.jobs or os.cpu_count() or 1)
+            by_scene = outage_by_scene(results)
             worst_scene = max(by_scene, key=by_scene.get)
-            rows[k]["task_outage"] = {"mean": round(float(per_map.mean()), 4), "radio_maps": len(targets),
-                                      "worst_radio_map": round(float(per_map.max()), 4),
-                                      "worst_floor_plan": worst_scene,
-                                      "worst_floor_plan_mean": round(by_scene[worst_scene], 4)}
+            shares = [r.outage_share for r in results]
+            row["task_outage"] = {"mean": round(float(np.mean(shares)), 4), "radio_maps": len(shares),
+                                  "worst_radio_map": round(max(shares), 4), "worst_floor_plan": worst_scene,
+                                  "worst_floor_plan_mean": round(by_scene[worst_scene], 4)}
     print(f"Bowlus against WAN (WAN's outage share {rows[0]['wan_outage_share']:.1%}); targets: same class >= 94 %, "
           "2+-NLOS recall >= 0.75, outage recall >= 0.80, outage <= 7 %")
     header = (f"{'depth':>5} {'core dB/m':>9} {'same':>6} {'outage':>7} {'LOS':>5} {'1-NLOS':>6} {'2+-NLOS':>7} "

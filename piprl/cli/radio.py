@@ -18,7 +18,7 @@ def _task_jobs(maps: str, tasks_file: str | None = None) -> dict[str, list[tuple
 def _build(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from piprl.radio.batch import build_many
+    from piprl.radio.batch import build_many, outage_by_scene
     from piprl.radio.cache import load_or_build, radio_map_path
     from piprl.radio.tracer import receiver_grid
     from piprl.world import load_scene
@@ -34,14 +34,11 @@ def _build(args: argparse.Namespace) -> int:
                   f"{len(results) - len(built)} were cached")
         else:
             print(f"all {len(results)} radio maps were cached")
-        share: dict[str, list[float]] = {}
-        for r in results:
-            share.setdefault(r.scene, []).append(r.outage_share)
-        per_map = {scene: 100 * sum(v) / len(v) for scene, v in share.items()}
+        per_map = outage_by_scene(results)
         worst = max(per_map, key=per_map.get)
         print(f"outage (receivers with no path above {config.outage_snr_db:g} dB), mean over each map's radio maps: "
-              f"{sum(per_map.values()) / len(per_map):.1f} % over {len(per_map)} maps, worst {per_map[worst]:.1f} % "
-              f"({Path(worst).name})")
+              f"{100 * sum(per_map.values()) / len(per_map):.1f} % over {len(per_map)} maps, worst "
+              f"{100 * per_map[worst]:.1f} % ({Path(worst).name})")
         return 0
     if not args.map or args.tx is None:
         raise ValueError("give MAP and --tx X,Y, or --all-tasks")

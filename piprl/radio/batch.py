@@ -25,6 +25,14 @@ class BuildResult:
     outage_share: float  # receivers with no detectable path, of all receivers
 
 
+def outage_by_scene(results: Sequence[BuildResult]) -> dict[str, float]:
+    """Each floor plan's outage share, the mean over its radio maps (fractions), in the order plans first occur."""
+    shares: dict[str, list[float]] = {}
+    for r in results:
+        shares.setdefault(r.scene, []).append(r.outage_share)
+    return {scene: sum(v) / len(v) for scene, v in shares.items()}
+
+
 def _build_plan(scene: str, txs: Sequence[tuple[float, float]], config: RadioConfig, cache_dir: str | None,
                 threads: int) -> list[BuildResult]:
     """Worker: every transmitter of one plan (bundled, or a floor-plan file), reusing one Sionna scene."""
