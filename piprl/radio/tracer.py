@@ -202,7 +202,7 @@ def _strongest(paths, n_rx: int, config: RadioConfig, tx_xyz, rx_xyz: np.ndarray
         "delay_s": field(tau, np.nan),
         "aoa_deg": field(phi_r, np.nan),
         "aod_deg": field(phi_t, np.nan),
-        "nlos_order": np.where(kept, path_order(inter_sorted, config.crossing_order), -1).astype(np.int8),
+        "nlos_order": np.where(kept, np.pad(take(degree), ((0, 0), (0, pad))), -1).astype(np.int8),
         "interactions": inter_sorted,
         "objects": kinds_sorted,
     }
