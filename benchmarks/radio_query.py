@@ -52,8 +52,9 @@ def run(queries: int = 500, repeats: int = 5, busy: int = 0) -> dict:
         for p in spinners:
             p.terminate()
     medians = {k: statistics.median(v) for k, v in per_query_ms.items()}
+    others = f"{busy} other busy process{'' if busy == 1 else 'es'}"
     for k, v in per_query_ms.items():
-        print(f"measurement + estimation + link-state classifier on Bowlus, {k}, {busy} other busy processes: "
+        print(f"measurement + estimation + link-state classifier on Bowlus, {k}, {others}: "
               f"median {medians[k]:.2f} ms/query over {repeats} runs of {queries} (min {min(v):.2f}, max {max(v):.2f})")
     ratio = medians[f"{own} BLAS threads"] / medians["1 BLAS thread"]
     print(f"one thread is {ratio:.2f}x as fast")
