@@ -2,7 +2,9 @@
 
 The oracle sends the Option straight to the transmitter; in `full` mode the Option plans on SLAM's map (the
 map is unknown), in `fast` mode on the true one. ``--slide both`` compares a robot that slides along walls on a
-blocked move (Habitat-Sim's default) with one that stops at the contact.
+blocked move (Habitat-Sim's default) with one that stops at the contact. Each ``--planner`` is one variant of the
+planner's settings (``--planner unknown_speed=0.5,unknown_free_m=1.6``; default: the defaults), run side by side.
+Besides the NPL it counts the actions by kind: forward moves, turns in place, blocked moves.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from piprl.navigation.tasks import load_tasks
 from piprl.world.maps import parse_map_range
 
 
-def _episodes(task_id: str, mode: str, slide: bool, seeds: list[int]) -> list[tuple]:
+def _episodes(task_id: str, mode: str, slide: bool, seeds: list[int], planner: dict | None = None) -> list[tuple]:
     from piprl.agents.baselines import OracleAgent
     from piprl.experiments.evaluate import run_episode
     from piprl.experiments.parallel import one_core
@@ -26,28 +28,71 @@ def _episodes(task_id: str, mode: str, slide: bool, seeds: list[int]) -> list[tu
     from piprl.navigation.simulator import SimConfig
 
     one_core()
-    env = WinOptionEnv(task_id, mode=mode, config=dataclasses.replace(SimConfig(mode=mode), slide=slide))
-    return [(task_id, env.task.target.link_state, s, e.success, e.actions, e.fewest_actions)
-            for s in seeds for e in [run_episode(env, OracleAgent(), s)]]
+    base = SimConfig(mode=mode)
+    config = dataclasses.replace(base, slide=slide,
+                                 planner=dataclasses.replace(base.planner, **(planner or {})))
+    env = WinOptionEnv(task_id, mode=mode, config=config)
+    rows = []
+    for s in seeds:
+        e = run_episode(env, OracleAgent(), s)
+        rows.append((task_id, env.task.target.link_state, s, e.success, e.actions, e.fewest_actions,
+                     *_kinds(env.unwrapped.sim.path)))
+    return rows
 
 
-def run(maps: str, mode: str, repeats: int, slide: bool, jobs: int) -> dict:
-    tasks = [t.id for e in parse_map_range(maps) for t in load_tasks()[e.label].tasks()]
+def _kinds(path: list) -> tuple[int, int, int]:
+    """How many of the actions between consecutive true poses moved the robot, turned it in place, or neither
+    (a blocked forward move)."""
+    xy = np.array([(p.x_m, p.y_m) for p in path])
+    heading = np.array([p.heading_deg for p in path])
+    moved = np.hypot(*np.diff(xy, axis=0).T) >= 0.05
+    turned = ~moved & (np.abs((np.diff(heading) + 180.0) % 360.0 - 180.0) > 1.0)
+    return int(moved.sum()), int(turned.sum()), int((~moved & ~turned).sum())
+
+
+def run(maps: str, mode: str, repeats: int, slide: bool, jobs: int, planner: dict | None = None,
+        classes: tuple[int, ...] = (1, 2, 3)) -> dict:
+    tasks = [t.id for e in parse_map_range(maps) for t in load_tasks()[e.label].tasks()
+             if t.target.link_state in classes]
+    n = len(tasks)
     with ProcessPoolExecutor(jobs) as pool:
-        rows = [r for part in pool.map(_episodes, tasks, [mode] * len(tasks), [slide] * len(tasks),
-                                       [list(range(repeats))] * len(tasks)) for r in part]
-    out = {"maps": maps, "mode": mode, "repeats": repeats, "slide": slide,
+        rows = [r for part in pool.map(_episodes, tasks, [mode] * n, [slide] * n, [list(range(repeats))] * n,
+                                       [planner] * n) for r in part]
+    out = {"maps": maps, "mode": mode, "repeats": repeats, "slide": slide, "planner": planner or {},
            "found": sum(r[3] for r in rows), "episodes": len(rows),
-           "at_horizon": sum(1 for r in rows if not r[3])}
+           "at_horizon": sum(1 for r in rows if not r[3]),
+           "forward": sum(r[6] for r in rows), "turns": sum(r[7] for r in rows), "blocked": sum(r[8] for r in rows),
+           "fewest": sum(r[5] for r in rows)}
     for c, name in ((1, "los"), (2, "nlos1"), (3, "nlos2")):
+        if c not in classes:
+            continue
         npl = np.array([r[4] / max(r[5], 1) for r in rows if r[1] == c])
         out[f"{name}_npl_mean"] = round(float(npl.mean()), 3)
         out[f"{name}_npl_median"] = round(float(np.median(npl)), 3)
     worst = sorted(rows, key=lambda r: -r[4] / max(r[5], 1))[:5]
-    print(f"{mode} mode, slide {'on' if slide else 'off'}: {out['found']}/{out['episodes']} found; NPL mean (median) "
-          f"LOS {out['los_npl_mean']} ({out['los_npl_median']}), 1-NLOS {out['nlos1_npl_mean']} "
-          f"({out['nlos1_npl_median']}), 2+-NLOS {out['nlos2_npl_mean']} ({out['nlos2_npl_median']}); worst "
+    worst = [r[:6] for r in worst]
+    per_class = ", ".join(f"{label} {out[name + '_npl_mean']} ({out[name + '_npl_median']})"
+                          for c, name, label in ((1, "los", "LOS"), (2, "nlos1", "1-NLOS"), (3, "nlos2", "2+-NLOS"))
+                          if c in classes)
+    variant = ", ".join(f"{k} {v}" for k, v in (planner or {}).items()) or "default planner"
+    print(f"{mode} mode, slide {'on' if slide else 'off'}, {variant}: {out['found']}/"
+          f"{out['episodes']} found; NPL mean (median) {per_class}; actions {out['forward']} forward, "
+          f"{out['turns']} turns, {out['blocked']} blocked (fewest possible {out['fewest']} in all); worst "
           + ", ".join(f"{t} seed {s}: {a}/{f}" for t, _, s, _, a, f in worst))
+    return out
+
+
+def _variant(text: str) -> dict:
+    """``"unknown_speed=0.5,unknown_free_m=1.6"`` as PlannerConfig keyword arguments (numbers as floats)."""
+    from piprl.navigation.planner import PlannerConfig
+
+    known = {f.name for f in dataclasses.fields(PlannerConfig)}
+    out = {}
+    for item in filter(None, text.split(",")):
+        key, _, value = item.partition("=")
+        if key.strip() not in known:
+            raise SystemExit(f"--planner: no planner setting {key.strip()!r} (settings: {', '.join(sorted(known))})")
+        out[key.strip()] = float(value)
     return out
 
 
@@ -57,7 +102,13 @@ if __name__ == "__main__":
     ap.add_argument("--mode", choices=["full", "fast"], default="full")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--slide", choices=["on", "off", "both"], default="on")
+    ap.add_argument("--planner", action="append", default=None, metavar="KEY=VALUE,...",
+                    help="a variant of the planner settings (repeatable; an empty string is the defaults)")
+    ap.add_argument("--classes", default="1,2,3", help="link-state classes of the targets: 1 LOS, 2 1-NLOS, 3 2+")
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args()
     slides = {"on": [True], "off": [False], "both": [True, False]}[args.slide]
-    print(json.dumps([run(args.maps, args.mode, args.repeats, s, args.jobs) for s in slides]))
+    variants = [_variant(v) for v in (args.planner or [""])]
+    classes = tuple(int(v) for v in args.classes.split(","))
+    print(json.dumps([run(args.maps, args.mode, args.repeats, s, args.jobs, v, classes)
+                      for s in slides for v in variants]))

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import skfmm
 
+from piprl.checks import check_ranges
 from piprl.navigation.inflation import InflatedMap
 from piprl.navigation.kernels import (
     cells_in_view,
@@ -44,6 +45,11 @@ class PlannerConfig:
             robot radius but not closer than ``radius_m - squeeze_m`` are passable at this fraction of the
             speed: a doorway that mapping noise narrowed stays a way through, though a costly one. A map known
             to be exact (fast mode) sets ``squeeze_m`` to 0.
+        unknown_speed: on SLAM's map, a cell no depth ray has reached yet is passable at this fraction of the
+            speed. 1 is ANS's planner (the unexplored is free); below 1 a way through what the robot has seen
+            beats an equally long guess through what it has not.
+        unknown_free_m: with ``unknown_speed`` below 1, the unexplored within this distance of the robot still
+            counts as free: the robot sees it within a turn or two.
     """
 
     radius_m: float = ROBOT_RADIUS_M
@@ -57,6 +63,13 @@ class PlannerConfig:
     forward_m: float = 0.25
     squeeze_m: float = 0.05
     squeeze_speed: float = 0.2
+    unknown_speed: float = 1.0
+    unknown_free_m: float = 0.0
+
+    def __post_init__(self):
+        check_ranges(self, positive=("squeeze_speed", "unknown_speed"), nonnegative=("unknown_free_m",))
+        if self.unknown_speed > 1:
+            raise ValueError(f"PlannerConfig.unknown_speed: must be 1 or less (1: as free), got {self.unknown_speed!r}")
 
 
 def distance_field(blocked: np.ndarray, goal_rc: tuple[int, int], resolution_m: float,
@@ -117,8 +130,11 @@ class Planner:
     to goal leaves it while the whole map still connects them (a check, not a hopeless whole-map search).
     """
 
-    def __init__(self, plan: FloorPlan, inflated: InflatedMap, config: PlannerConfig = PlannerConfig()):
+    def __init__(self, plan: FloorPlan, inflated: InflatedMap, config: PlannerConfig = PlannerConfig(),
+                 explored: np.ndarray | None = None):
         self.plan, self.inflated, self.config = plan, inflated, config
+        # (H, W) bool, SLAM's explored cells, updated in place as the robot sees more (None: all known)
+        self.explored = explored if config.unknown_speed != 1.0 else None
         self.res = float(plan.resolution_m)
         self.visited = np.zeros(plan.shape, dtype=bool)
         self._field: _Field | None = None
@@ -206,6 +222,11 @@ class Planner:
             region[g] = True
             band = soft & ~hard
             speed = np.where(band, self.config.squeeze_speed, 1.0) if band.any() else None
+            if self.explored is not None:
+                ry, rx = np.ogrid[r0 - robot_rc[0]:r1 - robot_rc[0], c0 - robot_rc[1]:c1 - robot_rc[1]]
+                far = (ry**2 + rx**2) * self.res**2 > self.config.unknown_free_m**2
+                unknown = np.where(self.explored[r0:r1, c0:c1] | ~far, 1.0, self.config.unknown_speed)
+                speed = unknown if speed is None else speed * unknown
             # a window the way leaves is found by a flood fill, not by marching all of it for nothing
             distance = distance_field(blocked, g, self.res, region, speed, (robot_rc[0] - r0, robot_rc[1] - c0))
             f = None if distance is None else _Field(goal_rc, window, hard, soft, blocked, distance,

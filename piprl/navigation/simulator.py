@@ -186,7 +186,8 @@ class WinSimulator:
             self._slam_poses = 1
             self._inflated = InflatedMap(self._slam.obstacle_map(), cfg.planner.radius_m, self.plan.resolution_m,
                                          cfg.planner.squeeze_m)
-        self.planner = Planner(self.plan, self._inflated, cfg.planner)
+        self.planner = Planner(self.plan, self._inflated, cfg.planner,
+                               None if self.fast else self._slam.explored)
         self.planner.visit(self.task.start.x_m, self.task.start.y_m)
 
     @property

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from piprl.navigation.inflation import InflatedMap, inflate, inflated_at
-from piprl.navigation.planner import Planner
+from piprl.navigation.planner import Planner, PlannerConfig
 from piprl.navigation.simulator import SimConfig, WinSimulator
 from piprl.navigation.tasks import Target, Task, load_tasks
 from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
@@ -235,3 +235,39 @@ def test_inflation_at_a_few_cells_is_the_whole_maps():
         whole = inflate(obstacle, radius, plan.resolution_m)
         got = inflated_at(obstacle, rows, cols, radius, plan.resolution_m)
         assert np.array_equal(got, whole[rows, cols]) and got.any() and not got.all()
+
+
+@pytest.mark.parametrize("unknown_speed, through", [(1.0, "unknown"), (0.25, "known")])
+def test_unknown_speed_weighs_what_the_robot_has_not_seen(unknown_speed, through):
+    # a wall across the room with two gaps: the nearer one lies in what the robot has not seen yet
+    plan = box_room(81, 61)
+    cells = plan.cells.copy()
+    cells[:, 40] = CellClass.WALL
+    cells[2:9, 40] = cells[50:59, 40] = CellClass.NAVIGABLE
+    plan = FloorPlan(cells, 0.05, (0.0, 0.0), "two gaps")
+    explored = np.ones(plan.shape, dtype=bool)
+    explored[:16] = False  # y above -0.8 m, the nearer gap's side of the room
+    config = PlannerConfig(unknown_speed=unknown_speed, margin_m=3.0)  # a window holding both gaps
+    planner = Planner(plan, InflatedMap(~plan.free, 0.10, 0.05), config, explored=explored)
+    robot = planner.cell(0.5, -1.3)
+    f = planner.field(planner.goal_cell((3.5, -1.3)), robot)
+    way = f.descend(robot[0] - f.window[0], robot[1] - f.window[2], 400)[:, 0] + f.window[0]
+    assert (way.min() < 16) == (through == "unknown")
+
+
+@pytest.mark.parametrize("bad", [dict(unknown_speed=0.0), dict(unknown_speed=1.5), dict(unknown_free_m=-1.0)])
+def test_planner_settings_out_of_range_are_refused(bad):
+    with pytest.raises(ValueError, match=r"PlannerConfig\.unknown"):
+        PlannerConfig(**bad)
+
+
+def test_unknown_speed_reads_slams_explored_cells_in_full_mode_only():
+    planner = PlannerConfig(unknown_speed=0.25)
+    full = WinSimulator(v1_task("U1"), SimConfig(mode="full", planner=planner))
+    full.reset(np.random.default_rng(0))
+    assert full.planner.explored is full.slam.explored  # the same array, so it follows what SLAM sees
+    full.drive_to((12.5, -13.0))
+    assert full.actions > 0
+    fast = WinSimulator(v1_task("U1"), SimConfig(mode="fast", planner=planner))
+    fast.reset(np.random.default_rng(0))
+    assert fast.planner.explored is None  # the true map: nothing is unknown
