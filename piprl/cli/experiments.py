@@ -161,7 +161,7 @@ def register(groups) -> None:
     d.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
     d.add_argument("--mode", choices=["full", "fast"], help="simulator fidelity (default: the settings', full)")
     d.add_argument("--seed", type=int, default=0)
-    d.add_argument("--out", default="demo.png")
+    d.add_argument("--out", default="demo.png", help="PNG to write (default demo.png; .png is added when missing)")
     d.add_argument("--animate", metavar="GIF", help="also play the episode decision by decision into a GIF")
     d.add_argument("--map", help="a one-off transmitter instead of a task: a floor-plan file (or bundled map)")
     d.add_argument("--tx", type=xy, help="with --map: the transmitter X,Y in metres")

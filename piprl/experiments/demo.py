@@ -55,6 +55,8 @@ def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode | None = 
     frames: list[np.ndarray] | None = [] if animate else None
     episode = run_episode(env, make_agent(agent_name, checkpoint), seed, record, frames)
     path = Path(out)
+    if not path.suffix:  # matplotlib would add ".png" itself, and the caller would name a file that is not there
+        path = path.with_suffix(".png")
     save_demo_figure(env, episode, record, agent_name, path)
     if animate:
         save_animation(frames, Path(animate))

@@ -168,6 +168,9 @@ def test_a_one_off_transmitter_needs_no_task_file(building, tmp_path, capsys):
     assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "1.25,-4.6", "--start", "6.65,-2.35,50",
                  "--agent", "oracle", "--mode", "fast", "--out", str(png)]) == 0
     assert "offices1 (2+-NLOS from the start): found" in capsys.readouterr().out  # as offices7 of the task file
+    assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "1.25,-4.6", "--agent", "oracle",
+                 "--mode", "fast", "--out", str(tmp_path / "bare")]) == 0
+    assert f"wrote {tmp_path / 'bare.png'}" in capsys.readouterr().out and (tmp_path / "bare.png").exists()
     assert main(["demo", "--map", str(building / "offices.yaml")]) == 2
     assert "needs both --map FILE and --tx X,Y" in capsys.readouterr().err
     assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "1.25,-4.6", "--start", "0.02,-0.02,0",
