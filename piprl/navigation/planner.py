@@ -47,7 +47,8 @@ class PlannerConfig:
             to be exact (fast mode) sets ``squeeze_m`` to 0.
         unknown_speed: on SLAM's map, a cell no depth ray has reached yet is passable at this fraction of the
             speed. 1 is ANS's planner (the unexplored is free); below 1 a way through what the robot has seen
-            beats an equally long guess through what it has not.
+            beats an equally long guess through what it has not. Cells explored while a field is in use count
+            as explored from its next replanning on.
         unknown_free_m: with ``unknown_speed`` below 1, the unexplored within this distance of the robot still
             counts as free: the robot sees it within a turn or two.
     """
