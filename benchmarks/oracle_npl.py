@@ -83,16 +83,23 @@ def run(maps: str, mode: str, repeats: int, slide: bool, jobs: int, planner: dic
 
 
 def _variant(text: str) -> dict:
-    """``"unknown_speed=0.5,unknown_free_m=1.6"`` as PlannerConfig keyword arguments (numbers as floats)."""
+    """``"unknown_speed=0.5,unknown_free_m=1.6"`` as PlannerConfig keyword arguments, each of its default's type."""
     from piprl.navigation.planner import PlannerConfig
 
-    known = {f.name for f in dataclasses.fields(PlannerConfig)}
+    defaults = {f.name: f.default for f in dataclasses.fields(PlannerConfig)}
     out = {}
     for item in filter(None, text.split(",")):
-        key, _, value = item.partition("=")
-        if key.strip() not in known:
-            raise SystemExit(f"--planner: no planner setting {key.strip()!r} (settings: {', '.join(sorted(known))})")
-        out[key.strip()] = float(value)
+        key, _, value = (part.strip() for part in item.partition("="))
+        if key not in defaults:
+            raise SystemExit(f"--planner: no planner setting {key!r} (settings: {', '.join(sorted(defaults))})")
+        try:
+            out[key] = type(defaults[key])(value)
+        except ValueError:
+            raise SystemExit(f"--planner: {key} needs a {type(defaults[key]).__name__}, got {value!r}") from None
+    try:
+        PlannerConfig(**out)  # out-of-range values fail here, before any episode runs
+    except ValueError as e:
+        raise SystemExit(f"--planner: {e}") from None
     return out
 
 
