@@ -224,9 +224,11 @@ class Planner:
             band = soft & ~hard
             speed = np.where(band, self.config.squeeze_speed, 1.0) if band.any() else None
             if self.explored is not None:
-                ry, rx = np.ogrid[r0 - robot_rc[0]:r1 - robot_rc[0], c0 - robot_rc[1]:c1 - robot_rc[1]]
-                far = (ry**2 + rx**2) * self.res**2 > self.config.unknown_free_m**2
-                unknown = np.where(self.explored[r0:r1, c0:c1] | ~far, 1.0, self.config.unknown_speed)
+                free = self.explored[r0:r1, c0:c1]
+                if self.config.unknown_free_m > 0:
+                    ry, rx = np.ogrid[r0 - robot_rc[0]:r1 - robot_rc[0], c0 - robot_rc[1]:c1 - robot_rc[1]]
+                    free = free | ((ry**2 + rx**2) * self.res**2 <= self.config.unknown_free_m**2)
+                unknown = np.where(free, 1.0, self.config.unknown_speed)
                 speed = unknown if speed is None else speed * unknown
             # a window the way leaves is found by a flood fill, not by marching all of it for nothing
             distance = distance_field(blocked, g, self.res, region, speed, (robot_rc[0] - r0, robot_rc[1] - c0))
