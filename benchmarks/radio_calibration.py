@@ -82,7 +82,7 @@ def main() -> None:
 
         for row, settings in zip(rows, grid, strict=True):
             results = build_many(_task_jobs("all"), _config(settings), Path(args.cache_dir) if args.cache_dir else None,
-                                 processes=args.jobs or os.cpu_count() or 1)
+                                 Backend(workers=args.jobs or os.cpu_count() or 1))
             by_scene = outage_by_scene(results)
             worst_scene = max(by_scene, key=by_scene.get)
             shares = [r.outage_share for r in results]

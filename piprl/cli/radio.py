@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from piprl.cli.args import add_settings_options, maps, positive_int, settings_command, settings_of, xy
+from piprl.experiments.parallel import BACKENDS
 
 
 def _task_jobs(maps: str, tasks_file: str | None = None) -> dict[str, list[tuple[float, float]]]:
@@ -18,6 +19,7 @@ def _task_jobs(maps: str, tasks_file: str | None = None) -> dict[str, list[tuple
 def _build(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from piprl.experiments.parallel import Backend
     from piprl.radio.batch import build_many, outage_by_scene
     from piprl.radio.cache import load_or_build, radio_map_path
     from piprl.radio.tracer import receiver_grid
@@ -26,7 +28,8 @@ def _build(args: argparse.Namespace) -> int:
     config = settings_of(args)[0].radio
     cache = Path(args.cache_dir) if args.cache_dir else None
     if args.all_tasks:
-        results = build_many(_task_jobs(args.maps, args.tasks), config, cache, processes=args.jobs)
+        backend = Backend(args.backend, args.jobs, args.address)
+        results = build_many(_task_jobs(args.maps, args.tasks), config, cache, backend, rebuild=args.rebuild)
         built = [r for r in results if not r.cached]
         if built:
             secs = sorted(r.seconds for r in built)
@@ -126,7 +129,11 @@ def register(groups) -> None:
     b.add_argument("--all-tasks", action="store_true", help="every target of the task file")
     b.add_argument("--maps", type=maps, default="all", help="with --all-tasks: which maps (A-O, P-U, all)")
     b.add_argument("--tasks", help="with --all-tasks: a task file of your own maps (default: the shipped one)")
-    b.add_argument("--jobs", type=positive_int, default=2, help="parallel processes for --all-tasks")
+    b.add_argument("--jobs", type=positive_int, default=2,
+                   help="with --all-tasks: floor plans traced at once (processes, or Ray jobs)")
+    b.add_argument("--backend", choices=BACKENDS, default="process",
+                   help="with --all-tasks: local processes (default) or Ray (pip install -e '.[ray]')")
+    b.add_argument("--address", help="with --backend ray: the cluster to join (default: start a local Ray)")
     b.add_argument("--rebuild", action="store_true", help="trace again even if cached")
     b.set_defaults(func=_build)
     s = radio.add_parser("show", help="draw power, link state and AoA of a radio map")

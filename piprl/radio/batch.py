@@ -1,17 +1,18 @@
-"""Build many radio maps at once: one job per floor plan, several plans in parallel processes."""
+"""Build many radio maps at once: one job per floor plan, on local processes or on Ray."""
 
 from __future__ import annotations
 
 import os
+import tempfile
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from tqdm import tqdm
 
-from piprl.radio.cache import load_or_build, radio_map_path
+from piprl.experiments.parallel import Backend, run_jobs
+from piprl.radio.cache import default_cache_dir, load_or_build, radio_map_path
 from piprl.radio.config import RadioConfig
 
 
@@ -33,9 +34,17 @@ def outage_by_scene(results: Sequence[BuildResult]) -> dict[str, float]:
     return {scene: sum(v) / len(v) for scene, v in shares.items()}
 
 
+def _mtime_ns(path: Path) -> int | None:
+    try:
+        return path.stat().st_mtime_ns
+    except FileNotFoundError:
+        return None
+
+
 def _build_plan(scene: str, txs: Sequence[tuple[float, float]], config: RadioConfig, cache_dir: str | None,
-                threads: int) -> list[BuildResult]:
-    """Worker: every transmitter of one plan (bundled, or a floor-plan file), reusing one Sionna scene."""
+                threads: int, rebuild: bool, ship: bool) -> list[tuple[BuildResult, bytes | None]]:
+    """Worker: every transmitter of one plan (bundled, or a floor-plan file), reusing one Sionna scene. With
+    ``ship``, each cached file's bytes come back too, for a driver whose disk the worker does not share."""
     from piprl.radio.llvm import import_sionna
     from piprl.radio.scene import sionna_scene
     from piprl.world.maps import load_scene
@@ -50,29 +59,62 @@ def _build_plan(scene: str, txs: Sequence[tuple[float, float]], config: RadioCon
     out = []
     for tx in txs:
         path = radio_map_path(plan, tx, config, cdir)
-        cached = path.exists()
+        before = _mtime_ns(path)
         t0 = time.perf_counter()
-        if not cached and scene_obj is None:
+        if (rebuild or before is None) and scene_obj is None:
             scene_obj = sionna_scene(plan, config)
-        rm = load_or_build(plan, tx, config, cdir, scene=scene_obj)
-        out.append(BuildResult(scene, tx, str(path), time.perf_counter() - t0, cached,
-                               float((rm.link_state == 0).mean())))
+        rm = load_or_build(plan, tx, config, cdir, rebuild=rebuild, scene=scene_obj)
+        after = _mtime_ns(path)
+        cached = before is not None and after == before  # a corrupt or stale file was traced again
+        data = path.read_bytes() if ship and after is not None else None
+        out.append((BuildResult(scene, tuple(tx), str(path), time.perf_counter() - t0, cached,
+                                float((rm.link_state == 0).mean())), data))
     return out
 
 
+def _keep(result: BuildResult, data: bytes | None, cache_dir: Path | None) -> BuildResult:
+    """The result with its file in this machine's cache: written from ``data`` unless it is there already (a
+    local Ray, or a cluster on a shared disk); atomically, so an interrupted copy leaves no file."""
+    if data is None:
+        return result
+    path = (cache_dir or default_cache_dir()) / "radio" / Path(result.path).name
+    if path.exists() and path.stat().st_size == len(data) and path.read_bytes() == data:
+        return replace(result, path=str(path))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return replace(result, path=str(path))
+
+
 def build_many(jobs: dict[str, list[tuple[float, float]]], config: RadioConfig = RadioConfig(),
-               cache_dir: Path | None = None, processes: int = 2) -> list[BuildResult]:
-    """Build (or find in the cache) the radio maps of ``{scene: [tx, ...]}``, with a progress bar."""
+               cache_dir: Path | None = None, backend: Backend = Backend(workers=2), rebuild: bool = False
+               ) -> list[BuildResult]:
+    """Build (or find in the cache) the radio maps of ``{scene: [tx, ...]}``, with a progress bar.
+
+    One job per floor plan on ``backend``. Ray jobs get one Dr.Jit thread each (Ray counts one CPU per job);
+    local processes share the machine's cores. A Ray worker's file is copied into this machine's cache, so a
+    cluster without a shared disk still leaves every map where later commands look for it. ``rebuild`` traces
+    every map again.
+    """
     total = sum(len(v) for v in jobs.values())
-    threads = max(1, (os.cpu_count() or 1) // max(1, processes))
+    if backend.kind == "ray":
+        threads = 1
+    else:
+        workers = min(len(jobs), backend.workers or os.cpu_count() or 1) if jobs else 1
+        threads = max(1, (os.cpu_count() or 1) // workers)
+    scenes = list(jobs)
+    args = [(scene, jobs[scene], config, str(cache_dir) if cache_dir else None, threads, rebuild,
+             backend.kind == "ray") for scene in scenes]
     results: list[BuildResult] = []
-    with tqdm(total=total, unit="tx", desc="radio maps") as bar, \
-            ProcessPoolExecutor(max_workers=processes) as pool:
-        futures = {pool.submit(_build_plan, scene, txs, config, str(cache_dir) if cache_dir else None, threads):
-                   scene for scene, txs in jobs.items()}
-        for f in as_completed(futures):
-            done = f.result()
-            results += done
+    with tqdm(total=total, unit="tx", desc="radio maps") as bar:
+        for i, done in run_jobs(_build_plan, args, backend):
+            results += [_keep(r, data, cache_dir) for r, data in done]
             bar.update(len(done))
-            bar.set_postfix_str(f"{futures[f]} {sum(r.seconds for r in done if not r.cached):.0f} s")
+            bar.set_postfix_str(f"{scenes[i]} {sum(r.seconds for r, _ in done if not r.cached):.0f} s")
     return results
