@@ -24,13 +24,14 @@ class Interval:
 
 def per_target_means(npl_by_episode: Mapping[str, list[float]]) -> dict[str, float]:
     """Each target's mean NPL over its repeats: the unit the bootstrap resamples (episodes of one target
-    are not independent draws of the agent's quality, targets are)."""
-    return {t: float(np.mean(v)) for t, v in npl_by_episode.items() if len(v)}
+    are not independent draws of the agent's quality, targets are). Targets and repeats are taken in sorted
+    order, so the figures do not depend on the order in which parallel jobs finished (to the last bit)."""
+    return {t: float(np.mean(sorted(v))) for t, v in sorted(npl_by_episode.items()) if len(v)}
 
 
 def mean_interval(values: Mapping[str, float], seed: int = 0, resamples: int = 9999) -> Interval:
-    """The mean over targets and its 95 % interval."""
-    x = np.array(list(values.values()), dtype=float)
+    """The mean over targets and its 95 % interval (targets in sorted order, as the resampling draws them)."""
+    x = np.array([values[t] for t in sorted(values)], dtype=float)
     if len(x) < 2:
         m = float(x.mean()) if len(x) else float("nan")
         return Interval(m, m, m, len(x))

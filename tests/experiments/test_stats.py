@@ -31,3 +31,13 @@ def test_ratio_and_per_target_means():
     assert per_target_means({"A1": [1.0, 3.0], "A2": [], "A3": [2.0]}) == {"A1": 2.0, "A3": 2.0}
     a, b = {"x": 3.0, "y": 3.0, "z": 3.0}, {"x": 10.0, "y": 10.0, "z": 10.0}
     assert difference_interval(a, b, ratio=0.6).estimate == -3.0
+
+
+def test_figures_do_not_depend_on_the_order_jobs_finished_in():
+    # parallel jobs store episodes as they end: the same episodes in another order must give the same bits
+    rng = np.random.default_rng(2)
+    episodes = {f"T{i}": list(rng.uniform(1, 9, 5) / 3) for i in range(24)}
+    shuffled = {t: list(rng.permutation(episodes[t])) for t in rng.permutation(list(episodes))}
+    a, b = per_target_means(episodes), per_target_means(shuffled)
+    assert a == b
+    assert mean_interval(a) == mean_interval(dict(reversed(list(b.items()))))
