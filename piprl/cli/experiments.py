@@ -50,7 +50,6 @@ def _evaluate(args: argparse.Namespace) -> int:
     args.mode = config.mode
     args.maps = args.maps or ("all" if args.tasks else "P-U")
     out = Path(args.out or f"runs/eval_{args.agent}_{args.mode}_{args.maps.replace(',', '')}")
-    store = evaluation_folder(out, args.agent, args.mode, args.checkpoint, config)  # refuses another run's folder
     settings = evaluation_stamp(args.agent, args.mode, args.checkpoint, config)["settings"]
     backend = Backend(args.backend, args.jobs, args.address)
     oracle = None
@@ -66,6 +65,7 @@ def _evaluate(args: argparse.Namespace) -> int:
                              f"({', '.join(held['settings']) or 'the defaults'}; these: "
                              f"{', '.join(settings) or 'the defaults'})")
         oracle = read_store(Path(args.oracle_from) / "episodes.jsonl")
+    store = evaluation_folder(out, args.agent, args.mode, args.checkpoint, config)  # refuses another run's folder
     episodes = evaluate(args.agent, args.maps, args.repeats, None, args.seed, backend,
                         Path(args.cache_dir) if args.cache_dir else None, args.checkpoint, store=store,
                         oracle=oracle, tasks_file=args.tasks, config=config)

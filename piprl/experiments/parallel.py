@@ -7,6 +7,7 @@ callers can store them at once and a stopped run loses only the jobs still runni
 
 from __future__ import annotations
 
+import importlib.util
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 BACKENDS = ("process", "ray")
+_NO_RAY = "--backend ray needs Ray: pip install -e '.[ray]'"
 
 
 def one_core() -> None:
@@ -48,6 +50,9 @@ class Backend:
             raise ValueError(f"unknown backend {self.kind!r}; choose one of {', '.join(BACKENDS)}")
         if self.address is not None and self.kind != "ray":
             raise ValueError("--address joins a Ray cluster; it needs --backend ray")
+        if self.kind == "ray" and importlib.util.find_spec("ray") is None:
+            # said here, before a command writes its folder or draws its progress bar
+            raise ImportError(_NO_RAY)
 
 
 def run_jobs(fn: Callable, jobs: Sequence[tuple], backend: Backend = Backend()) -> Iterator[tuple[int, Any]]:
@@ -77,7 +82,7 @@ def _run_ray(fn: Callable, jobs: Sequence[tuple], backend: Backend) -> Iterator[
     try:
         import ray
     except ImportError:
-        raise ImportError("--backend ray needs Ray: pip install -e '.[ray]'") from None
+        raise ImportError(_NO_RAY) from None
     started_here = not ray.is_initialized()
     pending: dict = {}
     if started_here:

@@ -51,6 +51,20 @@ def test_backend_options_are_checked():
         Backend("process", address="auto")
 
 
+def test_without_ray_the_command_stops_before_writing_anything(tmp_path, monkeypatch, capsys):
+    from piprl.cli import main
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "ray" else real(name, *a))
+    with pytest.raises(ImportError, match=r"pip install -e '\.\[ray\]'"):
+        Backend("ray")
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--agent", "wan", "--maps", "U", "--backend", "ray", "--out", str(out)]) == 2
+    assert "needs Ray" in capsys.readouterr().err and not out.exists()
+    assert main(["radio", "build", "--all-tasks", "--maps", "U", "--backend", "ray"]) == 2
+    assert "radio maps" not in capsys.readouterr().err  # refused before its progress bar
+
+
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="Ray is an optional extra: pip install -e '.[ray]'")
 def test_ray_gives_what_processes_give():
     from piprl.experiments.evaluate import evaluate
