@@ -54,7 +54,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     backend = Backend(args.backend, args.jobs, args.address)
     oracle = None
     if args.oracle_from:
-        from piprl.experiments.evaluate import read_evaluation_stamp, read_store
+        from piprl.experiments.evaluate import read_episodes_csv, read_evaluation_stamp, read_store
 
         held = read_evaluation_stamp(Path(args.oracle_from))
         if held.get("agent") != "oracle" or held.get("mode") != args.mode:
@@ -64,7 +64,10 @@ def _evaluate(args: argparse.Namespace) -> int:
             raise ValueError(f"--oracle-from {args.oracle_from} ran under other settings "
                              f"({', '.join(held['settings']) or 'the defaults'}; these: "
                              f"{', '.join(settings) or 'the defaults'})")
-        oracle = read_store(Path(args.oracle_from) / "episodes.jsonl")
+        held_dir = Path(args.oracle_from)
+        # a committed results folder keeps only episodes.csv; a run folder has the episode store as well
+        oracle = read_store(held_dir / "episodes.jsonl") if (held_dir / "episodes.jsonl").exists() \
+            else read_episodes_csv(held_dir / "episodes.csv")
     store = evaluation_folder(out, args.agent, args.mode, args.checkpoint, config)  # refuses another run's folder
     episodes = evaluate(args.agent, args.maps, args.repeats, None, args.seed, backend,
                         Path(args.cache_dir) if args.cache_dir else None, args.checkpoint, store=store,
@@ -148,7 +151,8 @@ def register(groups) -> None:
                    help="where tasks run: local processes (default) or Ray (pip install -e '.[ray]')")
     e.add_argument("--address", help="with --backend ray: the cluster to join (default: start a local Ray)")
     e.add_argument("--oracle-from", help="an evaluation folder of the oracle (same mode): reuse its episodes for "
-                                         "the oracle-normalised NPL instead of running it again")
+                                         "the oracle-normalised NPL instead of running it again (its episodes.jsonl, "
+                                         "or the episodes.csv of a committed one: results/reproduce/eval/oracle)")
     e.add_argument("--out", help="report folder (default runs/eval_AGENT_MODE_MAPS); episodes already in its "
                                  "episodes.jsonl are kept, so a stopped evaluation continues where it was")
     e.set_defaults(func=_evaluate)

@@ -116,6 +116,15 @@ def test_every_command_takes_the_task_file(building, tmp_path, capsys):
                  "--oracle-from", str(tmp_path / "eval"), "--out", str(tmp_path / "wan")]) == 0
     wan = json.loads((tmp_path / "wan" / "npl.json").read_text())["episodes"]
     assert [e["oracle_actions"] for e in wan] == [e["actions"] for e in report["episodes"]]
+    # the oracle folder as a commit keeps it (episodes.csv, no episode store) serves the same
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    for name in ("episodes.csv", "run.json", "settings.yaml", "npl.md"):
+        shutil.copy(tmp_path / "eval" / name, kept / name)
+    assert main(["evaluate", "--tasks", tasks, "--agent", "wan", "--mode", "fast", "--repeats", "1", "--jobs", "1",
+                 "--oracle-from", str(kept), "--out", str(tmp_path / "wan_kept")]) == 0
+    again = json.loads((tmp_path / "wan_kept" / "npl.json").read_text())["episodes"]
+    assert [{**e, "seconds": 0} for e in again] == [{**e, "seconds": 0} for e in wan]
     assert main(["evaluate", "--tasks", tasks, "--agent", "wan", "--mode", "fast", "--repeats", "1",
                  "--oracle-from", str(tmp_path / "wan"), "--out", str(tmp_path / "wan2")]) == 2
     assert "holds wan episodes in fast mode, not the oracle's" in capsys.readouterr().err
