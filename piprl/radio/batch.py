@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -12,7 +11,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from piprl.experiments.parallel import Backend, run_jobs
-from piprl.radio.cache import default_cache_dir, load_or_build, radio_map_path
+from piprl.radio.cache import default_cache_dir, load_or_build, radio_map_path, write_atomically
 from piprl.radio.config import RadioConfig
 
 
@@ -74,21 +73,13 @@ def _build_plan(scene: str, txs: Sequence[tuple[float, float]], config: RadioCon
 
 def _keep(result: BuildResult, data: bytes | None, cache_dir: Path | None) -> BuildResult:
     """The result with its file in this machine's cache: written from ``data`` unless it is there already (a
-    local Ray, or a cluster on a shared disk); atomically, so an interrupted copy leaves no file."""
+    local Ray, or a cluster on a shared disk), atomically."""
     if data is None:
         return result
     path = (cache_dir or default_cache_dir()) / "radio" / Path(result.path).name
     if path.exists() and path.stat().st_size == len(data) and path.read_bytes() == data:
         return replace(result, path=str(path))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomically(path, lambda f: f.write(data))
     return replace(result, path=str(path))
 
 

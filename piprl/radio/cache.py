@@ -10,6 +10,7 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -56,20 +57,26 @@ def _as_cached(radio_map: RadioMap) -> RadioMap:
     return dataclasses.replace(radio_map, paths=paths)
 
 
-def save_radio_map(radio_map: RadioMap, path: Path, key: str) -> None:
-    """Write atomically (a temporary file renamed into place), so an interrupted write leaves no file."""
+def write_atomically(path: Path, write: Callable[[BinaryIO], None]) -> None:
+    """``write(f)`` into a temporary file of its own beside ``path``, renamed into place when complete: an
+    interrupted write leaves no file, and processes writing the same path at once never mix their bytes."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = _stored(radio_map.paths)
-    meta = {"key": key, "format": FORMAT_VERSION, "plan": radio_map.plan_name,
-            "tx_xy_m": list(radio_map.tx_xy_m), "config": dataclasses.asdict(radio_map.config)}
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
+            write(f)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def save_radio_map(radio_map: RadioMap, path: Path, key: str) -> None:
+    """Write atomically (:func:`write_atomically`)."""
+    arrays = _stored(radio_map.paths)
+    meta = {"key": key, "format": FORMAT_VERSION, "plan": radio_map.plan_name,
+            "tx_xy_m": list(radio_map.tx_xy_m), "config": dataclasses.asdict(radio_map.config)}
+    write_atomically(path, lambda f: np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays))
 
 
 _DTYPE_KINDS = {"rx_xy_m": "f", "power_dbm": "f", "phase_rad": "f", "delay_s": "f", "aoa_deg": "f", "aod_deg": "f",
