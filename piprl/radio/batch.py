@@ -33,17 +33,20 @@ def outage_by_scene(results: Sequence[BuildResult]) -> dict[str, float]:
     return {scene: sum(v) / len(v) for scene, v in shares.items()}
 
 
-def _mtime_ns(path: Path) -> int | None:
+def _stamp(path: Path) -> tuple[int, int] | None:
+    """The file's inode and mtime: a map written again is renamed into place, so its inode changes even where
+    the file system keeps mtimes to the second."""
     try:
-        return path.stat().st_mtime_ns
+        st = path.stat()
     except FileNotFoundError:
         return None
+    return st.st_ino, st.st_mtime_ns
 
 
 def _build_plan(scene: str, txs: Sequence[tuple[float, float]], config: RadioConfig, cache_dir: str | None,
                 threads: int, rebuild: bool, ship: bool) -> list[tuple[BuildResult, bytes | None]]:
     """Worker: every transmitter of one plan (bundled, or a floor-plan file), reusing one Sionna scene. With
-    ``ship``, each cached file's bytes come back too, for a driver whose disk the worker does not share."""
+    ``ship`` (a Ray cluster), each cached file's bytes come back too, for a driver that may not share its disk."""
     from piprl.radio.llvm import import_sionna
     from piprl.radio.scene import sionna_scene
     from piprl.world.maps import load_scene
@@ -58,12 +61,12 @@ def _build_plan(scene: str, txs: Sequence[tuple[float, float]], config: RadioCon
     out = []
     for tx in txs:
         path = radio_map_path(plan, tx, config, cdir)
-        before = _mtime_ns(path)
+        before = _stamp(path)
         t0 = time.perf_counter()
         if (rebuild or before is None) and scene_obj is None:
             scene_obj = sionna_scene(plan, config)
         rm = load_or_build(plan, tx, config, cdir, rebuild=rebuild, scene=scene_obj)
-        after = _mtime_ns(path)
+        after = _stamp(path)
         cached = before is not None and after == before  # a corrupt or stale file was traced again
         data = path.read_bytes() if ship and after is not None else None
         out.append((BuildResult(scene, tuple(tx), str(path), time.perf_counter() - t0, cached,
@@ -89,9 +92,9 @@ def build_many(jobs: dict[str, list[tuple[float, float]]], config: RadioConfig =
     """Build (or find in the cache) the radio maps of ``{scene: [tx, ...]}``, with a progress bar.
 
     One job per floor plan on ``backend``. Ray jobs get one Dr.Jit thread each (Ray counts one CPU per job);
-    local processes share the machine's cores. A Ray worker's file is copied into this machine's cache, so a
-    cluster without a shared disk still leaves every map where later commands look for it. ``rebuild`` traces
-    every map again.
+    local processes share the machine's cores. On a Ray cluster (``backend.address``) a worker's file is copied
+    into this machine's cache, so a cluster without a shared disk still leaves every map where later commands
+    look for it; a local Ray writes this machine's cache itself. ``rebuild`` traces every map again.
     """
     total = sum(len(v) for v in jobs.values())
     if backend.kind == "ray":
@@ -101,7 +104,7 @@ def build_many(jobs: dict[str, list[tuple[float, float]]], config: RadioConfig =
         threads = max(1, (os.cpu_count() or 1) // workers)
     scenes = list(jobs)
     args = [(scene, jobs[scene], config, str(cache_dir) if cache_dir else None, threads, rebuild,
-             backend.kind == "ray") for scene in scenes]
+             backend.kind == "ray" and backend.address is not None) for scene in scenes]
     results: list[BuildResult] = []
     with tqdm(total=total, unit="tx", desc="radio maps") as bar:
         for i, done in run_jobs(_build_plan, args, backend):
