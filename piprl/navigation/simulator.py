@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import zlib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
@@ -30,6 +31,7 @@ from piprl.world.maps import load_scene
 from piprl.world.robot import Action, Pose, Robot, RobotConfig, StepResult, wrap_deg
 
 Mode = Literal["full", "fast"]
+FastReadings = Literal["exact", "measured"]
 
 
 def _pose_key(x_m: float, y_m: float, heading_deg: float) -> tuple[int, int, int]:
@@ -59,6 +61,11 @@ class SimConfig:
         mode: ``"full"``: actuation and odometry noise, SLAM map and pose estimate, measured and estimated
             paths, classified link state. ``"fast"``: noiseless motion, the true map and pose, the radio map's
             five strongest paths and true link state (no measurement noise), for cheap training.
+        fast_readings: what the robot hears in fast mode. ``"exact"``: the radio map's five strongest paths and
+            the true link state. ``"measured"``: what full mode hears, once per receiver of the lattice: one
+            beam-sweep measurement at the receiver (seeded by task and receiver), its estimated paths and the
+            classifier's link state, so training meets the estimator's errors that evaluation meets. Full mode
+            measures at every step either way.
         success_radius_m: the target counts as found within this distance (PIRL, 0.5 m).
         horizon: most low-level actions per episode (WAN, 1000).
         option_steps: most low-level actions the waypoint Option takes per waypoint.
@@ -70,6 +77,7 @@ class SimConfig:
     """
 
     mode: Mode = "full"
+    fast_readings: FastReadings = "exact"
     success_radius_m: float = 0.5
     horizon: int = 1000
     option_steps: int = 40
@@ -86,6 +94,8 @@ class SimConfig:
         check_ranges(self, positive=("success_radius_m", "horizon", "option_steps", "arrive_m"))
         if self.mode not in ("full", "fast"):
             raise ValueError(f"SimConfig.mode: must be 'full' or 'fast', got {self.mode!r}")
+        if self.fast_readings not in ("exact", "measured"):
+            raise ValueError(f"SimConfig.fast_readings: must be 'exact' or 'measured', got {self.fast_readings!r}")
 
 
 @dataclass(frozen=True)
@@ -456,8 +466,17 @@ class WinSimulator:
 
     def _reading(self, i: int) -> tuple[np.ndarray, PathEstimate, int]:
         """Fast mode's reading at receiver ``i``: its five strongest paths (those above the outage threshold) and
-        its true link state."""
+        its true link state, or what one measurement there estimates (``fast_readings="measured"``)."""
         p = self.radio_map.paths
+        if self.config.fast_readings == "measured":
+            # seeded by task and receiver, not by the episode: every episode of the task hears the same there
+            rng = np.random.default_rng((zlib.crc32(self.task.id.encode()), i))
+            x_m, y_m = (float(v) for v in p.rx_xy_m[i])
+            est = self.sweep.estimate(self.sweep.measure(self.radio_map.channel_at(x_m, y_m), 0.0, rng), 0.0)
+            state = int(self.classifier.predict(est))
+            for a in (est.aoa_deg, est.aod_deg, est.snr_db):
+                a.setflags(write=False)
+            return wireless_features(est, state), est, state
         snr = beamformed_snr_db(p.power_dbm[i, :5], self.config.radio)
         ok = np.isfinite(snr) & (snr >= self.config.radio.outage_snr_db)
         est = PathEstimate(np.where(ok, p.aoa_deg[i, :5], np.nan), np.where(ok, p.aod_deg[i, :5], np.nan),

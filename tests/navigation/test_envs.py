@@ -152,3 +152,36 @@ def test_the_mode_has_one_source():
     assert WinWaypointEnv("U1", config=SimConfig(mode="fast")).sim.config.mode == "fast"  # the config's
     assert WinWaypointEnv("U1", mode="fast", config=SimConfig(horizon=50)).sim.config.horizon == 50
     assert WinWaypointEnv("U1").sim.config.mode == "full"
+
+
+def test_fast_mode_can_hear_what_full_mode_measures():
+    """``fast_readings="measured"``: one beam-sweep reading per receiver, the classifier's link state, the same
+    in every episode of the task; ``"exact"`` (the default) hears the radio map's paths and the true state."""
+    from piprl.navigation.simulator import SimConfig, WinSimulator
+    from piprl.navigation.tasks import task_by_id
+
+    task = task_by_id(SMALL_TASK)
+    exact = WinSimulator(task, SimConfig(mode="fast"))
+    measured = WinSimulator(task, SimConfig(mode="fast", fast_readings="measured"))
+    again = WinSimulator(task, SimConfig(mode="fast", fast_readings="measured"))
+    rm = measured.radio_map
+    wrong = 0
+    for k, (x_m, y_m) in enumerate(rm.paths.rx_xy_m[::97][:40]):
+        pose = Pose(float(x_m), float(y_m), 0.0)
+        for sim, seed in ((exact, k), (measured, k), (again, k + 1000)):  # other episode seeds, same readings
+            sim.reset(np.random.default_rng(seed))
+            sim.robot.pose = pose
+        feats_x, est_x, state_x = exact.sense()
+        feats, est, state = measured.sense()
+        feats_again, est_again, state_again = again.sense()
+        assert state_x == rm.link_state_at(x_m, y_m)
+        assert state == measured.classifier.predict(est) == state_again
+        np.testing.assert_array_equal(feats, feats_again)
+        np.testing.assert_array_equal(est.aoa_deg, est_again.aoa_deg)
+        assert feats[16] == state and feats_x[16] == state_x
+        wrong += state != state_x
+        if np.isfinite(est_x.snr_db[0]):
+            assert not np.array_equal(est.snr_db, est_x.snr_db)  # estimated paths, not the radio map's
+    assert 0 < wrong < 40  # the estimator errs on some receivers, as it does in full mode
+    with pytest.raises(ValueError, match="fast_readings"):
+        SimConfig(fast_readings="true")
