@@ -96,3 +96,61 @@ def test_evaluate_refuses_a_checkpoint_for_a_baseline(tmp_path, monkeypatch, cap
     assert main(["evaluate", "--agent", "wan", "--checkpoint", "x.pt", "--maps", "U", "--repeats", "1"]) == 2
     assert "--checkpoint is for trained agents" in capsys.readouterr().err
     assert not (tmp_path / "runs").exists()  # nothing stamped that would refuse the next, right, command
+
+
+def test_train_and_evaluate_with_a_program_of_ones_own(tmp_path, monkeypatch, capsys):
+    """``piprl train --program``: a user's meta-program guides PiPRL, a broken one stops the run before it starts,
+    and the policy keeps the program's text, so evaluating it later runs what it was trained with."""
+    import json
+    import shutil
+    from importlib import resources
+    from pathlib import Path
+
+    from piprl.agents.policy_agent import PolicyAgent
+    from piprl.programs.runtime import allowed_actions
+    from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
+
+    monkeypatch.chdir(tmp_path)
+    data = resources.files("piprl.programs") / "data"
+    prog = tmp_path / "prog"
+    assert main(["program", "copy", str(prog)]) == 0
+    assert sorted(f.name for f in prog.iterdir()) == sorted(f.name for f in data.iterdir() if f.name.endswith(".rlang"))
+    shutil.copy(prog / "meta.rlang", prog / "wide.rlang")
+    snr = prog / "snr_prior.rlang"
+    snr.write_text(snr.read_text().replace("-10 <= wrap(angle - movement_angle) <= 10",
+                                           "-30 <= wrap(angle - movement_angle) <= 30"))
+    edited = snr.read_text()
+    assert main(["program", "copy", str(prog)]) == 2  # never over a user's edits
+    assert "already holds" in capsys.readouterr().err and snr.read_text() == edited
+    state = json.loads((Path(__file__).resolve().parents[1] / "examples" / "state_nlos.json").read_text())
+    args = ["train", "--maps", "U7", "--max-episodes", "2", "--horizon", "60", "--quiet"]
+
+    typo = prog / "typo.rlang"
+    typo.write_text((prog / "meta.rlang").read_text().replace("Execute reverse_aoa", "Execute revers_aoa"))
+    assert main([*args, "--program", str(typo), "--out", "typo"]) == 1  # a program error, as `program check`
+    err = capsys.readouterr().err
+    assert "typo.rlang:13:" in err and "did you mean 'reverse_aoa'" in err
+    no_main = prog / "no_main.rlang"
+    no_main.write_text('import "win.rlang"\nPolicy other:\n    Execute move_forward\n')
+    assert main([*args, "--program", str(no_main), "--out", "no_main"]) == 1
+    assert "no Policy named 'main'" in capsys.readouterr().err
+    assert main([*args, "--agent", "nprl", "--program", str(prog / "wide.rlang"), "--out", "nprl"]) == 2
+    assert "NPRL runs without one" in capsys.readouterr().err
+    assert not any((tmp_path / d).exists() for d in ("typo", "no_main", "nprl"))  # nothing written
+
+    assert main([*args, "--program", str(prog / "wide.rlang"), "--out", "run"]) == 0
+    assert "1/1 stages done" in capsys.readouterr().out
+    snr.write_text("not a program any more")  # the run holds the text it trained with
+    agent = PolicyAgent(tmp_path / "run" / "policy.pt")
+    assert agent.name == "piprl-wide"
+    wide = allowed_actions(agent.decider.program.program, "snr_prior", {**state, "Pi": WAYPOINT_ANGLES_DEG}).allowed
+    assert len(wide) == 7  # ±30° about the movement angle (the SNR rose), where the paper's prior allows ±10°
+    assert main(["train", "--out", "run", "--resume", "--quiet"]) == 0  # the checkpoint holds the program
+    assert main(["train", "--out", "run", "--resume", "--program", str(data / "meta.rlang"), "--quiet"]) == 2
+    assert "different configuration (learner)" in capsys.readouterr().err
+    from piprl.experiments.evaluate import run_episode
+    from piprl.navigation.envs import WinOptionEnv
+    from piprl.navigation.simulator import SimConfig
+
+    episode = run_episode(WinOptionEnv("U7", mode="fast", config=SimConfig(mode="fast", horizon=60)), agent, 0)
+    assert episode.actions > 0  # `piprl evaluate --agent piprl --checkpoint run/policy.pt` runs this agent

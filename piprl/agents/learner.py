@@ -19,7 +19,9 @@ episode running (the trainer drains them before a checkpoint) the learner's stat
 
 from __future__ import annotations
 
+import tempfile
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -27,18 +29,19 @@ import torch
 from piprl.agents.decision import Decider
 from piprl.agents.ppo import PPOConfig, RecurrentActorCritic, Rollout, update, value_of
 from piprl.navigation.envs import WinOptionEnv
-from piprl.programs.program import load_bundled_program
+from piprl.programs.program import Program, load_bundled_program, load_program
 from piprl.radio.features import LINK_STATE, NUM_FEATURES
 
 AGENTS = ("piprl", "nprl")
 ABLATIONS = {"snr": "meta_no_snr_prior.rlang", "link-state": "meta_no_link_state_prior.rlang"}
 NUM_ANGLES = 36
+MAIN_POLICY = "main"  # the meta-program's Policy the agent runs at every decision
 # feature scales: angles in degrees, SNR in dB (-250 marks a missing path), the link state 0–3
 OBS_SCALE = np.array([180.0] * 10 + [50.0] * 6 + [3.0], dtype=np.float32)
 
 
 def meta_program_file(agent: str, ablate: str | None = None) -> str | None:
-    """The meta-program an agent runs (``None`` for NPRL); ablations remove one program from PiPRL's."""
+    """The bundled meta-program an agent runs (``None`` for NPRL); ablations remove one program from PiPRL's."""
     if agent not in AGENTS:
         raise ValueError(f"unknown agent {agent!r}; choose one of {', '.join(AGENTS)}")
     if ablate is not None and ablate not in ABLATIONS:
@@ -48,6 +51,40 @@ def meta_program_file(agent: str, ablate: str | None = None) -> str | None:
             raise ValueError("ablations remove programs from PiPRL; NPRL has none")
         return None
     return ABLATIONS[ablate] if ablate else "meta.rlang"
+
+
+ProgramFiles = tuple[tuple[str, str], ...]  # (file name, text) of a meta-program and what it imports, main first
+
+
+def read_program_files(path: str | Path) -> ProgramFiles:
+    """A meta-program file and the files it imports, as ``(name, text)`` pairs with the program first, after
+    checking that it loads and grounds and declares the ``Policy main`` the agent runs (``ProgramError``, with
+    file, line and column, otherwise). Kept in the learner's configuration, the program travels with every
+    checkpoint and policy, so evaluating a policy runs the program it was trained with, whatever became of
+    the files since."""
+    program = load_program(path)
+    program.get(MAIN_POLICY, "policy")
+    return tuple((Path(f).name, Path(f).read_text(encoding="utf-8")) for f in program.files)
+
+
+def meta_program(config: LearnerConfig) -> Program | None:
+    """The meta-program a learner's configuration names: its own files, or the bundled one of its agent and
+    ablation (``None`` for NPRL)."""
+    if config.program is None:
+        file = meta_program_file(config.agent, config.ablate)
+        return load_bundled_program(file) if file else None
+    with tempfile.TemporaryDirectory(prefix="piprl-program-") as folder:
+        for name, text in config.program:
+            (Path(folder) / name).write_text(text, encoding="utf-8")
+        return load_program(Path(folder) / config.program[0][0])
+
+
+def agent_name(config: LearnerConfig) -> str:
+    """``piprl``, ``piprl-no-snr``, ``piprl-no-link-state``, ``nprl``, or ``piprl-`` and the stem of the
+    learner's own meta-program file (``piprl-my_meta``)."""
+    if config.program is not None:
+        return f"{config.agent}-{Path(config.program[0][0]).stem}"
+    return config.agent + (f"-no-{config.ablate}" if config.ablate else "")
 
 
 @dataclass(frozen=True)
@@ -62,6 +99,10 @@ class LearnerConfig:
         rollout_steps: neural transitions stored before an update (checked at episode ends).
         seq_len: length of the GRU sequences the update trains on.
         seed: initialises the network (``torch.manual_seed``) and the learner's random stream.
+        program: PiPRL with a meta-program of one's own instead of the paper's: its files
+            (:func:`read_program_files`), the program first. It must declare ``Policy main``, which the agent
+            runs at every decision (``piprl train --program FILE``). ``None``: the bundled ``meta.rlang`` (or
+            the ablation's).
     """
 
     agent: str = "piprl"
@@ -70,13 +111,27 @@ class LearnerConfig:
     rollout_steps: int = 128
     seq_len: int = 16
     seed: int = 0
+    program: ProgramFiles | None = None
+
+    def __post_init__(self):
+        meta_program_file(self.agent, self.ablate)  # refuses unknown agents and ablations, and NPRL's ablations
+        if self.program is not None:
+            if self.agent != "piprl":
+                raise ValueError("LearnerConfig.program: a meta-program guides PiPRL; NPRL runs without one")
+            if self.ablate is not None:
+                raise ValueError("LearnerConfig.program: ablations remove programs from the paper's meta-program; "
+                                 "with a program of your own, leave out what you want to ablate from it")
+            if not self.program or not all(isinstance(f, tuple) and len(f) == 2 for f in self.program):
+                raise ValueError("LearnerConfig.program: (file name, text) pairs, the meta-program first")
 
     def to_dict(self) -> dict:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict) -> LearnerConfig:
-        return cls(**{**d, "ppo": PPOConfig(**d["ppo"])})
+        program = d.get("program")  # runs from before programs of one's own hold none
+        return cls(**{**d, "ppo": PPOConfig(**d["ppo"]),
+                      "program": tuple((str(n), str(t)) for n, t in program) if program is not None else None})
 
 
 @dataclass(frozen=True)
@@ -126,10 +181,9 @@ class Learner:
 
     def __init__(self, config: LearnerConfig = LearnerConfig()):
         self.config = config
-        file = meta_program_file(config.agent, config.ablate)
         torch.manual_seed(config.seed)
         self.model = RecurrentActorCritic(NUM_FEATURES, NUM_ANGLES, config.ppo.hidden, OBS_SCALE)
-        self.decider = Decider(self.model, load_bundled_program(file) if file else None, config.ppo.epsilon)
+        self.decider = Decider(self.model, meta_program(config), config.ppo.epsilon, MAIN_POLICY)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.ppo.learning_rate)
         self.rng = np.random.default_rng(config.seed)
         self.generator = torch.Generator().manual_seed(config.seed)  # minibatch order

@@ -9,9 +9,8 @@ import numpy as np
 import torch
 
 from piprl.agents.decision import Decider, Decision
-from piprl.agents.learner import NUM_ANGLES, OBS_SCALE, LearnerConfig, meta_program_file
+from piprl.agents.learner import MAIN_POLICY, NUM_ANGLES, OBS_SCALE, LearnerConfig, agent_name, meta_program
 from piprl.agents.ppo import RecurrentActorCritic
-from piprl.programs.program import load_bundled_program
 from piprl.radio.features import LINK_STATE, NUM_FEATURES
 
 POLICY_FORMAT = "piprl-policy/1"  # policy.pt: the network and how it was trained
@@ -62,9 +61,8 @@ class PolicyAgent:
 
     def __init__(self, path: str | Path):
         self.model, self.config, self.meta = load_policy(path)
-        self.name = self.config.agent + (f"-no-{self.config.ablate}" if self.config.ablate else "")
-        file = meta_program_file(self.config.agent, self.config.ablate)
-        self.decider = Decider(self.model, load_bundled_program(file) if file else None, epsilon=0.0)
+        self.name = agent_name(self.config)
+        self.decider = Decider(self.model, meta_program(self.config), 0.0, MAIN_POLICY)
 
     def reset(self, rng: np.random.Generator) -> None:
         self.rng = rng

@@ -1,4 +1,4 @@
-"""``piprl program``: check programs and explain their decisions on a state."""
+"""``piprl program``: check programs, explain their decisions on a state, copy the paper's out to edit."""
 
 from __future__ import annotations
 
@@ -81,6 +81,24 @@ def _vocabulary(args: argparse.Namespace) -> int:
     return 0
 
 
+def _copy(args: argparse.Namespace) -> int:
+    from importlib import resources
+    from pathlib import Path
+
+    folder = Path(args.folder)
+    data = resources.files("piprl.programs") / "data"
+    files = sorted(f for f in data.iterdir() if f.name.endswith(".rlang"))
+    taken = [f.name for f in files if (folder / f.name).exists()]
+    if taken:  # a user's edits are never overwritten
+        raise FileExistsError(f"{folder} already holds {', '.join(taken)}; copy into an empty or new folder")
+    folder.mkdir(parents=True, exist_ok=True)
+    for f in files:
+        (folder / f.name).write_text(f.read_text(encoding="utf-8"), encoding="utf-8")
+    print(f"copied the paper's {len(files)} programs to {folder}; edit them, check with `piprl program check "
+          f"{folder / 'meta.rlang'}`, train with `piprl train --program {folder / 'meta.rlang'} --out …`")
+    return 0
+
+
 def register(groups) -> None:
     prog = groups.add_parser("program", help="check and explain RLang programs").add_subparsers(
         dest="cmd", required=True)
@@ -94,3 +112,6 @@ def register(groups) -> None:
     e.set_defaults(func=_explain)
     prog.add_parser("vocabulary", help="list the names and functions programs can use").set_defaults(
         func=_vocabulary)
+    k = prog.add_parser("copy", help="copy the paper's programs into a folder, to edit and train with")
+    k.add_argument("folder")
+    k.set_defaults(func=_copy)

@@ -29,6 +29,10 @@ def _train(args: argparse.Namespace) -> int:
 
             args.maps = ",".join(load_tasks(args.tasks))
     given = {field: getattr(args, opt) for opt, field in _OPTIONS.items() if getattr(args, opt) is not None}
+    if args.program is not None:  # read now: the run keeps the text, and a broken program stops it before it starts
+        from piprl.agents.learner import read_program_files
+
+        given["program"] = read_program_files(args.program)
     if args.config or args.settings:
         settings, chosen = settings_of(args)
         for key in ("mode", "horizon"):  # the file's, unless the flag gives it
@@ -76,6 +80,9 @@ def register(groups) -> None:
     t = groups.add_parser("train", help="train PiPRL (or an ablation, or NPRL) over the training tasks")
     t.add_argument("--agent", choices=["piprl", "nprl"], help="default piprl")
     t.add_argument("--ablate", choices=["snr", "link-state"], help="PiPRL without one of its programs")
+    t.add_argument("--program", metavar="FILE",
+                   help="PiPRL guided by a meta-program of your own (a .rlang file declaring Policy main; its "
+                        "imports beside it) instead of the paper's; the run keeps its text")
     t.add_argument("--maps", type=maps, help="maps and task ids in training order (default A-O; with --tasks: all "
                                              "of its maps)")
     t.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")

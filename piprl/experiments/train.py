@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from piprl.agents.learner import EpisodeLog, Learner, LearnerConfig
+from piprl.agents.learner import EpisodeLog, Learner, LearnerConfig, agent_name
 from piprl.agents.policy_agent import CHECKPOINT_FORMAT, POLICY_FORMAT
 from piprl.experiments.checkpoints import atomic_save, atomic_write_text, load_latest
 from piprl.experiments.settings import write_settings
@@ -360,8 +360,7 @@ def episodes_table(run_dirs: list[str | Path]) -> str:
     runs = []
     for d in run_dirs:
         doc = json.loads((Path(d) / "training.json").read_text())
-        name = doc["config"]["learner"]["agent"] + (f" -{doc['config']['learner']['ablate']}"
-                                                    if doc["config"]["learner"]["ablate"] else "")
+        name = agent_name(LearnerConfig.from_dict(doc["config"]["learner"]))
         runs.append((name, doc["records"]))
     tasks = list(dict.fromkeys(r["task"] for _, recs in runs for r in recs if r["kind"] == "task"))
     head = "| task | " + " | ".join(f"{n} episodes | {n} s" for n, _ in runs) + " |"
