@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import time
+from pathlib import Path
 
 import pytest
 import torch
@@ -119,12 +120,19 @@ def test_policies_of_another_shape(tmp_path):
         **good["config"]["learner"], "surprise": 1}}},
         "hidden": {**good, "config": {**good["config"], "learner": {**good["config"]["learner"], "ppo": {
             **good["config"]["learner"]["ppo"], "hidden": 7}}}}}
+    learner = good["config"]["learner"]
+    for name, files in (("escape", [["../../outside.rlang", "Constant X := 1\n"]]),
+                        ("absolute", [["/tmp/outside.rlang", "Constant X := 1\n"]]),
+                        ("not-rlang", [["meta.rlang", "Policy main:\n    Execute move_forward\n"], ["x.py", "1"]])):
+        cases[name] = {**good, "config": {**good["config"], "learner": {**learner, "program": files}}}
     messages = {"list": "not a piprl policy", "extra-key": "not a piprl policy of this version",
-                "hidden": "do not fit the network"}
+                "hidden": "do not fit the network", "escape": "not a program file name",
+                "absolute": "not a program file name", "not-rlang": "not a program file name"}
     for name, ck in cases.items():
         torch.save(ck, tmp_path / f"{name}.pt")
         with pytest.raises(ValueError, match=messages[name]):
             load_policy(tmp_path / f"{name}.pt")
+    assert not (tmp_path.parent / "outside.rlang").exists() and not Path("/tmp/outside.rlang").exists()
 
 
 @pytest.mark.parametrize("argv, option", [

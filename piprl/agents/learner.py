@@ -123,6 +123,10 @@ class LearnerConfig:
                                  "with a program of your own, leave out what you want to ablate from it")
             if not self.program or not all(isinstance(f, tuple) and len(f) == 2 for f in self.program):
                 raise ValueError("LearnerConfig.program: (file name, text) pairs, the meta-program first")
+            for name, _ in self.program:  # names from a policy file: plain .rlang names, never paths
+                if not isinstance(name, str) or Path(name).name != name or name.startswith(".") \
+                        or not name.endswith(".rlang") or "\\" in name:
+                    raise ValueError(f"LearnerConfig.program: {name!r} is not a program file name (NAME.rlang)")
 
     def to_dict(self) -> dict:
         return asdict(self)
