@@ -74,7 +74,7 @@ def parse(text: str, file: str = "<string>") -> Tree:
     except UnexpectedInput as e:
         tok: Token | None = getattr(e, "token", None)
         got = "end of file" if tok is None or tok.type == "$END" else (
-            _FRIENDLY.get(tok.type) if tok.type.startswith("_") else repr(str(tok)))
+            _FRIENDLY.get(tok.type, repr(str(tok))) if tok.type.startswith("_") else repr(str(tok)))
         expected = _describe(getattr(e, "expected", None) or getattr(e, "accepts", None) or [])
         line, col = (e.line, e.column) if e.line and e.line > 0 else (len(lines), 1)
         raise fail(f"unexpected {got}; expected {expected}", line, col) from None

@@ -149,6 +149,7 @@ def located(text: str) -> ProgramError:
     ("Constant snr := 3\n", 1, 10, "already a name the framework grounds"),
     ("Policy main:\n    Execute turn\n  Execute b\n", 3, 3, "indentation matches no enclosing block"),
     ("Constant a := 1\n#oops this is no comment\n", 2, 1, "unexpected"),
+    ("not a program any more\n", 1, 1, "unexpected 'not'; expected"),  # a keyword, named as written
 ])
 def test_errors_are_located(text, line, column, message):
     e = located(text)
