@@ -87,7 +87,7 @@ def _copy(args: argparse.Namespace) -> int:
 
     folder = Path(args.folder)
     data = resources.files("piprl.programs") / "data"
-    files = sorted(f for f in data.iterdir() if f.name.endswith(".rlang"))
+    files = sorted((f for f in data.iterdir() if f.name.endswith(".rlang")), key=lambda f: f.name)
     taken = [f.name for f in files if (folder / f.name).exists()]
     if taken:  # a user's edits are never overwritten
         raise FileExistsError(f"{folder} already holds {', '.join(taken)}; copy into an empty or new folder")

@@ -474,14 +474,12 @@ class WinSimulator:
             x_m, y_m = (float(v) for v in p.rx_xy_m[i])
             est = self.sweep.estimate(self.sweep.measure(self.radio_map.channel_at(x_m, y_m), 0.0, rng), 0.0)
             state = int(self.classifier.predict(est))
-            for a in (est.aoa_deg, est.aod_deg, est.snr_db):
-                a.setflags(write=False)
-            return wireless_features(est, state), est, state
-        snr = beamformed_snr_db(p.power_dbm[i, :5], self.config.radio)
-        ok = np.isfinite(snr) & (snr >= self.config.radio.outage_snr_db)
-        est = PathEstimate(np.where(ok, p.aoa_deg[i, :5], np.nan), np.where(ok, p.aod_deg[i, :5], np.nan),
-                           np.where(ok, snr, np.nan))
-        state = int(self.radio_map.link_state[i])
+        else:
+            snr = beamformed_snr_db(p.power_dbm[i, :5], self.config.radio)
+            ok = np.isfinite(snr) & (snr >= self.config.radio.outage_snr_db)
+            est = PathEstimate(np.where(ok, p.aoa_deg[i, :5], np.nan), np.where(ok, p.aod_deg[i, :5], np.nan),
+                               np.where(ok, snr, np.nan))
+            state = int(self.radio_map.link_state[i])
         for a in (est.aoa_deg, est.aod_deg, est.snr_db):
             a.setflags(write=False)  # kept for the task: every later reading at this receiver returns it
         return wireless_features(est, state), est, state
