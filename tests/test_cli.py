@@ -148,9 +148,9 @@ def test_train_and_evaluate_with_a_program_of_ones_own(tmp_path, monkeypatch, ca
     assert main(["train", "--out", "run", "--resume", "--quiet"]) == 0  # the checkpoint holds the program
     assert main(["train", "--out", "run", "--resume", "--program", str(data / "meta.rlang"), "--quiet"]) == 2
     assert "different configuration (learner)" in capsys.readouterr().err
-    from piprl.experiments.evaluate import run_episode
-    from piprl.navigation.envs import WinOptionEnv
-    from piprl.navigation.simulator import SimConfig
-
-    episode = run_episode(WinOptionEnv("U7", mode="fast", config=SimConfig(mode="fast", horizon=60)), agent, 0)
-    assert episode.actions > 0  # `piprl evaluate --agent piprl --checkpoint run/policy.pt` runs this agent
+    assert main(["evaluate", "--agent", "piprl", "--checkpoint", "run/policy.pt", "--maps", "U7", "--repeats", "1",
+                 "--mode", "fast", "--jobs", "1", "--out", "eval"]) == 0  # a task id, not only a map
+    rows = (tmp_path / "eval" / "episodes.csv").read_text().splitlines()
+    assert [row.split(",")[0] for row in rows] == ["task", "U7"]
+    assert main(["evaluate", "--agent", "piprl", "--maps", "U11", "--repeats", "1", "--out", "bad"]) == 2
+    assert "no task 'U11'" in capsys.readouterr().err and not (tmp_path / "bad").exists()  # nothing stamped

@@ -49,6 +49,9 @@ def _evaluate(args: argparse.Namespace) -> int:
     config = _settings(args)
     args.mode = config.mode
     args.maps = args.maps or ("all" if args.tasks else "P-U")
+    from piprl.navigation.tasks import load_tasks, select_map_tasks
+
+    select_map_tasks(args.maps, load_tasks(args.tasks))  # a --maps naming no task fails before any folder is stamped
     out = Path(args.out or f"runs/eval_{args.agent}_{args.mode}_{args.maps.replace(',', '')}")
     settings = evaluation_stamp(args.agent, args.mode, args.checkpoint, config)["settings"]
     backend = Backend(args.backend, args.jobs, args.address)
@@ -141,7 +144,8 @@ def register(groups) -> None:
                    help="piprl, nprl (shipped policies or --checkpoint), wan (as its code runs it), wan-arrival, "
                         "vslam, oracle (knows the target), or module:callable for your own agent or policy")
     e.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
-    e.add_argument("--maps", type=maps, help="maps of the task file (default P-U; with --tasks: all of its maps)")
+    e.add_argument("--maps", type=maps, help="maps or task ids of the task file (default P-U; with --tasks: all "
+                                             "of its maps; G7,U: task G7 and map U)")
     e.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
     e.add_argument("--repeats", type=positive_int, default=20)
     e.add_argument("--mode", choices=["full", "fast"], help="simulator fidelity (default: the settings', full)")

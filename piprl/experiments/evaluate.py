@@ -19,7 +19,7 @@ from tqdm import tqdm
 from piprl.experiments.parallel import Backend, one_core, run_jobs
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
-from piprl.navigation.tasks import Task, check_task_radio, load_tasks, select_maps, split_task_id
+from piprl.navigation.tasks import Task, check_task_radio, load_tasks, select_map_tasks, split_task_id
 from piprl.radio.classifier import CLASS_NAMES
 from piprl.radio.features import LINK_STATE
 
@@ -226,7 +226,8 @@ def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode | None = None,
              store: Path | None = None, oracle: list[Episode] | None = None, progress: bool = True,
              deadline: float | None = None, tasks_file: str | Path | None = None,
              config: SimConfig | None = None) -> list[Episode]:
-    """Every target of ``maps`` × ``repeats`` episodes (seeds ``seed … seed + repeats - 1``), tasks in parallel.
+    """Every target of ``maps`` (map labels and ranges, or task ids: ``"P-U"``, ``"G7,U"``) × ``repeats``
+    episodes (seeds ``seed … seed + repeats - 1``), tasks in parallel.
 
     ``store`` (a JSON-lines file) makes the run resumable: the episodes it already holds are not run again,
     and each task's episodes are appended as soon as the task finishes. ``oracle`` supplies the known-target
@@ -242,7 +243,7 @@ def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode | None = None,
     config = dataclasses.replace(config, mode=mode) if mode is not None else config
     all_tasks = load_tasks(tasks_file)
     check_task_radio(tasks_file, config.radio)
-    tasks = [t for m in select_maps(maps, all_tasks) for t in m.tasks()]
+    tasks = select_map_tasks(maps, all_tasks)
     seeds = list(range(seed, seed + repeats))
     with sole_writer(store):  # two runs appending to one store would run its tasks twice
         have = {(e.task, e.seed): e for e in read_store(store)} if store is not None else {}

@@ -17,7 +17,7 @@ from piprl.experiments.checkpoints import atomic_save, atomic_write_text, load_l
 from piprl.experiments.settings import write_settings
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
-from piprl.navigation.tasks import find_task, load_tasks, select_maps
+from piprl.navigation.tasks import load_tasks, select_map_tasks
 
 
 @dataclass(frozen=True)
@@ -121,20 +121,7 @@ class StageRecord:
 def select_tasks(spec: str, tasks_file: str | Path | None = None) -> list[str]:
     """Task ids in order from map labels/ranges and task ids, comma-separated (``"A-O"``, ``"A,B3,U1"``,
     ``"willow"``)."""
-    all_tasks = load_tasks(tasks_file)
-    out: list[str] = []
-    for part in (p.strip() for p in spec.split(",")):
-        if not part:
-            continue
-        try:
-            out += [t.id for m in select_maps(part, all_tasks) for t in m.tasks()]
-        except KeyError:
-            if not part[-1].isdigit():
-                raise
-            out.append(find_task(part, all_tasks).id)
-    if not out:
-        raise ValueError(f"no tasks in {spec!r}")
-    return list(dict.fromkeys(out))
+    return [t.id for t in select_map_tasks(spec, load_tasks(tasks_file))]
 
 
 def plan_stages(cfg: TrainConfig) -> list[Stage]:

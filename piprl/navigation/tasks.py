@@ -369,6 +369,24 @@ def find_task(task_id: str, maps: dict[str, MapTasks]) -> Task:
     raise KeyError(f"no task {task_id!r}; map {label} has {', '.join(t.id for t in maps[label].tasks())}")
 
 
+def select_map_tasks(spec: str, maps: dict[str, MapTasks]) -> list[Task]:
+    """The tasks that ``spec`` names, comma-separated: maps as :func:`select_maps` reads them (every task of
+    each) and task ids (``"A-O"``, ``"A,B3,U1"``), in the order given, each once."""
+    out: list[Task] = []
+    for part in (p.strip() for p in spec.split(",")):
+        if not part:
+            continue
+        try:
+            out += [t for m in select_maps(part, maps) for t in m.tasks()]
+        except KeyError:
+            if not part[-1].isdigit():
+                raise
+            out.append(find_task(part, maps))
+    if not out:
+        raise KeyError(f"{spec!r} names no task")
+    return list(dict.fromkeys(out))
+
+
 def select_maps(spec: str, maps: dict[str, MapTasks]) -> list[MapTasks]:
     """The maps of a task file that ``spec`` names: ``"all"``, labels (any case), or for the bundled maps ranges
     and scene names (``"A-O"``, ``"P,Bowlus"``), in the order given."""

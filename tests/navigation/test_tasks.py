@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from piprl.navigation.tasks import CLASS_QUOTA, TaskGenerator, load_tasks, task_by_id
+from piprl.navigation.tasks import CLASS_QUOTA, TaskGenerator, load_tasks, select_map_tasks, task_by_id
 from piprl.radio.radiomap import LinkState
 from piprl.world import BUNDLED_MAPS, load_bundled
 
@@ -36,3 +36,14 @@ def test_task_lookup():
     assert task_by_id("p7").id == "P7" and task_by_id("P7").scene == "Woonsocket"
     with pytest.raises(KeyError, match="no task 'P11'"):
         task_by_id("P11")
+
+
+def test_tasks_are_named_by_map_range_or_id_in_the_order_given():
+    maps = load_tasks()
+    assert [t.id for t in select_map_tasks("G7, u1", maps)] == ["G7", "U1"]
+    assert [t.id for t in select_map_tasks("U1,U", maps)] == ["U1"] + [f"U{i}" for i in range(2, 11)]  # each once
+    assert len(select_map_tasks("P-U", maps)) == 60
+    with pytest.raises(KeyError, match="no task 'G11'"):
+        select_map_tasks("G11", maps)
+    with pytest.raises(KeyError, match="no map 'Z'"):
+        select_map_tasks("Z", maps)
