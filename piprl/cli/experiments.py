@@ -44,13 +44,12 @@ def _settings(args: argparse.Namespace):
 def _evaluate(args: argparse.Namespace) -> int:
     from piprl.experiments.evaluate import evaluate, evaluation_folder, evaluation_stamp, make_agent, write_reports
     from piprl.experiments.parallel import Backend
+    from piprl.navigation.tasks import load_tasks, select_map_tasks
 
     make_agent(args.agent, args.checkpoint)  # a command that cannot run leaves no folder stamped as its own
     config = _settings(args)
     args.mode = config.mode
     args.maps = args.maps or ("all" if args.tasks else "P-U")
-    from piprl.navigation.tasks import load_tasks, select_map_tasks
-
     select_map_tasks(args.maps, load_tasks(args.tasks))  # a --maps naming no task fails before any folder is stamped
     out = Path(args.out or f"runs/eval_{args.agent}_{args.mode}_{args.maps.replace(',', '')}")
     settings = evaluation_stamp(args.agent, args.mode, args.checkpoint, config)["settings"]

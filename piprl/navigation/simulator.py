@@ -453,11 +453,16 @@ class WinSimulator:
                 self._readings[i] = self._reading(i)
             feats, est, state = self._readings[i]
             return feats.copy(), est, state
-        channel = self.radio_map.channel_at(pose.x_m, pose.y_m)
-        window = self.sweep.measure(channel, pose.heading_deg, self.rng)
-        est = self.sweep.estimate(window, self.pose_estimate.heading_deg)
-        state = self.classifier.predict(est)
+        est, state = self._measure(pose.x_m, pose.y_m, pose.heading_deg, self.pose_estimate.heading_deg, self.rng)
         return wireless_features(est, state), est, state
+
+    def _measure(self, x_m: float, y_m: float, heading_deg: float, heading_estimate_deg: float,
+                 rng: np.random.Generator) -> tuple[PathEstimate, int]:
+        """One beam sweep at a world point with the robot's panels at ``heading_deg``, its paths estimated in the
+        world frame the robot believes in (``heading_estimate_deg``), and the classifier's link state."""
+        window = self.sweep.measure(self.radio_map.channel_at(x_m, y_m), heading_deg, rng)
+        est = self.sweep.estimate(window, heading_estimate_deg)
+        return est, self.classifier.predict(est)
 
     @_task_cached
     def _readings(self) -> dict[int, tuple[np.ndarray, PathEstimate, int]]:
@@ -472,8 +477,7 @@ class WinSimulator:
             # seeded by task and receiver, not by the episode: every episode of the task hears the same there
             rng = np.random.default_rng((zlib.crc32(self.task.id.encode()), i))
             x_m, y_m = (float(v) for v in p.rx_xy_m[i])
-            est = self.sweep.estimate(self.sweep.measure(self.radio_map.channel_at(x_m, y_m), 0.0, rng), 0.0)
-            state = int(self.classifier.predict(est))
+            est, state = self._measure(x_m, y_m, 0.0, 0.0, rng)
         else:
             snr = beamformed_snr_db(p.power_dbm[i, :5], self.config.radio)
             ok = np.isfinite(snr) & (snr >= self.config.radio.outage_snr_db)
