@@ -143,8 +143,8 @@ def register(groups) -> None:
                    help="piprl, nprl (shipped policies or --checkpoint), wan (as its code runs it), wan-arrival, "
                         "vslam, oracle (knows the target), or module:callable for your own agent or policy")
     e.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
-    e.add_argument("--maps", type=maps, help="maps or task ids of the task file (default P-U; with --tasks: all "
-                                             "of its maps; G7,U: task G7 and map U)")
+    e.add_argument("--maps", type=maps, help="maps, task ids or ranges of them in the task file (default P-U; with "
+                                             "--tasks: all of its maps; G5-G7,U: tasks G5 to G7 and map U)")
     e.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
     e.add_argument("--repeats", type=positive_int, default=20)
     e.add_argument("--mode", choices=["full", "fast"], help="simulator fidelity (default: the settings', full)")

@@ -83,8 +83,8 @@ def register(groups) -> None:
     t.add_argument("--program", metavar="FILE",
                    help="PiPRL guided by a meta-program of your own (a .rlang file declaring Policy main; its "
                         "imports beside it) instead of the paper's; the run keeps its text")
-    t.add_argument("--maps", type=maps, help="maps and task ids in training order (default A-O; with --tasks: all "
-                                             "of its maps)")
+    t.add_argument("--maps", type=maps, help="maps, task ids and ranges of them (G5-G10) in training order (default "
+                                             "A-O; with --tasks: all of its maps)")
     t.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
     t.add_argument("--out", required=True, help="run folder: checkpoint, policy, training.json, tensorboard/")
     t.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")

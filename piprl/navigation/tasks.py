@@ -371,7 +371,8 @@ def find_task(task_id: str, maps: dict[str, MapTasks]) -> Task:
 
 def select_map_tasks(spec: str, maps: dict[str, MapTasks]) -> list[Task]:
     """The tasks that ``spec`` names, comma-separated: maps as :func:`select_maps` reads them (every task of
-    each) and task ids (``"A-O"``, ``"A,B3,U1"``), in the order given, each once."""
+    each), task ids and ranges of one map's task ids (``"A-O"``, ``"A,B3,U1"``, ``"G5-G10"`` or ``"G5-10"``),
+    in the order given, each once."""
     out: list[Task] = []
     for part in (p.strip() for p in spec.split(",")):
         if not part:
@@ -381,10 +382,47 @@ def select_map_tasks(spec: str, maps: dict[str, MapTasks]) -> list[Task]:
         except KeyError:
             if not part[-1].isdigit():
                 raise
-            out.append(find_task(part, maps))
+            try:
+                out.append(find_task(part, maps))
+            except KeyError:
+                span = task_range(part, maps)
+                if span is None:
+                    raise
+                out += span
     if not out:
         raise KeyError(f"{spec!r} names no task")
     return list(dict.fromkeys(out))
+
+
+def task_range(part: str, maps: dict[str, MapTasks]) -> list[Task] | None:
+    """The tasks of ``"G5-G10"`` (or ``"G5-10"``), both ends included, in the map's order; None when ``part`` is
+    not a range of task ids. A range that runs across maps, backwards or past the map's tasks is refused."""
+    bad_end = None
+    for k, dash in enumerate(part):
+        if dash not in "-–":
+            continue
+        left, right = part[:k].strip(), part[k + 1:].strip()
+        try:  # a label may hold a dash itself ("wing-2"), so every dash is tried as the range's
+            label, lo = split_task_id(left, list(maps))
+        except KeyError:
+            continue
+        try:
+            end_label, hi = (label, int(right)) if right.isdigit() else split_task_id(right, list(maps))
+        except KeyError as e:
+            bad_end = bad_end or e
+            continue
+        if end_label != label:
+            first, last = maps[end_label].tasks()[0].id, maps[label].tasks()[-1].id
+            raise KeyError(f"task range {part!r} runs from map {label} into map {end_label}: give each map's "
+                           f"tasks on their own ('{left}-{last},{first}-{right}')")
+        if lo > hi:
+            raise KeyError(f"empty task range {part!r}: {label}{lo} comes after {label}{hi}")
+        for end in (lo, hi):
+            find_task(f"{label}{end}", maps)  # an end the map lacks is named, with the tasks it has
+        return [t for t in maps[label].tasks() if lo <= split_task_id(t.id, [label])[1] <= hi]
+    if bad_end is not None:
+        raise KeyError(f"task range {part!r} ends in no task: {bad_end.args[0]}")
+    return None
 
 
 def select_maps(spec: str, maps: dict[str, MapTasks]) -> list[MapTasks]:

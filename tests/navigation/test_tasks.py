@@ -47,3 +47,16 @@ def test_tasks_are_named_by_map_range_or_id_in_the_order_given():
         select_map_tasks("G11", maps)
     with pytest.raises(KeyError, match="no map 'Z'"):
         select_map_tasks("Z", maps)
+
+
+def test_a_range_of_task_ids_names_one_maps_tasks():
+    maps = load_tasks()
+    assert [t.id for t in select_map_tasks("G5-G7,U", maps)] == ["G5", "G6", "G7"] + [f"U{i}" for i in range(1, 11)]
+    assert [t.id for t in select_map_tasks("g9–10", maps)] == ["G9", "G10"]  # the end's label may be left out
+    assert [t.id for t in select_map_tasks("A3-A3", maps)] == ["A3"]
+    for spec, message in (("A1-B3", "runs from map A into map B.*'A1-A10,B1-B3'"),
+                          ("A5-A3", "empty task range 'A5-A3'"),
+                          ("A1-A11", "no task 'A11'; map A has A1"),
+                          ("A1-Z3", "task range 'A1-Z3' ends in no task: no tasks for map 'Z'")):
+        with pytest.raises(KeyError, match=message):
+            select_map_tasks(spec, maps)
