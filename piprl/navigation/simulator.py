@@ -71,6 +71,10 @@ class SimConfig:
         option_steps: most low-level actions the waypoint Option takes per waypoint.
         arrive_m: the Option ends within this distance of its waypoint.
         slide: the robot slides along an obstacle on a blocked forward move (Habitat-Sim's default).
+        radio: the ray-traced radio: materials, tracer, receiver lattice, link budget.
+        planner: the waypoint Option's Fast-Marching planner and controller.
+        slam: the occupancy map and pose estimate that full mode plans on.
+        depth: the depth camera that SLAM maps with.
         detector: the camera's object detector (``info["detection"]``; V-SLAM's sensor), None for none.
         classifier: the link-state classifier's weights in full mode (``piprl radio classifier --train --out
             FILE``), None for the shipped ones.

@@ -17,6 +17,11 @@ class DetectorConfig:
 
     The target is seen when it lies inside the camera's ``fov_deg`` view, in line of sight on the true map
     and within ``range_m``; a visible target is still missed with probability ``miss_probability`` per look.
+
+    Attributes:
+        range_m: the farthest a transmitter in view is detected.
+        fov_deg: the camera's horizontal field of view, centred on the heading.
+        miss_probability: the chance that one look misses a transmitter in view.
     """
 
     range_m: float = 6.0

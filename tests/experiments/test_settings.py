@@ -89,6 +89,8 @@ def test_config_show_prints_a_file_that_loads(tmp_path, capsys):
     assert main(["config", "show"]) == 0
     out = capsys.readouterr().out
     assert "  max_depth: 5  # most interactions per path" in out
+    undocumented = [line for line in out.splitlines() if line.strip() and "  # " not in line]
+    assert undocumented == [], "every setting and section says what it is"
     (tmp_path / "run.yaml").write_text(out)
     assert main(["config", "show", "--config", str(tmp_path / "run.yaml"), "--set", "radio.max_depth=2",
                  "--plain"]) == 0
