@@ -1,4 +1,5 @@
-"""``piprl evaluate``, ``demo`` and ``reproduce``: NPL tables, the main job's picture, the whole experiment."""
+"""``piprl evaluate``, ``compare``, ``demo`` and ``reproduce``: NPL tables and their differences, the main job's
+picture, the whole experiment."""
 
 from __future__ import annotations
 
@@ -137,6 +138,20 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compare(args: argparse.Namespace) -> int:
+    import json
+
+    from piprl.experiments.compare import compare, compare_lines
+
+    result = compare(args.runs, args.reference, "oracle_npl" if args.over_oracle else "npl",
+                     resamples=args.resamples)
+    print("\n".join(compare_lines(result)))
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
 def register(groups) -> None:
     e = groups.add_parser("evaluate", help="NPL of an agent on every target of some maps")
     e.add_argument("--agent", default="piprl", type=agent_name,
@@ -159,6 +174,21 @@ def register(groups) -> None:
     e.add_argument("--out", help="report folder (default runs/eval_AGENT_MODE_MAPS); episodes already in its "
                                  "episodes.jsonl are kept, so a stopped evaluation continues where it was")
     e.set_defaults(func=_evaluate)
+    c = groups.add_parser("compare", help="an agent's evaluations, one per training run, against a reference's",
+                          description="Per link-state class: each evaluation folder's mean NPL over the targets all "
+                                      "of them hold, and agent - reference with a 95 %% interval that resamples "
+                                      "training runs, then targets (paired). 'lower' / 'higher' when the interval "
+                                      "lies wholly below / above 0, 'not told apart' otherwise.")
+    c.add_argument("runs", nargs="+", help="the agent's evaluation folders (piprl evaluate --out), one per training "
+                                           "run")
+    c.add_argument("--reference", nargs="+", required=True,
+                   help="the reference's evaluation folders, one per training run (one for WAN, which trains nothing)")
+    c.add_argument("--over-oracle", action="store_true",
+                   help="compare the NPL over the known-target oracle's actions on the same target and seed")
+    c.add_argument("--resamples", type=positive_int, default=9999, help="bootstrap resamples (default 9999)")
+    c.add_argument("--json", metavar="FILE", help="also write the figures to FILE as JSON")
+    c.set_defaults(func=_compare)
+
     d = groups.add_parser("demo", help="the main job: find a transmitter on a test map and draw it")
     d.add_argument("--task", help="task id, A1 … U10 (default R4, first-order NLOS on Dunmor); with --tasks one "
                                   "of that file's")

@@ -57,3 +57,33 @@ def difference_interval(a: Mapping[str, float], b: Mapping[str, float], ratio: f
     res = stats.bootstrap((x, y), statistic, paired=True, vectorized=True, n_resamples=resamples,
                           confidence_level=0.95, method="percentile", rng=np.random.default_rng(seed))
     return Interval(d, float(res.confidence_interval.low), float(res.confidence_interval.high), len(common))
+
+
+def runs_difference_interval(runs: np.ndarray, reference: np.ndarray, seed: int = 0,
+                             resamples: int = 9999) -> Interval:
+    """``mean(runs) − mean(reference)`` with a two-level 95 % interval: training runs, then targets.
+
+    ``runs`` is ``(R, T)``, R training runs of one agent × T targets (each a mean over its repeats);
+    ``reference`` is ``(Q, T)`` on the same targets (Q = 1 for an agent that trains nothing). Each resample draws
+    R and Q runs and T targets with replacement, the same targets on both sides, so the interval holds the
+    spread between training seeds as well as between targets; with one run a side it is the paired bootstrap
+    over targets. An interval wholly below 0 says the agent's NPL is lower at 95 %.
+    """
+    runs, reference = np.asarray(runs, dtype=float), np.asarray(reference, dtype=float)
+    if runs.ndim != 2 or reference.ndim != 2 or runs.shape[1] != reference.shape[1]:
+        raise ValueError(f"runs {runs.shape} and reference {reference.shape} must be (runs, targets) on the same "
+                         "targets")
+    (r, t), q = runs.shape, len(reference)
+    d = float(runs.mean() - reference.mean())
+    if t < 2:
+        return Interval(d, d, d, t)
+    rng = np.random.default_rng(seed)
+    bounds = np.repeat([r, q, t], [r, q, t])  # one resample: R runs, Q reference runs, T targets
+    draws = []
+    for start in range(0, resamples, 1000):  # in blocks, so that many runs and targets stay within memory
+        idx = rng.integers(0, np.broadcast_to(bounds, (min(1000, resamples - start), r + q + t)))
+        rows, refs, cols = idx[:, :r], idx[:, r:r + q], idx[:, r + q:]
+        draws.append(runs[rows[:, :, None], cols[:, None, :]].mean(axis=(1, 2))
+                     - reference[refs[:, :, None], cols[:, None, :]].mean(axis=(1, 2)))
+    low, high = np.percentile(np.concatenate(draws), [2.5, 97.5])
+    return Interval(d, float(low), float(high), t)

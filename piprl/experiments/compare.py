@@ -1,0 +1,63 @@
+"""An agent's evaluations, one per training run, against a reference's: NPL per class with seeds resampled."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from piprl.experiments.evaluate import read_episodes_csv
+from piprl.experiments.reproduce import CLASSES, npl_by_target
+from piprl.experiments.stats import per_target_means, runs_difference_interval
+
+
+def class_means(folder: str | Path, key: str = "npl") -> dict[str, dict[str, float]]:
+    """``{class: {target: mean NPL over its repeats}}`` of one ``piprl evaluate --out`` folder; ``key``
+    ``"oracle_npl"`` for the NPL over the known-target oracle's actions."""
+    path = Path(folder) / "episodes.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"{folder}: no episodes.csv (give folders that `piprl evaluate --out` wrote)")
+    return {c: per_target_means(t) for c, t in npl_by_target(read_episodes_csv(path), key).items()}
+
+
+def verdict(low: float, high: float) -> str:
+    """What an interval of ``agent − reference`` says."""
+    return "lower" if high < 0 else "higher" if low > 0 else "not told apart"
+
+
+def compare(runs: list[str | Path], reference: list[str | Path], key: str = "npl", seed: int = 0,
+            resamples: int = 9999) -> dict:
+    """Per link-state class: each run's mean NPL over the targets every folder holds, the mean over runs, and
+    ``agent − reference`` with its two-level interval (:func:`~piprl.experiments.stats.runs_difference_interval`).
+    A class that fewer than two common targets hold is left out."""
+    agent = [class_means(f, key) for f in runs]
+    refs = [class_means(f, key) for f in reference]
+    out: dict = {"runs": [str(f) for f in runs], "reference": [str(f) for f in reference], "key": key, "classes": {}}
+    for c in CLASSES:
+        targets = sorted(set.intersection(*(set(m.get(c, {})) for m in agent + refs)))
+        if len(targets) < 2:
+            continue
+        a = np.array([[m[c][t] for t in targets] for m in agent])
+        b = np.array([[m[c][t] for t in targets] for m in refs])
+        d = runs_difference_interval(a, b, seed, resamples)
+        out["classes"][c] = {"targets": len(targets), "per_run": [round(float(v), 3) for v in a.mean(axis=1)],
+                             "mean": round(float(a.mean()), 3),
+                             "reference_per_run": [round(float(v), 3) for v in b.mean(axis=1)],
+                             "reference": round(float(b.mean()), 3),
+                             "difference": [round(d.estimate, 3), round(d.low, 3), round(d.high, 3)],
+                             "verdict": verdict(d.low, d.high)}
+    if not out["classes"]:
+        raise ValueError("the folders share no class with two or more targets: were they evaluated on the same "
+                         "maps?")
+    return out
+
+
+def compare_lines(result: dict) -> list[str]:
+    """One line per class, as ``piprl compare`` prints them."""
+    lines = []
+    for c, r in result["classes"].items():
+        d, low, high = r["difference"]
+        lines.append(f"{c}: {r['targets']} targets; runs {' / '.join(f'{m:.2f}' for m in r['per_run'])}, mean "
+                     f"{r['mean']:.2f}; reference {' / '.join(f'{m:.2f}' for m in r['reference_per_run'])}, mean "
+                     f"{r['reference']:.2f}; difference {d:+.2f} [{low:+.2f}, {high:+.2f}]: {r['verdict']}")
+    return lines
