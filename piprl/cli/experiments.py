@@ -116,6 +116,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     one_core()
     config = ReproduceConfig.quick() if args.quick else ReproduceConfig()
+    config = dataclasses.replace(config, seeds=args.seeds)
     if args.config or args.settings:
         settings, chosen = settings_of(args)
         if "mode" in chosen or "horizon" in chosen:
@@ -130,6 +131,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     if res["missing"]:
         print("not complete: " + "; ".join(res["missing"]))
         print(f"continue with: piprl reproduce --out {out}" + (" --quick" if args.quick else "")
+              + (f" --seeds {args.seeds}" if args.seeds > 1 else "")
               + (f" {settings_command(args)}" if args.config or args.settings else ""))
     print(f"wrote {out / 'report' / 'report.md'} ({(time.monotonic() - t0) / 60:.1f} min)")
     if args.export:
@@ -212,6 +214,9 @@ def register(groups) -> None:
     r.add_argument("--out", help="run folder (default runs/reproduce, or runs/reproduce_quick); run the same "
                                  "command again to continue a stopped run")
     r.add_argument("--quick", action="store_true", help="a small subset end to end, in minutes")
+    r.add_argument("--seeds", type=positive_int, default=1,
+                   help="training runs of each trained agent (seeds 0, 1, …; default 1): the orderings then resample "
+                        "runs as well as targets")
     r.add_argument("--max-minutes", type=positive_float, help="stop after this long (resume later)")
     r.add_argument("--jobs", type=positive_int, default=None, help="parallel processes (default: all cores)")
     r.add_argument("--backend", choices=BACKENDS, default="process", help="local processes (default) or Ray")

@@ -5,8 +5,9 @@ any time: trainings resume from their checkpoints, evaluations keep the episodes
 
     out/config.json            the configuration, settings included (a run continues only with the same one)
     out/log.jsonl              one line per start: when, which piprl (version, git commit), what was left to do
-    out/train/VARIANT/         piprl train folders: piprl, nprl, piprl-no-snr, piprl-no-link-state
-    out/eval/AGENT/            piprl evaluate folders: oracle, wan, vslam and the trained variants
+    out/train/VARIANT/         piprl train folders: piprl, nprl, piprl-no-snr, piprl-no-link-state (with
+                               ``seeds`` > 1 also VARIANT_seedS, one per further training seed)
+    out/eval/AGENT/            piprl evaluate folders: oracle, wan, vslam and each training run
     out/report/report.md       Tables 1–3, the paper's numbers beside them, each ordering with its interval
     out/report/*.png           training curves, NPL per class with intervals
     out/report/results.json    every figure of the report
@@ -41,9 +42,12 @@ class ReproduceConfig:
     Attributes:
         train_tasks, max_episodes, horizon, rotation_tasks, rotation_max_episodes, num_envs: the training
             protocol (:class:`~piprl.experiments.train.TrainConfig`), the same for every variant.
-        eval_maps, repeats, eval_mode: the evaluation protocol (P–U, 20 repeats, full mode).
+        eval_maps, repeats, eval_mode: the evaluation protocol (P–U, 20 repeats, full mode); ``eval_maps`` names
+            maps or tasks as ``piprl evaluate --maps`` does.
         variants: trained agents (keys of :data:`VARIANTS`); baselines: the untrained ones.
         seed: training seed of every variant, first evaluation seed.
+        seeds: training runs of each variant, with seeds ``seed``, ``seed + 1``, …; every run is evaluated on
+            the same episodes, and the orderings resample runs, then targets.
         sim: the simulator and radio settings of every training and evaluation (``--config``; None: the
             defaults). Its mode and horizon are the protocol's (fast mode and ``horizon`` for training,
             ``eval_mode`` for evaluation), so the settings leave them at their defaults.
@@ -61,12 +65,15 @@ class ReproduceConfig:
     variants: tuple[str, ...] = tuple(VARIANTS)
     baselines: tuple[str, ...] = BASELINES
     seed: int = 0
+    seeds: int = 1
     sim: SimConfig | None = None
 
     def __post_init__(self):
         if self.sim is not None and (self.sim.mode, self.sim.horizon) != (SimConfig.mode, SimConfig.horizon):
             raise ValueError("the reproduction sets mode (fast for training, full for evaluation) and the horizon "
                              "itself; leave mode and horizon out of its settings")
+        if isinstance(self.seeds, bool) or not isinstance(self.seeds, int) or self.seeds < 1:
+            raise ValueError(f"seeds must be a whole number of training runs, 1 or more, got {self.seeds!r}")
         unknown = [v for v in self.variants if v not in VARIANTS] + [b for b in self.baselines if b not in BASELINES]
         if unknown:
             raise ValueError(f"unknown agents {unknown}; trained: {', '.join(VARIANTS)}; baselines: "
@@ -88,34 +95,45 @@ class ReproduceConfig:
         names = {f.name for f in fields(cls)}
         if isinstance(d, dict) and "sim" not in d:
             d = {**d, "sim": None}  # a run from before settings files: the defaults
+        if isinstance(d, dict) and "seeds" not in d:
+            d = {**d, "seeds": 1}  # a run from before several training seeds: one
         if not isinstance(d, dict) or set(d) != names:
             raise ValueError("not a reproduce configuration of this piprl")
         sim = settings_from_dict(d["sim"], "the reproduction's settings") if d["sim"] is not None else None
         return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k != "sim"}, sim=sim)
 
-    def train_config(self, variant: str):
+    def runs(self, variant: str) -> list[str]:
+        """The training runs of a variant by folder name: ``variant`` (seed ``seed``), then ``variant_seedS``."""
+        return [variant] + [f"{variant}_seed{self.seed + k}" for k in range(1, self.seeds)]
+
+    def trained(self) -> list[tuple[str, str, int]]:
+        """Every training run: (folder name, variant, training seed)."""
+        return [(name, v, self.seed + k) for v in self.variants for k, name in enumerate(self.runs(v))]
+
+    def train_config(self, variant: str, seed: int | None = None):
         from piprl.agents.learner import LearnerConfig
         from piprl.experiments.train import TrainConfig
 
         agent, ablate = VARIANTS[variant]
-        return TrainConfig(learner=LearnerConfig(agent=agent, ablate=ablate, seed=self.seed), tasks=self.train_tasks,
+        seed = self.seed if seed is None else seed
+        return TrainConfig(learner=LearnerConfig(agent=agent, ablate=ablate, seed=seed), tasks=self.train_tasks,
                            max_episodes=self.max_episodes, horizon=self.horizon, rotation_tasks=self.rotation_tasks,
                            rotation_max_episodes=self.rotation_max_episodes, num_envs=self.num_envs, sim=self.sim)
 
 
-def _train(variant: str, config: dict, out_dir: str, stop_at_unix_s: float | None) -> dict:
-    """Worker: train (or continue) one variant until ``stop_at_unix_s`` (wall clock: a job may start late, when
-    a worker frees up, or on another machine of a Ray cluster); how far it got."""
+def _train(name: str, variant: str, seed: int, config: dict, out_dir: str, stop_at_unix_s: float | None) -> dict:
+    """Worker: train (or continue) one training run of a variant until ``stop_at_unix_s`` (wall clock: a job may
+    start late, when a worker frees up, or on another machine of a Ray cluster); how far it got."""
     from piprl.experiments.train import Trainer
 
     one_core()
-    cfg = ReproduceConfig.from_dict(config).train_config(variant)
+    cfg = ReproduceConfig.from_dict(config).train_config(variant, seed)
     out = Path(out_dir)
     trainer = Trainer(cfg, out, command=train_command(cfg, out), resume=(out / "checkpoint.pt").exists())
     max_seconds = None if stop_at_unix_s is None else stop_at_unix_s - time.time()
     if trainer.stage_index < len(trainer.stages) and (max_seconds is None or max_seconds > 0):
         trainer.run(progress=False, max_seconds=max_seconds)
-    return {"variant": variant, "stages_done": trainer.stage_index, "stages": len(trainer.stages)}
+    return {"variant": name, "stages_done": trainer.stage_index, "stages": len(trainer.stages)}
 
 
 def code_version() -> str:
@@ -137,8 +155,8 @@ def code_version() -> str:
 
 
 def _unfinished_trainings(config: ReproduceConfig, out: Path) -> list[str]:
-    """The variants whose training has not run through all its stages."""
-    return [v for v in config.variants if (s := _status(out, v)) is None or s[0] < s[1]]
+    """The training runs that have not run through all their stages."""
+    return [name for name, _, _ in config.trained() if (s := _status(out, name)) is None or s[0] < s[1]]
 
 
 def _missing_parts(config: ReproduceConfig, out: Path) -> list[str]:
@@ -149,8 +167,8 @@ def _missing_parts(config: ReproduceConfig, out: Path) -> list[str]:
 
 
 def _agents(config: ReproduceConfig) -> list[str]:
-    """Every evaluated agent, the oracle first (the others are normalised by it)."""
-    return list(dict.fromkeys(("oracle", *config.baselines, *config.variants)))
+    """Every evaluated agent, the oracle first (the others are normalised by it), then each training run."""
+    return list(dict.fromkeys(("oracle", *config.baselines, *(name for name, _, _ in config.trained()))))
 
 
 def _stored_episodes(config: ReproduceConfig, out: Path, name: str) -> list:
@@ -161,11 +179,9 @@ def _stored_episodes(config: ReproduceConfig, out: Path, name: str) -> list:
 
 
 def _expected_episodes(config: ReproduceConfig) -> int:
-    from piprl.navigation.tasks import load_tasks
-    from piprl.world.maps import parse_map_range
+    from piprl.navigation.tasks import load_tasks, select_map_tasks
 
-    all_tasks = load_tasks()
-    return sum(len(all_tasks[e.label].targets) for e in parse_map_range(config.eval_maps)) * config.repeats
+    return len(select_map_tasks(config.eval_maps, load_tasks())) * config.repeats  # maps or task ids, as evaluate
 
 
 def train_command(cfg, out: Path) -> str:
@@ -176,6 +192,11 @@ def train_command(cfg, out: Path) -> str:
               f"{cfg.rotation_tasks} --rotation-max-episodes {cfg.rotation_max_episodes} --num-envs {cfg.num_envs} "
               f"--seed {lc.seed}" + (f" --config {out / 'settings.yaml'}" if cfg.sim is not None else "")
             + f" --out {out}  # run by piprl reproduce")
+
+
+def _variant_of(config: ReproduceConfig, name: str) -> str | None:
+    """The variant a training run's folder name belongs to; None for a baseline."""
+    return next((v for run, v, _ in config.trained() if run == name), None)
 
 
 def _status(out: Path, variant: str) -> tuple[int, int] | None:
@@ -215,10 +236,11 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
     if todo:
         log(f"training {', '.join(todo)} ({config.train_tasks}, at most {config.max_episodes} episodes per task)")
         stop_at = None if deadline is None else time.time() + left()
-        jobs = [(v, config.to_dict(), str(out / "train" / v), stop_at) for v in todo]
+        runs = {name: (v, seed) for name, v, seed in config.trained()}
+        jobs = [(name, *runs[name], config.to_dict(), str(out / "train" / name), stop_at) for name in todo]
         for _, r in run_jobs(_train, jobs, backend):
             log(f"  {r['variant']}: {r['stages_done']}/{r['stages']} stages")
-    trained = all((s := _status(out, v)) is not None and s[0] == s[1] for v in config.variants)
+    trained = all((s := _status(out, name)) is not None and s[0] == s[1] for name, _, _ in config.trained())
 
     # 2. evaluations: the oracle first (every other agent is normalised by it), then the rest
     if trained and (deadline is None or left() > 0):
@@ -226,8 +248,8 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
         for name in _agents(config):
             if deadline is not None and left() <= 0:
                 break
-            agent, checkpoint = (VARIANTS[name][0], out / "train" / name / "policy.pt") if name in VARIANTS \
-                else (name, None)
+            variant = _variant_of(config, name)
+            agent, checkpoint = (VARIANTS[variant][0], out / "train" / name / "policy.pt") if variant else (name, None)
             store = evaluation_folder(out / "eval" / name, agent, config.eval_mode, checkpoint, config.sim)
             episodes = evaluate(agent, config.eval_maps, config.repeats, config.eval_mode, config.seed, backend,
                                 checkpoint=checkpoint, store=store, oracle=oracle or None, progress=progress,
@@ -245,7 +267,8 @@ def evaluation_report(config: ReproduceConfig, out: Path, name: str, checkpoint:
     that runs (or continues) exactly this evaluation, its seeds and settings."""
     from piprl.experiments.evaluate import evaluation_stamp
 
-    agent = VARIANTS[name][0] if name in VARIANTS else name
+    variant = _variant_of(config, name)
+    agent = VARIANTS[variant][0] if variant else name
     folder = out / "eval" / name
     command = (f"piprl evaluate --agent {agent}" + (f" --checkpoint {checkpoint}" if checkpoint else "")
                + f" --maps {config.eval_maps} --repeats {config.repeats} --mode {config.eval_mode} --seed {config.seed}"
@@ -303,12 +326,18 @@ def npl_by_target(episodes, key: str = "npl") -> dict[str, dict[str, list[float]
 def collect_results(config: ReproduceConfig, out: Path) -> dict:
     """Everything the report shows, from the run folders as they are (a partial run gives a partial report)."""
     from piprl.experiments.evaluate import summarise
-    from piprl.experiments.stats import difference_interval, mean_interval, per_target_means
+    from piprl.experiments.stats import (
+        Interval,
+        difference_interval,
+        mean_interval,
+        per_target_means,
+        runs_difference_interval,
+    )
 
     res: dict = {"config": config.to_dict(), "training": {}, "evaluation": {}, "orderings": [], "missing": [],
                  "log": [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines() if line.strip()]
                  if (out / "log.jsonl").exists() else []}
-    for v in config.variants:
+    for v, _, _ in config.trained():
         doc = out / "train" / v / "training.json"
         if not doc.exists():
             res["missing"].append(f"training of {v}")
@@ -338,10 +367,36 @@ def collect_results(config: ReproduceConfig, out: Path) -> dict:
         verdict = "holds" if hi < want_below else "does not hold" if lo > want_below else "not told apart"
         res["orderings"].append({"claim": claim, **asdict(interval), "verdict": verdict})
 
+    def runs_of(agent: str, have: dict) -> list[str]:
+        """An agent's training runs that ``have`` holds (a baseline is its own one run)."""
+        return [n for n in (config.runs(agent) if agent in VARIANTS else [agent]) if n in have]
+
+    def between(a: list[dict[str, float]], b: list[dict[str, float]], ratio: float = 1.0):
+        """``mean(a) − ratio · mean(b)`` over the targets every run holds: with one run a side the paired
+        bootstrap over targets, with more the two-level one (runs, then targets)."""
+        if not a or not b or not all(a + b):
+            return None
+        common = sorted(set.intersection(*(set(m) for m in a + b)))
+        if not common:
+            return None
+        if len(a) == len(b) == 1:
+            return difference_interval(a[0], b[0], ratio)
+        return runs_difference_interval(np.array([[m[t] for t in common] for m in a]),
+                                        np.array([[m[t] for t in common] for m in b]), ratio=ratio)
+
     def pair(a: str, b: str, cls: str, ratio: float = 1.0):
-        if a in ev and b in ev and ev[a]["per_target"].get(cls) and ev[b]["per_target"].get(cls):
-            return difference_interval(ev[a]["per_target"][cls], ev[b]["per_target"][cls], ratio)
-        return None
+        return between([ev[n]["per_target"].get(cls) for n in runs_of(a, ev)],
+                       [ev[n]["per_target"].get(cls) for n in runs_of(b, ev)], ratio)
+
+    def at_most(limit: float, key: str) -> Interval | None:
+        """PiPRL's LOS mean (over runs and targets) minus ``limit``, with its interval."""
+        per_run = [ev[n][key].get("LOS") for n in runs_of("piprl", ev)]
+        if not per_run or not all(per_run):
+            return None
+        if len(per_run) == 1:
+            m = asdict(mean_interval(per_run[0]))
+            return Interval(m["estimate"] - limit, m["low"] - limit, m["high"] - limit, m["n"])
+        return between(per_run, [dict.fromkeys(per_run[0], limit)])
 
     for a, b, ratio, claim in (("piprl", "wan", 1.0, "PiPRL < WAN in 2+-NLOS (NPL difference)"),
                                ("wan", "nprl", 1.0, "WAN < NPRL in 2+-NLOS (NPL difference)"),
@@ -351,22 +406,14 @@ def collect_results(config: ReproduceConfig, out: Path) -> dict:
     for abl in ("piprl-no-snr", "piprl-no-link-state"):
         if (d := pair("piprl", abl, "2+-NLOS")) is not None:
             ordering(f"PiPRL < {abl} in 2+-NLOS (NPL difference)", d)
-    if "piprl" in ev and "LOS" in ev["piprl"]["class_mean"]:
-        m = ev["piprl"]["class_mean"]["LOS"]
-        from piprl.experiments.stats import Interval
-
-        ordering("PiPRL's LOS NPL ≤ 1.15 (mean − 1.15)", Interval(m["estimate"] - 1.15, m["low"] - 1.15,
-                                                                  m["high"] - 1.15, m["n"]))
-        if "LOS" in ev["piprl"]["class_mean_oracle"]:
-            m = ev["piprl"]["class_mean_oracle"]["LOS"]
-            ordering("PiPRL's LOS NPL over the oracle's ≤ 1.05 (mean − 1.05)",
-                     Interval(m["estimate"] - 1.05, m["low"] - 1.05, m["high"] - 1.05, m["n"]))
-    if "piprl" in tr and "nprl" in tr:
-        cap = config.max_episodes
-        a, b = _episodes_per_task(tr["piprl"]["records"], cap), _episodes_per_task(tr["nprl"]["records"], cap)
-        if set(a) & set(b):
-            ordering("PiPRL needs ≤ 0.5 × NPRL's episodes per task (PiPRL − 0.5 · NPRL)",
-                     difference_interval(a, b, 0.5))
+    if (d := at_most(1.15, "per_target")) is not None:
+        ordering("PiPRL's LOS NPL ≤ 1.15 (mean − 1.15)", d)
+        if (d := at_most(1.05, "per_target_oracle")) is not None:
+            ordering("PiPRL's LOS NPL over the oracle's ≤ 1.05 (mean − 1.05)", d)
+    cap = config.max_episodes
+    episodes = [[_episodes_per_task(tr[n]["records"], cap) for n in runs_of(v, tr)] for v in ("piprl", "nprl")]
+    if (d := between(*episodes, 0.5)) is not None:
+        ordering("PiPRL needs ≤ 0.5 × NPRL's episodes per task (PiPRL − 0.5 · NPRL)", d)
     return res
 
 
@@ -387,13 +434,18 @@ def write_report(res: dict, folder: Path) -> Path:
     (folder / "results.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
     figures = _figures(res, folder)
     cfg = res["config"]
+    config = ReproduceConfig.from_dict(cfg)
+    seeds = ("Each trained agent is one training run, so they leave out how much another training seed would move "
+             "it." if config.seeds == 1 else
+             f"Each trained agent is {config.seeds} training runs (seeds {config.seed}–"
+             f"{config.seed + config.seeds - 1}, NAME_seedS for the later ones), evaluated on the same episodes; the "
+             "orderings resample training runs, then targets.")
     lines = ["# Reproduction of the paper's experiment", "",
              f"Training: tasks {cfg['train_tasks']}, at most {cfg['max_episodes']} episodes per task, horizon "
              f"{cfg['horizon']}, fast mode, {cfg['num_envs']} episodes side by side, seed {cfg['seed']}. "
              f"Evaluation: maps {cfg['eval_maps']}, {cfg['repeats']} repeats per target, {cfg['eval_mode']} mode. "
              f"Simulator and radio settings: {_settings_text(cfg.get('sim'))}. "
-             "Intervals are 95 % bootstrap intervals over targets (tasks, for episode counts). Each trained agent is "
-             "one training run, so they leave out how much another training seed would move it.", ""]
+             "Intervals are 95 % bootstrap intervals over targets (tasks, for episode counts). " + seeds, ""]
     runs = [r for r in res.get("log", []) if r.get("left")]  # the starts that had something to run
     if runs:
         lines += ["Run by: " + "; ".join(f"{r['code']} from {r['started']} ({', '.join(r['left'])} to do)"
@@ -407,7 +459,8 @@ def write_report(res: dict, folder: Path) -> Path:
         lines += ["## Table 1: training cost per map", "",
                   "Episodes to the criterion, averaged over the map's tasks (a task never solved counts its cap), "
                   "and CPU-hours of the map's own tasks (one core each; NPRL's rotation revisits in the last "
-                  "row). Paper: GPU hours on a Threadripper 3990X with an RTX 8000.", ""]
+                  "row). Paper: GPU hours on a Threadripper 3990X with an RTX 8000."
+                  + (" The table shows each variant's first training run." if config.seeds > 1 else ""), ""]
         names = [v for v in ("piprl", "nprl") if v in tr]
         head = "| map | " + " | ".join(f"{n} episodes | {n} CPU-h" for n in names) + \
                " | paper PiPRL episodes | paper NPRL episodes |"
@@ -448,7 +501,7 @@ def write_report(res: dict, folder: Path) -> Path:
                 cells = []
                 for k, c in enumerate(CLASSES):
                     r = next((r for r in d["summary"] if r["map"] == m and r["class"] == c), None)
-                    pp = paper.NPL.get(name, {}).get(m)
+                    pp = paper.NPL.get(_variant_of(config, name) or name, {}).get(m)
                     cells.append((f"{r['npl_mean']:.2f} ± {r['npl_std']:.2f}" if r else "-")
                                  + (f" ({pp[k]:.2f})" if pp else ""))
                 lines.append(f"| {m} | " + " | ".join(cells) + " |")
@@ -460,14 +513,16 @@ def write_report(res: dict, folder: Path) -> Path:
             lines.append("")
         lines += [f"![NPL per class]({figures['npl'].name})", ""]
         # Table 3
-        rows = [n for n in ("wan", "piprl", "piprl-no-snr", "piprl-no-link-state") if n in ev]
+        rows = [n for v in ("wan", "piprl", "piprl-no-snr", "piprl-no-link-state")
+                for n in (config.runs(v) if v in VARIANTS else [v]) if n in ev]
         if rows:
             lines += ["## Table 3: ablations, NPL over all test targets", "",
                       "| agent | " + " | ".join(CLASSES) + " | paper |", "|---|---|---|---|---|"]
             for n in rows:
                 cm = ev[n]["class_mean"]
                 lines.append(f"| {n} | " + " | ".join(str(_interval(cm[c])) if c in cm else "-" for c in CLASSES)
-                             + " | " + " / ".join(f"{x:.2f}" for x in paper.ABLATION[n]) + " |")
+                             + " | " + " / ".join(f"{x:.2f}" for x in paper.ABLATION[_variant_of(config, n) or n])
+                             + " |")
             lines.append("")
     if res["orderings"]:
         lines += ["## The orderings the paper's claims rest on", "",

@@ -59,9 +59,9 @@ def difference_interval(a: Mapping[str, float], b: Mapping[str, float], ratio: f
     return Interval(d, float(res.confidence_interval.low), float(res.confidence_interval.high), len(common))
 
 
-def runs_difference_interval(runs: np.ndarray, reference: np.ndarray, seed: int = 0,
-                             resamples: int = 9999) -> Interval:
-    """``mean(runs) − mean(reference)`` with a two-level 95 % interval: training runs, then targets.
+def runs_difference_interval(runs: np.ndarray, reference: np.ndarray, seed: int = 0, resamples: int = 9999,
+                             ratio: float = 1.0) -> Interval:
+    """``mean(runs) − ratio · mean(reference)`` with a two-level 95 % interval: training runs, then targets.
 
     ``runs`` is ``(R, T)``, R training runs of one agent × T targets (each a mean over its repeats);
     ``reference`` is ``(Q, T)`` on the same targets (Q = 1 for an agent that trains nothing). Each resample draws
@@ -74,7 +74,7 @@ def runs_difference_interval(runs: np.ndarray, reference: np.ndarray, seed: int 
         raise ValueError(f"runs {runs.shape} and reference {reference.shape} must be (runs, targets) on the same "
                          "targets")
     (r, t), q = runs.shape, len(reference)
-    d = float(runs.mean() - reference.mean())
+    d = float(runs.mean() - ratio * reference.mean())
     if t < 2:
         return Interval(d, d, d, t)
     rng = np.random.default_rng(seed)
@@ -84,6 +84,6 @@ def runs_difference_interval(runs: np.ndarray, reference: np.ndarray, seed: int 
         idx = rng.integers(0, np.broadcast_to(bounds, (min(1000, resamples - start), r + q + t)))
         rows, refs, cols = idx[:, :r], idx[:, r:r + q], idx[:, r + q:]
         draws.append(runs[rows[:, :, None], cols[:, None, :]].mean(axis=(1, 2))
-                     - reference[refs[:, :, None], cols[:, None, :]].mean(axis=(1, 2)))
+                     - ratio * reference[refs[:, :, None], cols[:, None, :]].mean(axis=(1, 2)))
     low, high = np.percentile(np.concatenate(draws), [2.5, 97.5])
     return Interval(d, float(low), float(high), t)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from piprl.experiments.evaluate import read_episodes_csv, read_store
@@ -71,3 +72,25 @@ def test_a_stopped_reproduction_says_what_is_missing(tmp_path):
 def test_unknown_agents_are_refused():
     with pytest.raises(ValueError, match="unknown agents"):
         ReproduceConfig(variants=("pirl",))
+
+
+def test_several_training_seeds_are_trained_evaluated_and_resampled(tmp_path):
+    config = ReproduceConfig(**{**TINY.__dict__, "train_tasks": "U1", "eval_maps": "U1-U2,U7", "variants": ("piprl",),
+                                "baselines": ("oracle",), "seeds": 2})
+    assert config.runs("piprl") == ["piprl", "piprl_seed1"]
+    res = reproduce(config, tmp_path, progress=False, log=lambda s: None)
+    assert not res["missing"], res["missing"]
+    assert set(res["evaluation"]) == {"oracle", "piprl", "piprl_seed1"}
+    seeds = [json.loads((tmp_path / "train" / n / "training.json").read_text())["config"]["learner"]["seed"]
+             for n in ("piprl", "piprl_seed1")]
+    assert seeds == [0, 1]
+    # the claims rest on both runs: PiPRL's side is the mean of the two evaluations
+    (claim,) = [o for o in res["orderings"] if o["claim"].startswith("PiPRL's LOS NPL ≤ 1.15")]
+    per_run = [np.mean(list(res["evaluation"][n]["per_target"]["LOS"].values())) for n in ("piprl", "piprl_seed1")]
+    assert claim["estimate"] == pytest.approx(np.mean(per_run) - 1.15) and claim["n"] == 2
+    report = (tmp_path / "report" / "report.md").read_text()
+    assert "Each trained agent is 2 training runs (seeds 0–1" in report and "### piprl_seed1:" in report
+    with pytest.raises(ValueError, match="seeds"):
+        ReproduceConfig(seeds=0)
+    old = {k: v for k, v in TINY.to_dict().items() if k != "seeds"}  # a run folder from before --seeds
+    assert ReproduceConfig.from_dict(old) == TINY
