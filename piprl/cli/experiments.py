@@ -178,9 +178,10 @@ def register(groups) -> None:
     e.set_defaults(func=_evaluate)
     c = groups.add_parser("compare", help="an agent's evaluations, one per training run, against a reference's",
                           description="Per link-state class: each evaluation folder's mean NPL over the targets all "
-                                      "of them hold, and agent - reference with a 95 %% interval that resamples "
+                                      "of them hold, and agent - reference with a 95 % interval that resamples "
                                       "training runs, then targets (paired). 'lower' / 'higher' when the interval "
-                                      "lies wholly below / above 0, 'not told apart' otherwise.")
+                                      "lies wholly below / above 0, 'not told apart' otherwise. Give the agent's "
+                                      "folders first, then --reference and the reference's.")
     c.add_argument("runs", nargs="+", help="the agent's evaluation folders (piprl evaluate --out), one per training "
                                            "run")
     c.add_argument("--reference", nargs="+", required=True,
