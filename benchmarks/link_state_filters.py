@@ -34,8 +34,7 @@ def _task(agent_name: str, task_id: str, seeds: list[int]) -> list[tuple[list[in
     sim = env.unwrapped.sim
 
     def truth() -> int:
-        p = sim.robot.pose
-        return int(sim.radio_map.link_state[int(sim.radio_map.nearest(p.x_m, p.y_m))])
+        return int(sim.radio_map.link_state_at(sim.robot.pose.x_m, sim.robot.pose.y_m))
 
     out = []
     for seed in seeds:
@@ -68,10 +67,10 @@ def confirm(est: list[int]) -> list[int]:
 def majority3(est: list[int]) -> list[int]:
     """The most frequent of the last three estimates; ties go to the newest."""
     out = []
-    for i, e in enumerate(est):
-        counts = Counter(est[max(0, i - 2):i + 1])
-        top = max(counts.values())
-        out.append(e if counts[e] == top else next(s for s in reversed(est[max(0, i - 2):i + 1]) if counts[s] == top))
+    for i in range(len(est)):
+        window = est[max(0, i - 2):i + 1]
+        counts = Counter(window)
+        out.append(next(s for s in reversed(window) if counts[s] == max(counts.values())))
     return out
 
 
