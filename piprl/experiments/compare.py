@@ -8,7 +8,7 @@ import numpy as np
 
 from piprl.experiments.evaluate import read_episodes_csv
 from piprl.experiments.reproduce import CLASSES, npl_by_target
-from piprl.experiments.stats import per_target_means, runs_difference_interval
+from piprl.experiments.stats import per_target_means, runs_interval
 
 
 def class_means(folder: str | Path, key: str = "npl") -> dict[str, dict[str, float]]:
@@ -28,8 +28,9 @@ def verdict(low: float, high: float) -> str:
 def compare(runs: list[str | Path], reference: list[str | Path], key: str = "npl", seed: int = 0,
             resamples: int = 9999) -> dict:
     """Per link-state class: each run's mean NPL over the targets every folder holds, the mean over runs, and
-    ``agent − reference`` with its two-level interval (:func:`~piprl.experiments.stats.runs_difference_interval`).
-    A class that fewer than two common targets hold is left out."""
+    ``agent − reference`` with its interval (:func:`~piprl.experiments.stats.runs_interval`: two-level, runs then
+    targets; with one folder a side the paired bootstrap over targets, as ``piprl reproduce`` reports it). A
+    class that fewer than two common targets hold is left out."""
     agent = [class_means(f, key) for f in runs]
     refs = [class_means(f, key) for f in reference]
     out: dict = {"runs": [str(f) for f in runs], "reference": [str(f) for f in reference], "key": key, "classes": {}}
@@ -39,7 +40,7 @@ def compare(runs: list[str | Path], reference: list[str | Path], key: str = "npl
             continue
         a = np.array([[m[c][t] for t in targets] for m in agent])
         b = np.array([[m[c][t] for t in targets] for m in refs])
-        d = runs_difference_interval(a, b, seed, resamples)
+        d = runs_interval([m[c] for m in agent], [m[c] for m in refs], seed=seed, resamples=resamples)
         out["classes"][c] = {"targets": len(targets), "per_run": [round(float(v), 3) for v in a.mean(axis=1)],
                              "mean": round(float(a.mean()), 3),
                              "reference_per_run": [round(float(v), 3) for v in b.mean(axis=1)],

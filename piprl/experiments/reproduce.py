@@ -102,9 +102,12 @@ class ReproduceConfig:
         sim = settings_from_dict(d["sim"], "the reproduction's settings") if d["sim"] is not None else None
         return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k != "sim"}, sim=sim)
 
-    def runs(self, variant: str) -> list[str]:
-        """The training runs of a variant by folder name: ``variant`` (seed ``seed``), then ``variant_seedS``."""
-        return [variant] + [f"{variant}_seed{self.seed + k}" for k in range(1, self.seeds)]
+    def runs(self, agent: str) -> list[str]:
+        """An agent's runs by folder name: for a variant ``agent`` (seed ``seed``), then ``agent_seedS``; a
+        baseline trains nothing and is its own one run."""
+        if agent not in VARIANTS:
+            return [agent]
+        return [agent] + [f"{agent}_seed{self.seed + k}" for k in range(1, self.seeds)]
 
     def trained(self) -> list[tuple[str, str, int]]:
         """Every training run: (folder name, variant, training seed)."""
@@ -326,13 +329,7 @@ def npl_by_target(episodes, key: str = "npl") -> dict[str, dict[str, list[float]
 def collect_results(config: ReproduceConfig, out: Path) -> dict:
     """Everything the report shows, from the run folders as they are (a partial run gives a partial report)."""
     from piprl.experiments.evaluate import summarise
-    from piprl.experiments.stats import (
-        Interval,
-        difference_interval,
-        mean_interval,
-        per_target_means,
-        runs_difference_interval,
-    )
+    from piprl.experiments.stats import Interval, mean_interval, per_target_means, runs_interval
 
     res: dict = {"config": config.to_dict(), "training": {}, "evaluation": {}, "orderings": [], "missing": [],
                  "log": [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines() if line.strip()]
@@ -369,24 +366,11 @@ def collect_results(config: ReproduceConfig, out: Path) -> dict:
 
     def runs_of(agent: str, have: dict) -> list[str]:
         """An agent's training runs that ``have`` holds (a baseline is its own one run)."""
-        return [n for n in (config.runs(agent) if agent in VARIANTS else [agent]) if n in have]
-
-    def between(a: list[dict[str, float]], b: list[dict[str, float]], ratio: float = 1.0):
-        """``mean(a) − ratio · mean(b)`` over the targets every run holds: with one run a side the paired
-        bootstrap over targets, with more the two-level one (runs, then targets)."""
-        if not a or not b or not all(a + b):
-            return None
-        common = sorted(set.intersection(*(set(m) for m in a + b)))
-        if not common:
-            return None
-        if len(a) == len(b) == 1:
-            return difference_interval(a[0], b[0], ratio)
-        return runs_difference_interval(np.array([[m[t] for t in common] for m in a]),
-                                        np.array([[m[t] for t in common] for m in b]), ratio=ratio)
+        return [n for n in config.runs(agent) if n in have]
 
     def pair(a: str, b: str, cls: str, ratio: float = 1.0):
-        return between([ev[n]["per_target"].get(cls) for n in runs_of(a, ev)],
-                       [ev[n]["per_target"].get(cls) for n in runs_of(b, ev)], ratio)
+        return runs_interval([ev[n]["per_target"].get(cls) or {} for n in runs_of(a, ev)],
+                             [ev[n]["per_target"].get(cls) or {} for n in runs_of(b, ev)], ratio)
 
     def at_most(limit: float, key: str) -> Interval | None:
         """PiPRL's LOS mean (over runs and targets) minus ``limit``, with its interval."""
@@ -396,7 +380,7 @@ def collect_results(config: ReproduceConfig, out: Path) -> dict:
         if len(per_run) == 1:
             m = asdict(mean_interval(per_run[0]))
             return Interval(m["estimate"] - limit, m["low"] - limit, m["high"] - limit, m["n"])
-        return between(per_run, [dict.fromkeys(per_run[0], limit)])
+        return runs_interval(per_run, [dict.fromkeys(per_run[0], limit)])
 
     for a, b, ratio, claim in (("piprl", "wan", 1.0, "PiPRL < WAN in 2+-NLOS (NPL difference)"),
                                ("wan", "nprl", 1.0, "WAN < NPRL in 2+-NLOS (NPL difference)"),
@@ -412,7 +396,7 @@ def collect_results(config: ReproduceConfig, out: Path) -> dict:
             ordering("PiPRL's LOS NPL over the oracle's ≤ 1.05 (mean − 1.05)", d)
     cap = config.max_episodes
     episodes = [[_episodes_per_task(tr[n]["records"], cap) for n in runs_of(v, tr)] for v in ("piprl", "nprl")]
-    if (d := between(*episodes, 0.5)) is not None:
+    if (d := runs_interval(*episodes, 0.5)) is not None:
         ordering("PiPRL needs ≤ 0.5 × NPRL's episodes per task (PiPRL − 0.5 · NPRL)", d)
     return res
 
@@ -513,8 +497,7 @@ def write_report(res: dict, folder: Path) -> Path:
             lines.append("")
         lines += [f"![NPL per class]({figures['npl'].name})", ""]
         # Table 3
-        rows = [n for v in ("wan", "piprl", "piprl-no-snr", "piprl-no-link-state")
-                for n in (config.runs(v) if v in VARIANTS else [v]) if n in ev]
+        rows = [n for v in ("wan", "piprl", "piprl-no-snr", "piprl-no-link-state") for n in config.runs(v) if n in ev]
         if rows:
             lines += ["## Table 3: ablations, NPL over all test targets", "",
                       "| agent | " + " | ".join(CLASSES) + " | paper |", "|---|---|---|---|---|"]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,3 +87,19 @@ def runs_difference_interval(runs: np.ndarray, reference: np.ndarray, seed: int 
                      - ratio * reference[refs[:, :, None], cols[:, None, :]].mean(axis=(1, 2)))
     low, high = np.percentile(np.concatenate(draws), [2.5, 97.5])
     return Interval(d, float(low), float(high), t)
+
+
+def runs_interval(runs: Sequence[Mapping[str, float]], reference: Sequence[Mapping[str, float]], ratio: float = 1.0,
+                  seed: int = 0, resamples: int = 9999) -> Interval | None:
+    """``mean(runs) − ratio · mean(reference)`` over the targets every run of both sides holds, each run a
+    ``{target: NPL}``: with one run a side the paired bootstrap over targets (:func:`difference_interval`), with
+    more the two-level one (:func:`runs_difference_interval`); None when the runs share no target."""
+    if not runs or not reference:
+        return None
+    common = sorted(set.intersection(*(set(m) for m in (*runs, *reference))))
+    if not common:
+        return None
+    if len(runs) == len(reference) == 1:
+        return difference_interval(runs[0], reference[0], ratio, seed, resamples)
+    return runs_difference_interval(np.array([[m[t] for t in common] for m in runs]),
+                                    np.array([[m[t] for t in common] for m in reference]), seed, resamples, ratio)

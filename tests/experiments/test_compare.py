@@ -7,7 +7,7 @@ import pytest
 
 from piprl.cli import main
 from piprl.experiments.compare import compare
-from piprl.experiments.stats import runs_difference_interval
+from piprl.experiments.stats import difference_interval, runs_difference_interval, runs_interval
 
 HEADER = "task,map,link_state,seed,success,actions,fewest_actions,npl,seconds,oracle_actions,oracle_npl\n"
 
@@ -39,6 +39,13 @@ def test_the_two_level_interval_holds_the_spread_between_training_runs():
     assert two_level.low < -0.2 and two_level.high > 0.2
     with pytest.raises(ValueError, match="same targets"):
         runs_difference_interval(same, same[:, :5])
+    # on per-target dicts: one run a side is the report's paired bootstrap, more are resampled in two levels
+    a = [{f"T{i}": v + k for i, v in enumerate(targets)} for k in (0.0, 0.5)]
+    b = [{f"T{i}": v for i, v in enumerate(targets) if i != 3}]  # T3 is not in the reference
+    assert runs_interval(a[:1], b) == difference_interval(a[0], b[0])
+    assert runs_interval(a, b) == runs_difference_interval(np.array([[m[t] for t in sorted(b[0])] for m in a]),
+                                                           np.array([[b[0][t] for t in sorted(b[0])]]))
+    assert runs_interval(a, [{"elsewhere": 1.0}]) is None and runs_interval([], b) is None
 
 
 def test_compare_reads_each_class_over_the_targets_every_folder_holds(tmp_path):
