@@ -259,16 +259,35 @@ def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode | None = None,
         with tqdm(total=len(tasks) * repeats, initial=len(out), unit="episode", desc=f"{agent} on {maps}",
                   disable=not progress) as bar:
             for _, episodes in run_jobs(_run_task, jobs, backend):
-                if store is not None:  # its folder exists: sole_writer made it
-                    with open(store, "a") as f:  # one write per task: a crash loses at most the task being written
-                        f.write("".join(json.dumps(dataclasses.asdict(e)) + "\n" for e in episodes))
-                        f.flush()
-                        os.fsync(f.fileno())
+                if store is not None:
+                    append_episodes(store, episodes)
                 out += episodes
                 bar.update(len(episodes))
                 if deadline is not None and time.monotonic() >= deadline:
                     break  # the tasks not started are cancelled; a later run with the same store does them
-    return sorted(out, key=lambda e: (e.map, split_task_id(e.task, [e.map])[1], e.seed))
+    return in_task_order(out)
+
+
+def in_task_order(episodes: list[Episode]) -> list[Episode]:
+    """Episodes by map, task (A2 before A10) and seed: the order of every report."""
+    return sorted(episodes, key=lambda e: (e.map, split_task_id(e.task, [e.map])[1], e.seed))
+
+
+def append_episodes(store: Path, episodes: list[Episode]) -> None:
+    """Add one task's episodes to a store, on disk when this returns: a crash loses at most the task being
+    written. A last line a crash cut short (which :func:`read_store` drops) is cut off first, so the new
+    lines do not run into it."""
+    with open(store, "ab") as f:
+        end = f.seek(0, os.SEEK_END)
+        if end:
+            with open(store, "rb") as r:
+                r.seek(end - 1)
+                if r.read(1) != b"\n":
+                    r.seek(0)
+                    f.truncate(r.read().rfind(b"\n") + 1)
+        f.write("".join(json.dumps(dataclasses.asdict(e)) + "\n" for e in episodes).encode())
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def summarise(episodes: list[Episode]) -> list[dict]:

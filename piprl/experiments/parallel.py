@@ -11,7 +11,7 @@ import importlib.util
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Any
 
@@ -55,49 +55,105 @@ class Backend:
             raise ImportError(_NO_RAY)
 
 
+class JobQueue:
+    """Jobs submitted at any time, even while results come in, so that what one result makes possible (an
+    evaluation, once its training is done) starts as soon as a worker is free.
+
+    :meth:`results` yields ``(key, result)`` as each job finishes, until none is left; jobs start in the order
+    they were submitted. A caller that wants to stop on time submits no more than :attr:`workers` jobs beyond
+    those running, then stops submitting. Use it as a context manager: leaving it waits for the running jobs
+    and drops the rest.
+    """
+
+    def __init__(self, backend: Backend = Backend(), most_jobs: int | None = None):
+        self.backend = backend
+        self._pending: dict = {}  # future or Ray reference -> key
+        self._inline: list[tuple[Any, Callable, tuple]] = []  # one worker: run here, in order
+        self._pool: ProcessPoolExecutor | None = None
+        self._remote: dict = {}
+        self._ray_started = False
+        if backend.kind == "ray":
+            try:
+                import ray
+            except ImportError:
+                raise ImportError(_NO_RAY) from None
+            if not ray.is_initialized():
+                # a local Ray unless an address is given; no dashboard, and its logs stay out of the way
+                ray.init(address=backend.address, num_cpus=backend.workers if backend.address is None else None,
+                         include_dashboard=False, log_to_driver=False, configure_logging=False)
+                self._ray_started = True
+            self.workers = backend.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        else:
+            self.workers = min(backend.workers or os.cpu_count() or 1, most_jobs or 1 << 30)
+            if self.workers > 1:
+                # spawn, not fork: a parent that has loaded Dr.Jit's LLVM or PyTorch's thread pools cannot be
+                # forked safely
+                self._pool = ProcessPoolExecutor(max_workers=self.workers,
+                                                 mp_context=multiprocessing.get_context("spawn"))
+
+    def submit(self, key: Any, fn: Callable, *args) -> None:
+        """Queue ``fn(*args)`` (a top-level function, picklable arguments); :meth:`results` yields
+        ``(key, result)``."""
+        if self.backend.kind == "ray":
+            if fn not in self._remote:
+                import ray
+
+                self._remote[fn] = ray.remote(num_cpus=1)(fn)
+            self._pending[self._remote[fn].remote(*args)] = key
+        elif self._pool is not None:
+            self._pending[self._pool.submit(fn, *args)] = key
+        else:
+            self._inline.append((key, fn, args))
+
+    def __len__(self) -> int:
+        """Jobs submitted whose results have not been yielded yet."""
+        return len(self._pending) + len(self._inline)
+
+    def results(self) -> Iterator[tuple[Any, Any]]:
+        """``(key, result)`` for every job, in the order they finish, jobs submitted meanwhile included."""
+        while len(self):
+            if self._inline:
+                key, fn, args = self._inline.pop(0)
+                yield key, fn(*args)
+            elif self.backend.kind == "ray":
+                import ray
+
+                (ref,), _ = ray.wait(list(self._pending), num_returns=1)
+                yield self._pending.pop(ref), ray.get(ref)
+            else:
+                done, _ = wait(list(self._pending), return_when=FIRST_COMPLETED)
+                for f in done:
+                    yield self._pending.pop(f), f.result()
+
+    def close(self) -> None:
+        """Wait for the running jobs and drop the rest; their results are not yielded."""
+        self._inline.clear()
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+        if self.backend.kind == "ray":
+            import ray
+
+            for ref in self._pending:  # stopped early: jobs not yet run are dropped
+                ray.cancel(ref)
+            if self._ray_started:
+                ray.shutdown()
+                self._ray_started = False
+        self._pending.clear()
+
+    def __enter__(self) -> JobQueue:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 def run_jobs(fn: Callable, jobs: Sequence[tuple], backend: Backend = Backend()) -> Iterator[tuple[int, Any]]:
     """``(index, fn(*jobs[index]))`` for every job, in the order they finish. Closing the iterator early cancels
     the jobs that have not started."""
     if not jobs:
         return
-    if backend.kind == "ray":
-        yield from _run_ray(fn, jobs, backend)
-        return
-    workers = min(len(jobs), backend.workers or os.cpu_count() or 1)
-    if workers == 1:
+    with JobQueue(backend, most_jobs=len(jobs)) as queue:
         for i, args in enumerate(jobs):
-            yield i, fn(*args)
-        return
-    # spawn, not fork: a parent that has loaded Dr.Jit's LLVM or PyTorch's thread pools cannot be forked safely
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
-    try:
-        futures = {pool.submit(fn, *args): i for i, args in enumerate(jobs)}
-        for f in as_completed(futures):
-            yield futures[f], f.result()
-    finally:  # a caller that stops early (a time budget) waits for the running jobs only
-        pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _run_ray(fn: Callable, jobs: Sequence[tuple], backend: Backend) -> Iterator[tuple[int, Any]]:
-    try:
-        import ray
-    except ImportError:
-        raise ImportError(_NO_RAY) from None
-    started_here = not ray.is_initialized()
-    pending: dict = {}
-    if started_here:
-        # a local Ray unless an address is given; no dashboard, and its logs stay out of the way
-        ray.init(address=backend.address, num_cpus=backend.workers if backend.address is None else None,
-                 include_dashboard=False, log_to_driver=False, configure_logging=False)
-    try:
-        remote = ray.remote(num_cpus=1)(fn)
-        pending.update({remote.remote(*args): i for i, args in enumerate(jobs)})
-        while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
-            for ref in done:
-                yield pending.pop(ref), ray.get(ref)
-    finally:
-        for ref in pending:  # stopped early: jobs not yet run are dropped
-            ray.cancel(ref)
-        if started_here:
-            ray.shutdown()
+            queue.submit(i, fn, *args)
+        yield from queue.results()

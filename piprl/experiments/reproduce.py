@@ -19,12 +19,14 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass, fields
+from contextlib import ExitStack
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
-from piprl.experiments.parallel import Backend, one_core, run_jobs
+from piprl.experiments.parallel import Backend, JobQueue, one_core
 from piprl.experiments.settings import changed_settings, settings_from_dict, settings_to_dict
 from piprl.files import read_json
 from piprl.navigation.simulator import SimConfig
@@ -213,8 +215,6 @@ def _status(out: Path, variant: str) -> tuple[int, int] | None:
 def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), max_minutes: float | None = None,
               progress: bool = True, log=print) -> dict:
     """Run what is missing, then write the report; returns the report's figures (``results.json``)."""
-    from piprl.experiments.evaluate import evaluate, evaluation_folder, write_reports
-
     out = Path(out)
     stamp = out / "config.json"
     if stamp.exists():
@@ -231,38 +231,138 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
         f.write(json.dumps({"started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "code": code_version(),
                             "max_minutes": max_minutes, "left": _missing_parts(config, out)}) + "\n")
 
-    def left() -> float | None:
-        return None if deadline is None else max(0.0, deadline - time.monotonic())
-
-    # 1. trainings, side by side (one core each)
-    todo = _unfinished_trainings(config, out)
-    if todo:
-        log(f"training {', '.join(todo)} ({config.train_tasks}, at most {config.max_episodes} episodes per task)")
-        stop_at = None if deadline is None else time.time() + left()
-        runs = {name: (v, seed) for name, v, seed in config.trained()}
-        jobs = [(name, *runs[name], config.to_dict(), str(out / "train" / name), stop_at) for name in todo]
-        for _, r in run_jobs(_train, jobs, backend):
-            log(f"  {r['variant']}: {r['stages_done']}/{r['stages']} stages")
-    trained = all((s := _status(out, name)) is not None and s[0] == s[1] for name, _, _ in config.trained())
-
-    # 2. evaluations: the oracle first (every other agent is normalised by it), then the rest
-    if trained and (deadline is None or left() > 0):
-        oracle: list = []
-        for name in _agents(config):
-            if deadline is not None and left() <= 0:
-                break
-            variant = _variant_of(config, name)
-            agent, checkpoint = (VARIANTS[variant][0], out / "train" / name / "policy.pt") if variant else (name, None)
-            store = evaluation_folder(out / "eval" / name, agent, config.eval_mode, checkpoint, config.sim)
-            episodes = evaluate(agent, config.eval_maps, config.repeats, config.eval_mode, config.seed, backend,
-                                checkpoint=checkpoint, store=store, oracle=oracle or None, progress=progress,
-                                deadline=deadline, config=config.sim)
-            if name == "oracle":
-                oracle = episodes
-            write_reports(episodes, store.parent, evaluation_report(config, out, name, checkpoint))
+    with Schedule(config, out, backend, deadline, progress, log) as schedule:
+        schedule.run()
     results = collect_results(config, out)
     write_report(results, out / "report")
     return results
+
+
+class Schedule:
+    """Every job of a reproduction in one queue of workers: the unfinished trainings first, then each
+    evaluation task (one target's repeats) as soon as it can run: the oracle's at once; another agent's once
+    its training is done and the oracle's episodes of that target are in (they give the oracle-normalised NPL).
+    So evaluations do not wait for the last training, nor one agent for another, and no worker idles while a
+    job could run.
+
+    No more jobs are queued than there are workers, so past the deadline nothing new starts: a training stops
+    at the deadline on its own (keeping its checkpoint), and the evaluation tasks running finish and are stored.
+    """
+
+    def __init__(self, config: ReproduceConfig, out: Path, backend: Backend, deadline: float | None,
+                 progress: bool, log):
+        from piprl.navigation.tasks import check_task_radio, load_tasks, select_map_tasks
+
+        self.config, self.out, self.deadline, self.log = config, out, deadline, log
+        self.sim = replace(config.sim or SimConfig(), mode=config.eval_mode)
+        check_task_radio(None, self.sim.radio)
+        self.tasks = select_map_tasks(config.eval_maps, load_tasks())
+        self.seeds = list(range(config.seed, config.seed + config.repeats))
+        self.runs = {name: (v, seed) for name, v, seed in config.trained()}
+        self.to_train = _unfinished_trainings(config, out)  # not yet queued
+        self.untrained = set(self.to_train)  # not yet finished
+        self.closed = list(_agents(config))  # evaluations whose folder is not open yet
+        self.episodes: dict[str, dict] = {}  # open evaluation -> {(task id, seed): Episode}, stored or new
+        self.blocked: dict[str, list] = {}  # open evaluation -> its (task, seeds) waiting for the oracle's
+        self.ready: list[tuple[str, object, list[int]]] = []  # (evaluation, task, seeds) that can run now
+        self.stores: dict[str, Path] = {}
+        self.queue = JobQueue(backend)
+        self.locks = ExitStack()
+        self.bar = tqdm(total=len(self.closed) * len(self.tasks) * len(self.seeds), unit="episode",
+                        desc="evaluations", disable=not progress)
+
+    def __enter__(self) -> Schedule:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.queue.close()
+        self.bar.close()
+        for name in self.episodes:  # the tables, also of a stopped run's partial evaluations
+            if self.episodes[name] and len(self.episodes[name]) < len(self.tasks) * len(self.seeds):
+                self._write_reports(name)
+        self.locks.close()
+
+    def run(self) -> None:
+        if self.to_train:
+            self.log(f"training {', '.join(self.to_train)} ({self.config.train_tasks}, at most "
+                     f"{self.config.max_episodes} episodes per task)")
+        self._fill()
+        for (kind, name), result in self.queue.results():
+            if kind == "train":
+                self.log(f"  {name}: {result['stages_done']}/{result['stages']} stages")
+                if result["stages_done"] == result["stages"]:
+                    self.untrained.discard(name)
+            else:
+                self._store(name, result)
+            self._fill()
+
+    def _time_left(self) -> bool:
+        return self.deadline is None or time.monotonic() < self.deadline
+
+    def _fill(self) -> None:
+        """Queue what can run, trainings first, up to one job per worker."""
+        from piprl.experiments.evaluate import _run_task
+
+        self._open_evaluations()
+        while self._time_left() and len(self.queue) < self.queue.workers and (self.to_train or self.ready):
+            if self.to_train:
+                name = self.to_train.pop(0)
+                stop_at = None if self.deadline is None else time.time() + (self.deadline - time.monotonic())
+                self.queue.submit(("train", name), _train, name, *self.runs[name], self.config.to_dict(),
+                                  str(self.out / "train" / name), stop_at)
+                continue
+            name, task, seeds = self.ready.pop(0)
+            agent, checkpoint = self._agent(name)
+            oracle = None if name == "oracle" else {s: self.episodes["oracle"][(task.id, s)].actions for s in seeds}
+            self.queue.submit(("eval", name), _run_task, agent, task, seeds, self.sim, None,
+                              str(checkpoint) if checkpoint else None, oracle)
+
+    def _agent(self, name: str) -> tuple[str, Path | None]:
+        variant = _variant_of(self.config, name)
+        return (VARIANTS[variant][0], self.out / "train" / name / "policy.pt") if variant else (name, None)
+
+    def _open_evaluations(self) -> None:
+        """Open the folder of each evaluation that can start (the oracle's at once, a trained agent's once its
+        training is done), and make ready each task whose oracle episodes are in."""
+        from piprl.experiments.evaluate import evaluation_folder, make_agent, read_store, sole_writer
+
+        for name in list(self.closed):
+            if not self._time_left() or name in self.untrained or (name != "oracle" and "oracle" in self.closed):
+                continue
+            agent, checkpoint = self._agent(name)
+            make_agent(agent, checkpoint)  # a policy that cannot be loaded fails here, not in every worker
+            store = evaluation_folder(self.out / "eval" / name, agent, self.config.eval_mode, checkpoint,
+                                      self.config.sim)
+            self.locks.enter_context(sole_writer(store))
+            self.stores[name] = store
+            self.episodes[name] = {(e.task, e.seed): e for e in read_store(store) if e.seed in self.seeds}
+            self.bar.update(len(self.episodes[name]))
+            self.blocked[name] = [(t, todo) for t in self.tasks
+                                  if (todo := [s for s in self.seeds if (t.id, s) not in self.episodes[name]])]
+            self.closed.remove(name)
+            if not self.blocked[name]:
+                self._write_reports(name)  # all there already: the tables follow this code's report
+        oracle = self.episodes.get("oracle", {})
+        for name, waiting in self.blocked.items():
+            can = [(t, todo) for t, todo in waiting if name == "oracle" or all((t.id, s) in oracle for s in todo)]
+            self.ready += [(name, t, todo) for t, todo in can]
+            self.blocked[name] = [w for w in waiting if w not in can]
+
+    def _store(self, name: str, episodes: list) -> None:
+        from piprl.experiments.evaluate import append_episodes
+
+        append_episodes(self.stores[name], episodes)
+        self.episodes[name].update({(e.task, e.seed): e for e in episodes})
+        self.bar.update(len(episodes))
+        if len(self.episodes[name]) == len(self.tasks) * len(self.seeds):
+            self._write_reports(name)
+
+    def _write_reports(self, name: str) -> None:
+        from piprl.experiments.evaluate import in_task_order, write_reports
+
+        _, checkpoint = self._agent(name)
+        write_reports(in_task_order(list(self.episodes[name].values())), self.stores[name].parent,
+                      evaluation_report(self.config, self.out, name, checkpoint))
 
 
 def evaluation_report(config: ReproduceConfig, out: Path, name: str, checkpoint: Path | None) -> dict:

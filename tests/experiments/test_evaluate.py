@@ -74,6 +74,7 @@ def test_a_stored_evaluation_continues_where_it_stopped(tmp_path):
 
     assert untimed(again) == untimed(first)  # the same seeds give the same episodes; only the missing ones ran
     assert all(e in again for e in kept)  # the stored ones were read back, not run again (same timings)
+    assert len(read_store(store)) == 10  # the cut line was cut off, not run into by the next write
     store.write_text("not json\n" + store.read_text())
     with pytest.raises(InputFileError, match="line 1"):
         read_store(store)

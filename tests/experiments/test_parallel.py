@@ -7,7 +7,7 @@ import importlib.util
 
 import pytest
 
-from piprl.experiments.parallel import Backend, one_core, run_jobs
+from piprl.experiments.parallel import Backend, JobQueue, one_core, run_jobs
 
 
 def square_plus(x: int, y: int) -> int:
@@ -29,6 +29,22 @@ def test_process_backend_returns_every_job_once():
     got = dict(run_jobs(square_plus, JOBS, Backend(workers=2)))
     assert got == {i: square_plus(*j) for i, j in enumerate(JOBS)}
     assert dict(run_jobs(square_plus, JOBS, Backend(workers=1))) == got
+
+
+def test_jobs_queued_while_results_come_in_run_too():
+    for workers in (1, 2):
+        got = {}
+        with JobQueue(Backend(workers=workers)) as queue:
+            assert queue.workers == workers
+            queue.submit(0, square_plus, 0, 0)
+            for key, result in queue.results():  # each result queues the next job, as a finished training does
+                got[key] = result
+                if key < 5:
+                    queue.submit(key + 1, square_plus, key + 1, 1)
+            assert len(queue) == 0
+        assert got == {0: 0, **{k: k * k + 1 for k in range(1, 6)}}
+    with JobQueue(Backend(workers=8), most_jobs=3) as queue:
+        assert queue.workers == 3
 
 
 def test_a_job_keeps_to_one_thread():

@@ -94,3 +94,23 @@ def test_several_training_seeds_are_trained_evaluated_and_resampled(tmp_path):
         ReproduceConfig(seeds=0)
     old = {k: v for k, v in TINY.to_dict().items() if k != "seeds"}  # a run folder from before --seeds
     assert ReproduceConfig.from_dict(old) == TINY
+
+
+def test_evaluations_do_not_wait_for_every_training(tmp_path):
+    from piprl.experiments.evaluate import _run_task
+    from piprl.experiments.parallel import Backend
+    from piprl.experiments.reproduce import Schedule
+
+    with Schedule(TINY, tmp_path, Backend(workers=1), None, False, lambda s: None) as schedule:
+        schedule._open_evaluations()
+        # nothing is trained yet: the oracle's targets can run beside the trainings; WAN waits for the oracle's
+        # episodes of each target (its normalised NPL divides by them), the trained agents for their training
+        assert {name for name, _, _ in schedule.ready} == {"oracle"} and len(schedule.ready) == 10
+        assert set(schedule.closed) == {"piprl", "nprl"} and len(schedule.blocked["wan"]) == 10
+        _, task, seeds = schedule.ready.pop(0)
+        schedule._store("oracle", _run_task("oracle", task, seeds, schedule.sim, None))
+        schedule._open_evaluations()
+        assert [(name, t.id) for name, t, _ in schedule.ready if name == "wan"] == [("wan", task.id)]
+    # the stopped schedule left the oracle's partial evaluation in its folder, table included
+    assert len(read_store(tmp_path / "eval" / "oracle" / "episodes.jsonl")) == 1
+    assert "NPL of oracle" in (tmp_path / "eval" / "oracle" / "npl.md").read_text()
