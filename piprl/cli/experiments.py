@@ -219,7 +219,9 @@ def register(groups) -> None:
                    help="training runs of each trained agent (seeds 0, 1, …; default 1): the orderings then resample "
                         "runs as well as targets")
     r.add_argument("--max-minutes", type=positive_float, help="stop after this long (resume later)")
-    r.add_argument("--jobs", type=positive_int, default=None, help="parallel processes (default: all cores)")
+    r.add_argument("--jobs", type=positive_int, default=None,
+                   help="parallel processes, shared by the trainings and the evaluations (an agent's evaluation "
+                        "starts once its training is done; default: all cores)")
     r.add_argument("--backend", choices=BACKENDS, default="process", help="local processes (default) or Ray")
     r.add_argument("--address", help="with --backend ray: the cluster to join (default: start a local Ray)")
     r.add_argument("--export", metavar="DIR", help="then copy the results users need (training.json, policies, "
