@@ -544,29 +544,43 @@ def write_report(res: dict, folder: Path) -> Path:
                   "Episodes to the criterion, averaged over the map's tasks (a task never solved counts its cap), "
                   "and CPU-hours of the map's own tasks (one core each; NPRL's rotation revisits in the last "
                   "row). Paper: GPU hours on a Threadripper 3990X with an RTX 8000."
-                  + (" The table shows each variant's first training run." if config.seeds > 1 else ""), ""]
+                  + (" Each figure is the mean over the variant's finished training runs; the total gives their "
+                     "range." if config.seeds > 1 else ""), ""]
         names = [v for v in ("piprl", "nprl") if v in tr]
+        done = {n: [r for r in config.runs(n) if r in tr and tr[r]["stages_done"] == tr[r]["stages"]] for n in names}
+        runs = {n: [tr[r]["records"] for r in (done[n] or [r for r in config.runs(n) if r in tr])] for n in names}
         head = "| map | " + " | ".join(f"{n} episodes | {n} CPU-h" for n in names) + \
                " | paper PiPRL episodes | paper NPRL episodes |"
         lines += [head, "|---|" + "---|---|" * len(names) + "---|---|"]
         maps = list(dict.fromkeys(r["task"][0] for n in names for r in tr[n]["records"] if r["kind"] == "task"))
+
+        def tasks_of(records: list, m: str | None = None) -> list:
+            return [r for r in records if r["kind"] == "task" and (m is None or r["task"][0] == m)]
+
         for m in maps:
             cells = []
             for n in names:
-                recs = [r for r in tr[n]["records"] if r["kind"] == "task" and r["task"][0] == m]
-                eps = _episodes_per_task(recs, cfg["max_episodes"])
-                cells += [f"{np.mean(list(eps.values())):.0f}" if eps else "-",
-                          f"{sum(r['seconds'] for r in recs) / 3600:.3g}" if recs else "-"]
+                per_run = [(_episodes_per_task(tasks_of(rs, m), cfg["max_episodes"]), tasks_of(rs, m))
+                           for rs in runs[n]]
+                per_run = [(eps, recs) for eps, recs in per_run if recs]
+                cells += [f"{np.mean([np.mean(list(eps.values())) for eps, _ in per_run]):.0f}" if per_run else "-",
+                          f"{np.mean([sum(r['seconds'] for r in recs) for _, recs in per_run]) / 3600:.3g}"
+                          if per_run else "-"]
             p = paper.TRAINING.get(m)
             lines.append(f"| {m} | " + " | ".join(cells) + (f" | {p[1]} | {p[3]} |" if p else " | - | - |"))
         tot = []
         for n in names:
-            recs = [r for r in tr[n]["records"] if r["kind"] == "task"]
-            tot += [f"{sum(_episodes_per_task(recs, cfg['max_episodes']).values()):.0f} in all",
-                    f"{sum(r['seconds'] for r in recs) / 3600:.3g}"]
+            totals = [sum(_episodes_per_task(tasks_of(rs), cfg["max_episodes"]).values()) for rs in runs[n]]
+            spread = f" ({min(totals):.0f}–{max(totals):.0f})" if len(totals) > 1 else ""
+            tot += [f"{np.mean(totals):.0f} in all{spread}",
+                    f"{np.mean([sum(r['seconds'] for r in tasks_of(rs)) for rs in runs[n]]) / 3600:.3g}"]
         lines.append("| all | " + " | ".join(tot) + " | | |")
-        rot = [f"{sum(r['episodes'] for r in tr[n]['records'] if r['kind'] == 'rotation')} | "
-               f"{sum(r['seconds'] for r in tr[n]['records'] if r['kind'] == 'rotation') / 3600:.3g}" for n in names]
+
+        def rotation(rs: list, key: str) -> float:
+            return sum(r[key] for r in rs if r["kind"] == "rotation")
+
+        rot = [f"{np.mean([rotation(rs, 'episodes') for rs in runs[n]]):.0f} | "
+               f"{np.mean([rotation(rs, 'seconds') for rs in runs[n]]) / 3600:.3g}" for n in names]
         lines += ["| rotation | " + " | ".join(rot) + " | | |", ""]
         for v, d in tr.items():
             lines.append(f"- {v}: {d['stages_done']}/{d['stages']} stages, "

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from piprl.experiments.evaluate import read_episodes_csv, read_store
-from piprl.experiments.reproduce import ReproduceConfig, export, reproduce
+from piprl.experiments.reproduce import ReproduceConfig, _episodes_per_task, export, reproduce
 
 TINY = ReproduceConfig(train_tasks="U1,U7", max_episodes=2, horizon=80, rotation_tasks=1, rotation_max_episodes=1,
                        num_envs=2, eval_maps="U", repeats=1, eval_mode="fast", variants=("piprl", "nprl"),
@@ -90,6 +90,11 @@ def test_several_training_seeds_are_trained_evaluated_and_resampled(tmp_path):
     assert claim["estimate"] == pytest.approx(np.mean(per_run) - 1.15) and claim["n"] == 2
     report = (tmp_path / "report" / "report.md").read_text()
     assert "Each trained agent is 2 training runs (seeds 0–1" in report and "### piprl_seed1:" in report
+    # Table 1 gives the mean over both runs, and their range
+    totals = [sum(_episodes_per_task(json.loads((tmp_path / "train" / n / "training.json").read_text())["records"],
+                                     config.max_episodes).values()) for n in ("piprl", "piprl_seed1")]
+    assert "mean over the variant's finished training runs" in report
+    assert f"| all | {np.mean(totals):.0f} in all ({min(totals):.0f}–{max(totals):.0f}) |" in report
     with pytest.raises(ValueError, match="seeds"):
         ReproduceConfig(seeds=0)
     old = {k: v for k, v in TINY.to_dict().items() if k != "seeds"}  # a run folder from before --seeds
