@@ -60,9 +60,9 @@ class JobQueue:
     evaluation, once its training is done) starts as soon as a worker is free.
 
     :meth:`results` yields ``(key, result)`` as each job finishes, until none is left; jobs start in the order
-    they were submitted. A caller that wants to stop on time submits no more than :attr:`workers` jobs beyond
-    those running, then stops submitting. Use it as a context manager: leaving it waits for the running jobs
-    and drops the rest.
+    they were submitted. A caller that wants to stop on time keeps at most :attr:`workers` jobs submitted and
+    not yet yielded (``len(queue)``), and stops submitting at its deadline. Use it as a context manager:
+    leaving it waits for the running jobs and drops the rest.
     """
 
     def __init__(self, backend: Backend = Backend(), most_jobs: int | None = None):
