@@ -180,7 +180,14 @@ def _stored_episodes(config: ReproduceConfig, out: Path, name: str) -> list:
     """The episodes of ``name``'s evaluation store that belong to this run's seeds."""
     from piprl.experiments.evaluate import read_store
 
-    return [e for e in read_store(out / "eval" / name / "episodes.jsonl") if e.seed < config.seed + config.repeats]
+    seeds = range(config.seed, config.seed + config.repeats)
+    return [e for e in read_store(out / "eval" / name / "episodes.jsonl") if e.seed in seeds]
+
+
+def _evaluated(config: ReproduceConfig, out: Path, name: str) -> tuple[str, Path | None]:
+    """The agent an evaluation runs, and its policy: a training run's ``policy.pt``, or None for a baseline."""
+    variant = _variant_of(config, name)
+    return (VARIANTS[variant][0], out / "train" / name / "policy.pt") if variant else (name, None)
 
 
 def _expected_episodes(config: ReproduceConfig) -> int:
@@ -258,6 +265,7 @@ class Schedule:
         check_task_radio(None, self.sim.radio)
         self.tasks = select_map_tasks(config.eval_maps, load_tasks())
         self.seeds = list(range(config.seed, config.seed + config.repeats))
+        self.expected = len(self.tasks) * len(self.seeds)  # episodes of a complete evaluation
         self.runs = {name: (v, seed) for name, v, seed in config.trained()}
         self.to_train = _unfinished_trainings(config, out)  # not yet queued
         self.untrained = set(self.to_train)  # not yet finished
@@ -268,7 +276,7 @@ class Schedule:
         self.stores: dict[str, Path] = {}
         self.queue = JobQueue(backend)
         self.locks = ExitStack()
-        self.bar = tqdm(total=len(self.closed) * len(self.tasks) * len(self.seeds), unit="episode",
+        self.bar = tqdm(total=len(self.closed) * self.expected, unit="episode",
                         desc="evaluations", disable=not progress)
 
     def __enter__(self) -> Schedule:
@@ -278,7 +286,7 @@ class Schedule:
         self.queue.close()
         self.bar.close()
         for name in self.episodes:  # the tables, also of a stopped run's partial evaluations
-            if self.episodes[name] and len(self.episodes[name]) < len(self.tasks) * len(self.seeds):
+            if 0 < len(self.episodes[name]) < self.expected:
                 self._write_reports(name)
         self.locks.close()
 
@@ -312,30 +320,26 @@ class Schedule:
                                   str(self.out / "train" / name), stop_at)
                 continue
             name, task, seeds = self.ready.pop(0)
-            agent, checkpoint = self._agent(name)
+            agent, checkpoint = _evaluated(self.config, self.out, name)
             oracle = None if name == "oracle" else {s: self.episodes["oracle"][(task.id, s)].actions for s in seeds}
             self.queue.submit(("eval", name), _run_task, agent, task, seeds, self.sim, None,
                               str(checkpoint) if checkpoint else None, oracle)
 
-    def _agent(self, name: str) -> tuple[str, Path | None]:
-        variant = _variant_of(self.config, name)
-        return (VARIANTS[variant][0], self.out / "train" / name / "policy.pt") if variant else (name, None)
-
     def _open_evaluations(self) -> None:
         """Open the folder of each evaluation that can start (the oracle's at once, a trained agent's once its
         training is done), and make ready each task whose oracle episodes are in."""
-        from piprl.experiments.evaluate import evaluation_folder, make_agent, read_store, sole_writer
+        from piprl.experiments.evaluate import evaluation_folder, make_agent, sole_writer
 
         for name in list(self.closed):
             if not self._time_left() or name in self.untrained or (name != "oracle" and "oracle" in self.closed):
                 continue
-            agent, checkpoint = self._agent(name)
+            agent, checkpoint = _evaluated(self.config, self.out, name)
             make_agent(agent, checkpoint)  # a policy that cannot be loaded fails here, not in every worker
             store = evaluation_folder(self.out / "eval" / name, agent, self.config.eval_mode, checkpoint,
                                       self.config.sim)
             self.locks.enter_context(sole_writer(store))
             self.stores[name] = store
-            self.episodes[name] = {(e.task, e.seed): e for e in read_store(store) if e.seed in self.seeds}
+            self.episodes[name] = {(e.task, e.seed): e for e in _stored_episodes(self.config, self.out, name)}
             self.bar.update(len(self.episodes[name]))
             self.blocked[name] = [(t, todo) for t in self.tasks
                                   if (todo := [s for s in self.seeds if (t.id, s) not in self.episodes[name]])]
@@ -354,24 +358,22 @@ class Schedule:
         append_episodes(self.stores[name], episodes)
         self.episodes[name].update({(e.task, e.seed): e for e in episodes})
         self.bar.update(len(episodes))
-        if len(self.episodes[name]) == len(self.tasks) * len(self.seeds):
+        if len(self.episodes[name]) == self.expected:
             self._write_reports(name)
 
     def _write_reports(self, name: str) -> None:
         from piprl.experiments.evaluate import in_task_order, write_reports
 
-        _, checkpoint = self._agent(name)
         write_reports(in_task_order(list(self.episodes[name].values())), self.stores[name].parent,
-                      evaluation_report(self.config, self.out, name, checkpoint))
+                      evaluation_report(self.config, self.out, name))
 
 
-def evaluation_report(config: ReproduceConfig, out: Path, name: str, checkpoint: Path | None) -> dict:
+def evaluation_report(config: ReproduceConfig, out: Path, name: str) -> dict:
     """What an evaluation folder's ``npl.md``/``npl.json`` record of how it ran: the ``piprl evaluate`` command
     that runs (or continues) exactly this evaluation, its seeds and settings."""
     from piprl.experiments.evaluate import evaluation_stamp
 
-    variant = _variant_of(config, name)
-    agent = VARIANTS[variant][0] if variant else name
+    agent, checkpoint = _evaluated(config, out, name)
     folder = out / "eval" / name
     command = (f"piprl evaluate --agent {agent}" + (f" --checkpoint {checkpoint}" if checkpoint else "")
                + f" --maps {config.eval_maps} --repeats {config.repeats} --mode {config.eval_mode} --seed {config.seed}"
@@ -560,11 +562,11 @@ def write_report(res: dict, folder: Path) -> Path:
         for m in maps:
             cells = []
             for n in names:
-                per_run = [(_episodes_per_task(tasks_of(rs, m), cfg["max_episodes"]), tasks_of(rs, m))
-                           for rs in runs[n]]
-                per_run = [(eps, recs) for eps, recs in per_run if recs]
-                cells += [f"{np.mean([np.mean(list(eps.values())) for eps, _ in per_run]):.0f}" if per_run else "-",
-                          f"{np.mean([sum(r['seconds'] for r in recs) for _, recs in per_run]) / 3600:.3g}"
+                per_run = [recs for rs in runs[n] if (recs := tasks_of(rs, m))]
+                # a task a stopped run is inside has no count yet (_episodes_per_task), so a map may have none
+                eps = [e for recs in per_run if (e := _episodes_per_task(recs, cfg["max_episodes"]))]
+                cells += [f"{np.mean([np.mean(list(e.values())) for e in eps]):.0f}" if eps else "-",
+                          f"{np.mean([sum(r['seconds'] for r in recs) for recs in per_run]) / 3600:.3g}"
                           if per_run else "-"]
             p = paper.TRAINING.get(m)
             lines.append(f"| {m} | " + " | ".join(cells) + (f" | {p[1]} | {p[3]} |" if p else " | - | - |"))
