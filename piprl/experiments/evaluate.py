@@ -140,10 +140,13 @@ def evaluation_stamp(agent: str, mode: str, checkpoint: str | Path | None, confi
 
 
 def read_evaluation_stamp(folder: Path) -> dict:
-    """An evaluation folder's ``run.json``; a folder from before settings files holds the defaults."""
+    """An evaluation folder's ``run.json``; a folder from before settings files holds the defaults, and one from
+    before a setting that changed episodes ran under its old value (:data:`~piprl.experiments.settings.INTRODUCED`)."""
+    from piprl.experiments.settings import stored_changes
     from piprl.files import read_json
 
-    return {"settings": [], **read_json(folder / "run.json")}
+    held = {"settings": [], **read_json(folder / "run.json")}
+    return {**held, "settings": stored_changes(folder, held["settings"])}
 
 
 def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path | None,
@@ -164,11 +167,9 @@ def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path |
                 who["settings"] else ""
             policy = f"policy {held['checkpoint']}" if held.get("checkpoint") else "the shipped policy or none"
             raise ValueError(f"{out} holds episodes of {held.get('agent')} ({held.get('mode')} mode, {policy}"
-                             f"{other}); evaluate into another --out")
-    else:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "run.json").write_text(json.dumps(who, indent=1) + "\n")
-    write_settings(config, out)
+                             f"{other}); evaluate into another --out, or under its settings (--set)")
+    write_settings(config, out)  # before run.json: a folder with run.json and no settings.yaml is from before both
+    (out / "run.json").write_text(json.dumps(who, indent=1) + "\n")  # names now what the old settings.yaml lacked
     return out / "episodes.jsonl"
 
 

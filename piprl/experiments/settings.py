@@ -22,6 +22,10 @@ from piprl.navigation.simulator import SimConfig
 
 FILE_NAME = "settings.yaml"  # the copy every run folder keeps, loadable with --config
 
+# Settings whose default changed how episodes run when they were added, each with the value that runs as piprl
+# did before: a stored folder whose settings.yaml lacks one ran under that value, whatever the default is now.
+INTRODUCED = {"planner.turn_commit_deg": 0.0}
+
 
 def settings_to_dict(config: SimConfig) -> dict:
     """Plain nested data (tuples as lists): the form stored in run folders and JSON reports."""
@@ -138,6 +142,27 @@ def changed_settings(config: SimConfig, base: SimConfig = SimConfig(), ignore: t
     held = dict(_leaves(settings_to_dict(base)))
     return [f"{k}={v if isinstance(v, str) else json.dumps(v)}" for k, v in _leaves(settings_to_dict(config))
             if held.get(k, object()) != v and k not in ignore]
+
+
+def stored_changes(folder: str | Path, changes: list[str]) -> list[str]:
+    """``changes``, the settings a stored run folder names as changed from the defaults, with every setting of
+    :data:`INTRODUCED` that its ``settings.yaml`` lacks (or that has none) at the value it ran under, in file
+    order, as :func:`changed_settings` would give them for that run today."""
+    path = Path(folder) / FILE_NAME
+    try:
+        held = dict(_leaves(yaml.safe_load(read_text(path)) or {})) if path.exists() else {}
+    except (InputFileError, yaml.YAMLError, AttributeError):
+        held = {}
+    old = {k: v for k, v in INTRODUCED.items() if k not in held}
+    if not old:
+        return list(changes)
+    defaults = dict(_leaves(settings_to_dict(SimConfig())))
+    named = {c.partition("=")[0]: c for c in changes}
+    for k, v in old.items():
+        if k not in named and defaults[k] != v:
+            named[k] = f"{k}={json.dumps(v)}"
+    order = list(defaults)
+    return sorted(named.values(), key=lambda c: order.index(c.partition("=")[0]))
 
 
 def settings_yaml(config: SimConfig = SimConfig(), comments: bool = True) -> str:

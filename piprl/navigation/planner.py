@@ -51,6 +51,11 @@ class PlannerConfig:
             as explored from its next replanning on.
         unknown_free_m: with ``unknown_speed`` below 1, the unexplored within this distance of the robot still
             counts as free: the robot sees it within a turn or two.
+        turn_commit_deg: a turn in place under way keeps its direction unless the other way reaches a heading as
+            good (a clear step, a miss of the aim within 10° of the chosen heading's) by more than this many degrees
+            less turning. Noisy turns shift the robot and its aim a little, so an aim about behind the robot
+            flips from side to side; deciding afresh at every turn then turns left and right in place. 0 decides
+            afresh at every turn (as ANS's controller does).
     """
 
     radius_m: float = ROBOT_RADIUS_M
@@ -66,9 +71,11 @@ class PlannerConfig:
     squeeze_speed: float = 0.2
     unknown_speed: float = 1.0
     unknown_free_m: float = 0.0
+    turn_commit_deg: float = 90.0
 
     def __post_init__(self):
-        check_ranges(self, positive=("squeeze_speed", "unknown_speed"), nonnegative=("unknown_free_m",))
+        check_ranges(self, positive=("squeeze_speed", "unknown_speed"),
+                     nonnegative=("unknown_free_m", "turn_commit_deg"))
         if self.unknown_speed > 1:
             raise ValueError(f"PlannerConfig.unknown_speed: must be 1 or less (1: as free), got {self.unknown_speed!r}")
 
@@ -140,6 +147,8 @@ class Planner:
         self.visited = np.zeros(plan.shape, dtype=bool)
         self._field: _Field | None = None
         self._aim: tuple[tuple[int, int], tuple[int, int]] | None = None  # (goal cell, aim cell)
+        # the turn in place under way: (goal cell, x_m and y_m where it began, +1 left / -1 right)
+        self._turn: tuple[tuple[int, int], float, float, int] | None = None
         # the robot checks its forward move every 1 cm, at the fractions (i + 1) / n, i < n (Robot.step)
         self._forward_samples = max(1, math.ceil(config.forward_m / 0.01))
         self._turns = np.arange(-17, 19)  # every heading, as a number of 10° turns (left positive)
@@ -193,7 +202,7 @@ class Planner:
     # -------------------------------------------------------------------------------- field
     def forget(self) -> None:
         """Drop the distance field: the next call plans afresh (one field per waypoint)."""
-        self._field = self._aim = None
+        self._field = self._aim = self._turn = None
 
     def field(self, goal_rc: tuple[int, int], robot_rc: tuple[int, int], goal_radius_m: float = 0.0
               ) -> _Field | None:
@@ -326,17 +335,43 @@ class Planner:
         off = wrap_deg(math.degrees(math.atan2(y - pose.y_m, x - pose.x_m)) - pose.heading_deg)
         thr = self._threshold(math.hypot(x - pose.x_m, y - pose.y_m))
         if abs(off) <= thr and self.forward_clear(f, pose)[0]:
+            self._turn = None
             return Action.FORWARD, 1
         turns = self._turns
         clear = self.forward_clear(f, pose, turns)
-        if not clear.any():
-            return (Action.LEFT if off > 0 else Action.RIGHT), 0
+        side = self._turn_under_way(f, pose)
+        if not clear.any():  # no clear heading: keep turning one way
+            return self._turning(f, pose, side or (1 if off > 0 else -1), 0, bool(side))
         miss = np.maximum(np.abs(wrap_deg(off - 10.0 * turns)) - thr, 0.0)
         away = (turns * (1.0 if off >= 0 else -1.0)) < 0  # on a tie, turn the way the goal lies
-        k = int(turns[clear][np.lexsort((away[clear], np.abs(turns[clear]), miss[clear]))[0]])
+        i = np.flatnonzero(clear)[np.lexsort((away[clear], np.abs(turns[clear]), miss[clear]))[0]]
+        k = int(turns[i])
         if k == 0:
+            self._turn = None
             return Action.FORWARD, 1
-        return (Action.LEFT if k > 0 else Action.RIGHT), abs(k)
+        if side and k * side < 0:  # the best heading lies the other way: keep on unless that way is much shorter
+            own = side * np.arange(1, 36)
+            fits = self.forward_clear(f, pose, own) & (
+                np.maximum(np.abs(wrap_deg(off - 10.0 * own)) - thr, 0.0) <= miss[i] + 10.0)
+            if fits.any() and 10.0 * (np.argmax(fits) + 1 - abs(k)) <= self.config.turn_commit_deg:
+                return self._turning(f, pose, side, int(np.argmax(fits)) + 1, True)
+        return self._turning(f, pose, 1 if k > 0 else -1, abs(k), bool(side))
+
+    def _turning(self, f: _Field, pose: Pose, side: int, n: int, under_way: bool) -> tuple[Action, int]:
+        """Turn ``side`` (+1 left, -1 right) towards a heading ``n`` turns away, and remember the turn (where it
+        began: from here unless one is ``under_way``)."""
+        x_m, y_m = (self._turn[1], self._turn[2]) if under_way else (pose.x_m, pose.y_m)
+        self._turn = (f.goal_rc, x_m, y_m, side)
+        return (Action.LEFT if side > 0 else Action.RIGHT), n
+
+    def _turn_under_way(self, f: _Field, pose: Pose) -> int:
+        """The direction of the turn in place this Option is in (+1 left, -1 right), 0 if none: the same goal, the
+        robot still about where the turn began (a noisy turn shifts it by about 2 cm), commitment on."""
+        turn = self._turn
+        if (turn is None or self.config.turn_commit_deg <= 0 or turn[0] != f.goal_rc
+                or math.hypot(pose.x_m - turn[1], pose.y_m - turn[2]) > 0.1):
+            return 0
+        return turn[3]
 
     def _threshold(self, distance_m):
         """Aim finely at far points, loosely at near ones: the miss beside the aim stays under the tolerance."""

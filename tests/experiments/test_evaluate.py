@@ -96,3 +96,28 @@ def test_a_store_has_one_writer_at_a_time(tmp_path):
     with sole_writer(store):  # released when the first writer ends
         pass
     assert not store.exists()  # nothing was run or written
+
+
+def test_a_folder_from_before_a_setting_ran_under_its_old_value(tmp_path):
+    import pytest
+
+    from piprl.experiments.evaluate import evaluation_folder, read_evaluation_stamp
+    from piprl.experiments.settings import load_settings, parse_overrides, settings_from_dict
+
+    evaluation_folder(tmp_path, "wan", "full", None)
+    assert read_evaluation_stamp(tmp_path)["settings"] == []
+    # as piprl wrote it before the turn commitment existed: the key is missing from settings.yaml
+    path = tmp_path / "settings.yaml"
+    path.write_text("".join(line for line in path.read_text().splitlines(keepends=True)
+                            if "turn_commit_deg" not in line))
+    assert read_evaluation_stamp(tmp_path)["settings"] == ["planner.turn_commit_deg=0.0"]
+    with pytest.raises(ValueError, match=r"settings planner.turn_commit_deg=0.0\); evaluate into another --out"):
+        evaluation_folder(tmp_path, "wan", "full", None)  # today's default would mix two controllers' episodes
+    old = settings_from_dict(parse_overrides(["planner.turn_commit_deg=0", "horizon=500"]))
+    with pytest.raises(ValueError, match=r"settings planner.turn_commit_deg=0.0\)"):
+        evaluation_folder(tmp_path, "wan", "full", None, old)  # the other settings must agree too
+    old = settings_from_dict(parse_overrides(["planner.turn_commit_deg=0"]))
+    evaluation_folder(tmp_path, "wan", "full", None, old)  # its own settings continue it
+    assert json.loads((tmp_path / "run.json").read_text())["settings"] == ["planner.turn_commit_deg=0.0"]
+    assert load_settings(path)[0].planner.turn_commit_deg == 0.0  # and the folder now says so itself
+    assert read_evaluation_stamp(tmp_path)["settings"] == ["planner.turn_commit_deg=0.0"]

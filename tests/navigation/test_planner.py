@@ -3,6 +3,7 @@ by cell, ways that take the short route, and the failures the old Option had."""
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -16,6 +17,7 @@ from piprl.navigation.tasks import Target, Task, load_tasks
 from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 from piprl.world import Action, CellClass, FloorPlan, Pose, Robot, RobotConfig, load_bundled
 from piprl.world.maps import BUNDLED_MAPS
+from piprl.world.robot import wrap_deg
 from tests.conftest import box_room
 
 
@@ -271,3 +273,28 @@ def test_unknown_speed_reads_slams_explored_cells_in_full_mode_only():
     fast = WinSimulator(v1_task("U1"), SimConfig(mode="fast", planner=planner))
     fast.reset(np.random.default_rng(0))
     assert fast.planner.explored is None  # the true map: nothing is unknown
+
+
+def test_a_turn_in_place_keeps_its_direction_in_full_mode():
+    # with the aim about behind the robot, noisy turns flipped it from side to side: the old controller turned
+    # left and right in place 47-96 times an episode on these (2,000 actions of P-U's 2+-NLOS targets in all)
+    from piprl.agents.baselines import OracleAgent
+    from piprl.experiments.evaluate import run_episode
+    from piprl.navigation.envs import WinOptionEnv
+
+    def reversals(task_id: str, seed: int, commit_deg: float) -> tuple[int, bool]:
+        base = SimConfig(mode="full")
+        config = dataclasses.replace(base, planner=dataclasses.replace(base.planner, turn_commit_deg=commit_deg))
+        env = WinOptionEnv(task_id, mode="full", config=config)
+        episode = run_episode(env, OracleAgent(), seed)
+        turns = []
+        for a, b in itertools.pairwise(env.unwrapped.sim.path):
+            moved = math.hypot(b.x_m - a.x_m, b.y_m - a.y_m) >= 0.05
+            turn = wrap_deg(b.heading_deg - a.heading_deg)
+            turns.append(0 if moved or abs(turn) < 1 else math.copysign(1, turn))
+        return sum(1 for a, b in itertools.pairwise(turns) if a * b < 0), episode.success
+
+    for task_id, seed in (("P9", 0), ("R7", 2)):
+        assert reversals(task_id, seed, 0.0)[0] >= 40  # as ANS's controller decides: afresh at every turn
+        kept, found = reversals(task_id, seed, PlannerConfig().turn_commit_deg)
+        assert found and kept <= 10, (task_id, kept)
