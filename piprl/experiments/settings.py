@@ -145,24 +145,31 @@ def changed_settings(config: SimConfig, base: SimConfig = SimConfig(), ignore: t
 
 
 def stored_changes(folder: str | Path, changes: list[str]) -> list[str]:
-    """``changes``, the settings a stored run folder names as changed from the defaults, with every setting of
-    :data:`INTRODUCED` that its ``settings.yaml`` lacks (or that has none) at the value it ran under, in file
-    order, as :func:`changed_settings` would give them for that run today."""
+    """The settings a stored run folder ran under that differ from today's defaults, as :func:`changed_settings`
+    gives them (``mode`` left out): read from its ``settings.yaml``, which holds every setting, so that a default
+    changed since still shows; a setting of :data:`INTRODUCED` the file lacks ran at its old value. A folder
+    without the file (or with one this piprl cannot read) has only ``changes``, its ``run.json``'s list."""
     path = Path(folder) / FILE_NAME
     try:
-        held = dict(_leaves(yaml.safe_load(read_text(path)) or {})) if path.exists() else {}
-    except (InputFileError, yaml.YAMLError, AttributeError):
-        held = {}
-    old = {k: v for k, v in INTRODUCED.items() if k not in held}
-    if not old:
-        return list(changes)
-    defaults = dict(_leaves(settings_to_dict(SimConfig())))
+        held = yaml.safe_load(read_text(path)) if path.exists() else None
+        if isinstance(held, dict):
+            for key, value in INTRODUCED.items():
+                *sections, name = key.split(".")
+                node = held
+                for section in sections:
+                    node = node.setdefault(section, {})
+                node.setdefault(name, value)
+            return changed_settings(settings_from_dict(held, str(path)), ignore=("mode",))
+    except (InputFileError, yaml.YAMLError, ValueError, AttributeError):
+        pass
     named = {c.partition("=")[0]: c for c in changes}
-    for k, v in old.items():
-        if k not in named and defaults[k] != v:
-            named[k] = f"{k}={json.dumps(v)}"
+    defaults = dict(_leaves(settings_to_dict(SimConfig())))
+    for key, value in INTRODUCED.items():
+        if key not in named and defaults[key] != value:
+            named[key] = f"{key}={json.dumps(value)}"
     order = list(defaults)
-    return sorted(named.values(), key=lambda c: order.index(c.partition("=")[0]))
+    return sorted(named.values(), key=lambda c: order.index(c.partition("=")[0]) if c.partition("=")[0] in order
+                  else len(order))
 
 
 def settings_yaml(config: SimConfig = SimConfig(), comments: bool = True) -> str:

@@ -71,7 +71,7 @@ class PlannerConfig:
     squeeze_speed: float = 0.2
     unknown_speed: float = 1.0
     unknown_free_m: float = 0.0
-    turn_commit_deg: float = 90.0
+    turn_commit_deg: float = 45.0
 
     def __post_init__(self):
         check_ranges(self, positive=("squeeze_speed", "unknown_speed"),

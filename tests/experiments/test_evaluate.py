@@ -121,3 +121,6 @@ def test_a_folder_from_before_a_setting_ran_under_its_old_value(tmp_path):
     assert json.loads((tmp_path / "run.json").read_text())["settings"] == ["planner.turn_commit_deg=0.0"]
     assert load_settings(path)[0].planner.turn_commit_deg == 0.0  # and the folder now says so itself
     assert read_evaluation_stamp(tmp_path)["settings"] == ["planner.turn_commit_deg=0.0"]
+    # a default changed since a folder was written shows too: its settings.yaml holds every setting
+    path.write_text(path.read_text().replace("turn_commit_deg: 0.0", "turn_commit_deg: 90.0"))
+    assert read_evaluation_stamp(tmp_path)["settings"] == ["planner.turn_commit_deg=90.0"]
