@@ -109,21 +109,27 @@ class JobQueue:
         """Jobs submitted whose results have not been yielded yet."""
         return len(self._pending) + len(self._inline)
 
-    def results(self) -> Iterator[tuple[Any, Any]]:
-        """``(key, result)`` for every job, in the order they finish, jobs submitted meanwhile included."""
+    def results(self, on_wait: Callable[[], None] | None = None, every_s: float = 5.0
+                ) -> Iterator[tuple[Any, Any]]:
+        """``(key, result)`` for every job, in the order they finish, jobs submitted meanwhile included;
+        ``on_wait()`` runs every ``every_s`` seconds while no job finishes (a progress bar's poll)."""
+        timeout = every_s if on_wait is not None else None
         while len(self):
             if self._inline:
                 key, fn, args = self._inline.pop(0)
                 yield key, fn(*args)
-            elif self.backend.kind == "ray":
+                continue
+            if self.backend.kind == "ray":
                 import ray
 
-                (ref,), _ = ray.wait(list(self._pending), num_returns=1)
-                yield self._pending.pop(ref), ray.get(ref)
+                done, _ = ray.wait(list(self._pending), num_returns=1, timeout=timeout)
+                results = [(self._pending.pop(ref), ray.get(ref)) for ref in done]
             else:
-                done, _ = wait(list(self._pending), return_when=FIRST_COMPLETED)
-                for f in done:
-                    yield self._pending.pop(f), f.result()
+                done, _ = wait(list(self._pending), timeout=timeout, return_when=FIRST_COMPLETED)
+                results = [(self._pending.pop(f), f.result()) for f in done]
+            if not results and on_wait is not None:
+                on_wait()
+            yield from results
 
     def close(self) -> None:
         """Wait for the running jobs and drop the rest; their results are not yielded."""

@@ -278,6 +278,8 @@ class Schedule:
         self.locks = ExitStack()
         self.bar = tqdm(total=len(self.closed) * self.expected, unit="episode",
                         desc="evaluations", disable=not progress)
+        self.progress = progress
+        self.train_bar = tqdm(disable=True)  # shown once the run starts training
 
     def __enter__(self) -> Schedule:
         return self
@@ -285,6 +287,7 @@ class Schedule:
     def __exit__(self, *exc) -> None:
         self.queue.close()
         self.bar.close()
+        self.train_bar.close()
         for name in self.episodes:  # the tables, also of a stopped run's partial evaluations
             if 0 < len(self.episodes[name]) < self.expected:
                 self._write_reports(name)
@@ -292,17 +295,35 @@ class Schedule:
 
     def run(self) -> None:
         if self.to_train:
+            from piprl.experiments.train import plan_stages
+
             self.log(f"training {', '.join(self.to_train)} ({self.config.train_tasks}, at most "
                      f"{self.config.max_episodes} episodes per task)")
+            # a training's stages are its tasks and NPRL's rotation revisits, fixed by its configuration
+            stages = sum(len(plan_stages(self.config.train_config(v, seed))) for v, seed in self.runs.values())
+            self.train_bar = tqdm(total=stages, unit="stage", desc="trainings", disable=not self.progress)
+            self._show_training()
         self._fill()
-        for (kind, name), result in self.queue.results():
+        for (kind, name), result in self.queue.results(on_wait=self._show_training):
             if kind == "train":
                 self.log(f"  {name}: {result['stages_done']}/{result['stages']} stages")
                 if result["stages_done"] == result["stages"]:
                     self.untrained.discard(name)
+                self._show_training()
             else:
                 self._store(name, result)
             self._fill()
+
+    def _show_training(self) -> None:
+        """The trainings' bar: stages done over all training runs, from each run's ``training.json``."""
+        if self.train_bar.disable:
+            return
+        try:
+            stages = [s for name in self.runs if (s := _status(self.out, name)) is not None]
+        except (OSError, ValueError, KeyError):  # a file being replaced, or one a user broke: the run reports it
+            return
+        self.train_bar.n = sum(s[0] for s in stages)
+        self.train_bar.refresh()
 
     def _time_left(self) -> bool:
         return self.deadline is None or time.monotonic() < self.deadline

@@ -17,6 +17,13 @@ def square_plus(x: int, y: int) -> int:
 JOBS = [(i, 10 * i) for i in range(6)]
 
 
+def slow_square(x: int) -> int:
+    import time
+
+    time.sleep(1.0)
+    return x * x
+
+
 def threads_after_one_core(_: int) -> tuple[int, list[int]]:
     import torch
     from threadpoolctl import threadpool_info
@@ -45,6 +52,15 @@ def test_jobs_queued_while_results_come_in_run_too():
         assert got == {0: 0, **{k: k * k + 1 for k in range(1, 6)}}
     with JobQueue(Backend(workers=8), most_jobs=3) as queue:
         assert queue.workers == 3
+
+
+def test_a_caller_is_called_back_while_it_waits():
+    # what the reproduction's training bar polls with: a job that runs a while calls on_wait meanwhile
+    polls = []
+    with JobQueue(Backend(workers=2)) as queue:
+        queue.submit("a", slow_square, 3)
+        got = list(queue.results(on_wait=lambda: polls.append(len(queue)), every_s=0.1))
+    assert got == [("a", 9)] and len(polls) >= 3 and set(polls) == {1}
 
 
 def test_a_job_keeps_to_one_thread():
