@@ -78,9 +78,13 @@ class JobQueue:
             except ImportError:
                 raise ImportError(_NO_RAY) from None
             if not ray.is_initialized():
-                # a local Ray unless an address is given; no dashboard, and its logs stay out of the way
-                ray.init(address=backend.address, num_cpus=backend.workers if backend.address is None else None,
-                         include_dashboard=False, log_to_driver=False, configure_logging=False)
+                # a local Ray unless an address is given; no dashboard, and its logs stay out of the way. Ray
+                # lowers its workers' priority (nice 15) for a driver that shares the machine; here the workers
+                # are the work, and beside any other busy process they starved (--quick 14.5 min against 1)
+                local = backend.address is None
+                ray.init(address=backend.address, num_cpus=backend.workers if local else None,
+                         include_dashboard=False, log_to_driver=False, configure_logging=False,
+                         _system_config={"worker_niceness": 0} if local else None)
                 self._ray_started = True
             self.workers = backend.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         else:

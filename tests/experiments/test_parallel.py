@@ -17,6 +17,12 @@ def square_plus(x: int, y: int) -> int:
 JOBS = [(i, 10 * i) for i in range(6)]
 
 
+def niceness(_: int) -> int:
+    import os
+
+    return os.nice(0)
+
+
 def slow_square(x: int) -> int:
     import time
 
@@ -102,6 +108,10 @@ def test_ray_gives_what_processes_give():
     from piprl.experiments.evaluate import evaluate
 
     assert dict(run_jobs(square_plus, JOBS, Backend("ray", workers=2))) == dict(run_jobs(square_plus, JOBS))
+    import os
+
+    # a local Ray's workers run at the caller's priority (Ray's default would be nice 15)
+    assert set(dict(run_jobs(niceness, [(0,), (1,)], Backend("ray", workers=2))).values()) == {os.nice(0)}
 
     def untimed(eps):
         return [dataclasses.replace(e, seconds=0.0) for e in eps]
