@@ -1,4 +1,5 @@
 mode: full
+fast_readings: exact
 success_radius_m: 0.5
 horizon: 1000
 option_steps: 40
@@ -23,6 +24,7 @@ radio:
   max_depth: 5
   diffraction: true
   refraction: true
+  crossing_order: second
   wall_core_db_per_m: 0.0
   samples_per_src: 3000
   rx_spacing_cells: 3
@@ -42,6 +44,9 @@ planner:
   forward_m: 0.25
   squeeze_m: 0.05
   squeeze_speed: 0.2
+  unknown_speed: 1.0
+  unknown_free_m: 0.0
+  turn_commit_deg: 45.0
 slam:
   hit_logodds: 0.85
   miss_logodds: -0.4
