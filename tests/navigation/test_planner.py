@@ -277,7 +277,7 @@ def test_unknown_speed_reads_slams_explored_cells_in_full_mode_only():
 
 def test_a_turn_in_place_keeps_its_direction_in_full_mode():
     # with the aim about behind the robot, noisy turns flipped it from side to side: the old controller turned
-    # left and right in place 47-96 times an episode on these (2,000 actions of P-U's 2+-NLOS targets in all)
+    # back in place 59 times on P9 seed 0 and 96 times on R7 seed 2 (231 and 447 actions, 50 and 64 the fewest)
     from piprl.agents.baselines import OracleAgent
     from piprl.experiments.evaluate import run_episode
     from piprl.navigation.envs import WinOptionEnv
