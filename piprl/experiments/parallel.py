@@ -7,9 +7,13 @@ callers can store them at once and a stopped run loses only the jobs still runni
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import importlib.util
 import multiprocessing
 import os
+import signal
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -29,6 +33,19 @@ def one_core() -> None:
 
     torch.set_num_threads(1)
     threadpool_limits(1)
+
+
+def _die_with(parent_pid: int) -> None:
+    """A worker's initializer: end this process when ``parent_pid`` ends, however it ends (Linux).
+
+    A pool's workers outlive a parent that was killed (``kill``, SIGTERM, the machine's OOM killer) and go on
+    computing results nobody will store: after one stopped ``piprl reproduce``, two of them ran for an hour
+    beside its next run."""
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG: signalled when the thread that started us ends
+    if os.getppid() != parent_pid:  # the parent ended before the line above took effect
+        os._exit(1)
 
 
 @dataclass(frozen=True)
@@ -92,8 +109,10 @@ class JobQueue:
             if self.workers > 1:
                 # spawn, not fork: a parent that has loaded Dr.Jit's LLVM or PyTorch's thread pools cannot be
                 # forked safely
+                # each worker ends with this process (the pool starts them from the thread that submits)
                 self._pool = ProcessPoolExecutor(max_workers=self.workers,
-                                                 mp_context=multiprocessing.get_context("spawn"))
+                                                 mp_context=multiprocessing.get_context("spawn"),
+                                                 initializer=_die_with, initargs=(os.getpid(),))
 
     def submit(self, key: Any, fn: Callable, *args) -> None:
         """Queue ``fn(*args)`` (a top-level function, picklable arguments); :meth:`results` yields

@@ -69,6 +69,40 @@ def test_a_caller_is_called_back_while_it_waits():
     assert got == [("a", 9)] and len(polls) >= 3 and set(polls) == {1}
 
 
+def test_workers_end_with_a_parent_that_was_killed():
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    # a parent that starts two workers on long jobs, says their process ids, and is then killed outright
+    parent = subprocess.Popen([sys.executable, "-c", (
+        "import multiprocessing, time\n"
+        "from piprl.experiments.parallel import Backend, JobQueue\n"
+        "with JobQueue(Backend(workers=2)) as q:\n"
+        "    q.submit(0, time.sleep, 0.1)\n"
+        "    q.submit(1, time.sleep, 300)\n"
+        "    q.submit(2, time.sleep, 300)\n"
+        "    next(q.results())\n"
+        "    print(*[p.pid for p in multiprocessing.active_children()], flush=True)\n"
+        "    list(q.results())\n")], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    workers = [int(pid) for pid in parent.stdout.readline().split()]
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+
+    def alive(pid: int) -> bool:  # a zombie (ended, not yet reaped by whoever adopted it) counts as ended
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                return f.read().rpartition(")")[2].split()[0] != "Z"
+        except FileNotFoundError:
+            return False
+
+    deadline = time.monotonic() + 20
+    while any(alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert len(workers) >= 2 and not any(alive(p) for p in workers)
+
+
 def test_a_job_keeps_to_one_thread():
     # a worker process of its own, so the limit does not stay on the test process
     for _, (torch_threads, blas_threads) in run_jobs(threads_after_one_core, [(0,), (1,)], Backend(workers=2)):
