@@ -166,8 +166,12 @@ def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path |
             other = f", settings {', '.join(held['settings']) or 'the defaults'}" if held["settings"] != \
                 who["settings"] else ""
             policy = f"policy {held['checkpoint']}" if held.get("checkpoint") else "the shipped policy or none"
+            same = ""
+            if other:  # say how to continue it: its settings, each as the option that gives it
+                same = ", or continue it " + (" ".join(f"--set {c}" for c in held["settings"]) if held["settings"]
+                                              else "without --set and --config")
             raise ValueError(f"{out} holds episodes of {held.get('agent')} ({held.get('mode')} mode, {policy}"
-                             f"{other}); evaluate into another --out, or under its settings (--set)")
+                             f"{other}); evaluate into another --out{same}")
     write_settings(config, out)  # before run.json: a folder with run.json and no settings.yaml is from before both
     (out / "run.json").write_text(json.dumps(who, indent=1) + "\n")  # names now what the old settings.yaml lacked
     return out / "episodes.jsonl"

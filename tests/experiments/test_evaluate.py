@@ -111,7 +111,8 @@ def test_a_folder_from_before_a_setting_ran_under_its_old_value(tmp_path):
     path.write_text("".join(line for line in path.read_text().splitlines(keepends=True)
                             if "turn_commit_deg" not in line))
     assert read_evaluation_stamp(tmp_path)["settings"] == ["planner.turn_commit_deg=0.0"]
-    with pytest.raises(ValueError, match=r"settings planner.turn_commit_deg=0.0\); evaluate into another --out"):
+    with pytest.raises(ValueError, match=r"settings planner.turn_commit_deg=0.0\); evaluate into another --out, "
+                                         r"or continue it --set planner.turn_commit_deg=0.0$"):
         evaluation_folder(tmp_path, "wan", "full", None)  # today's default would mix two controllers' episodes
     old = settings_from_dict(parse_overrides(["planner.turn_commit_deg=0", "horizon=500"]))
     with pytest.raises(ValueError, match=r"settings planner.turn_commit_deg=0.0\)"):

@@ -153,7 +153,8 @@ def test_evaluate_and_train_run_with_the_settings_and_store_them(building, tmp_p
     # the same folder under other settings is refused, and so is an oracle of other settings
     assert main(["evaluate", "--tasks", tasks, "--agent", "oracle", "--repeats", "1", "--mode", "fast",
                  "--out", str(ev)]) == 2
-    assert "settings success_radius_m=0.6, planner.radius_m=0.12); evaluate into another" in capsys.readouterr().err
+    assert ("settings success_radius_m=0.6, planner.radius_m=0.12); evaluate into another --out, or continue it "
+            "--set success_radius_m=0.6 --set planner.radius_m=0.12") in capsys.readouterr().err
     assert main(["evaluate", "--tasks", tasks, "--agent", "wan", "--repeats", "1", "--mode", "fast",
                  "--oracle-from", str(ev), "--out", str(tmp_path / "wan")]) == 2
     assert "ran under other settings" in capsys.readouterr().err
