@@ -147,29 +147,16 @@ def changed_settings(config: SimConfig, base: SimConfig = SimConfig(), ignore: t
 def stored_changes(folder: str | Path, changes: list[str]) -> list[str]:
     """The settings a stored run folder ran under that differ from today's defaults, as :func:`changed_settings`
     gives them (``mode`` left out): read from its ``settings.yaml``, which holds every setting, so that a default
-    changed since still shows; a setting of :data:`INTRODUCED` the file lacks ran at its old value. A folder
-    without the file (or with one this piprl cannot read) has only ``changes``, its ``run.json``'s list."""
+    changed since still shows (a folder without one has its ``run.json``'s list, ``changes``); a setting of
+    :data:`INTRODUCED` the folder does not name ran at its old value. A file this piprl cannot read leaves
+    ``changes`` as they are."""
     path = Path(folder) / FILE_NAME
     try:
-        held = yaml.safe_load(read_text(path)) if path.exists() else None
-        if isinstance(held, dict):
-            for key, value in INTRODUCED.items():
-                *sections, name = key.split(".")
-                node = held
-                for section in sections:
-                    node = node.setdefault(section, {})
-                node.setdefault(name, value)
-            return changed_settings(settings_from_dict(held, str(path)), ignore=("mode",))
-    except (InputFileError, yaml.YAMLError, ValueError, AttributeError):
-        pass
-    named = {c.partition("=")[0]: c for c in changes}
-    defaults = dict(_leaves(settings_to_dict(SimConfig())))
-    for key, value in INTRODUCED.items():
-        if key not in named and defaults[key] != value:
-            named[key] = f"{key}={json.dumps(value)}"
-    order = list(defaults)
-    return sorted(named.values(), key=lambda c: order.index(c.partition("=")[0]) if c.partition("=")[0] in order
-                  else len(order))
+        held = yaml.safe_load(read_text(path)) if path.exists() else parse_overrides(changes)
+        old = parse_overrides([f"{k}={json.dumps(v)}" for k, v in INTRODUCED.items()])
+        return changed_settings(settings_from_dict(_merge(old, held), str(path)), ignore=("mode",))
+    except (InputFileError, yaml.YAMLError, ValueError, TypeError, AttributeError):
+        return list(changes)
 
 
 def settings_yaml(config: SimConfig = SimConfig(), comments: bool = True) -> str:
