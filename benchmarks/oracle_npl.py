@@ -2,7 +2,9 @@
 
 The oracle sends the Option straight to the transmitter; in `full` mode the Option plans on SLAM's map (the
 map is unknown), in `fast` mode on the true one. ``--slide both`` compares a robot that slides along walls on a
-blocked move (Habitat-Sim's default) with one that stops at the contact. Each ``--planner`` is one variant of the
+blocked move (Habitat-Sim's default) with one that stops at the contact; ``--known-map both`` compares the unknown
+building with one whose map the robot is given (``slam.known_map``: what is left is the Option and the pose
+estimate, the difference is what exploring costs). Each ``--planner`` is one variant of the
 planner's settings (``--planner unknown_speed=0.5,unknown_free_m=1.6``; default: the defaults), run side by side.
 Besides the NPL it counts the actions by kind: forward moves, turns in place, blocked moves.
 """
@@ -20,7 +22,8 @@ from piprl.navigation.tasks import load_tasks
 from piprl.world.maps import parse_map_range
 
 
-def _episodes(task_id: str, mode: str, slide: bool, seeds: list[int], planner: dict | None = None) -> list[tuple]:
+def _episodes(task_id: str, mode: str, slide: bool, seeds: list[int], planner: dict | None = None,
+              known_map: bool = False) -> list[tuple]:
     from piprl.agents.baselines import OracleAgent
     from piprl.experiments.evaluate import run_episode
     from piprl.experiments.parallel import one_core
@@ -29,8 +32,8 @@ def _episodes(task_id: str, mode: str, slide: bool, seeds: list[int], planner: d
 
     one_core()
     base = SimConfig(mode=mode)
-    config = dataclasses.replace(base, slide=slide,
-                                 planner=dataclasses.replace(base.planner, **(planner or {})))
+    config = dataclasses.replace(base, slide=slide, planner=dataclasses.replace(base.planner, **(planner or {})),
+                                 slam=dataclasses.replace(base.slam, known_map=known_map))
     env = WinOptionEnv(task_id, mode=mode, config=config)
     rows = []
     for s in seeds:
@@ -51,14 +54,15 @@ def _kinds(path: list) -> tuple[int, int, int]:
 
 
 def run(maps: str, mode: str, repeats: int, slide: bool, jobs: int, planner: dict | None = None,
-        classes: tuple[int, ...] = (1, 2, 3)) -> dict:
+        classes: tuple[int, ...] = (1, 2, 3), known_map: bool = False) -> dict:
     tasks = [t.id for e in parse_map_range(maps) for t in load_tasks()[e.label].tasks()
              if t.target.link_state in classes]
     n = len(tasks)
     with ProcessPoolExecutor(jobs) as pool:
         rows = [r for part in pool.map(_episodes, tasks, [mode] * n, [slide] * n, [list(range(repeats))] * n,
-                                       [planner] * n) for r in part]
-    out = {"maps": maps, "mode": mode, "repeats": repeats, "slide": slide, "planner": planner or {},
+                                       [planner] * n, [known_map] * n) for r in part]
+    out = {"maps": maps, "mode": mode, "repeats": repeats, "slide": slide, "known_map": known_map,
+           "planner": planner or {},
            "found": sum(r[3] for r in rows), "episodes": len(rows),
            "at_horizon": sum(1 for r in rows if not r[3]),
            "forward": sum(r[6] for r in rows), "turns": sum(r[7] for r in rows), "blocked": sum(r[8] for r in rows),
@@ -75,7 +79,8 @@ def run(maps: str, mode: str, repeats: int, slide: bool, jobs: int, planner: dic
                           for c, name, label in ((1, "los", "LOS"), (2, "nlos1", "1-NLOS"), (3, "nlos2", "2+-NLOS"))
                           if c in classes)
     variant = ", ".join(f"{k} {v}" for k, v in (planner or {}).items()) or "default planner"
-    print(f"{mode} mode, slide {'on' if slide else 'off'}, {variant}: {out['found']}/"
+    print(f"{mode} mode, slide {'on' if slide else 'off'}, map {'known' if known_map else 'unknown'}, {variant}: "
+          f"{out['found']}/"
           f"{out['episodes']} found; NPL mean (median) {per_class}; actions {out['forward']} forward, "
           f"{out['turns']} turns, {out['blocked']} blocked (fewest possible {out['fewest']} in all); worst "
           + ", ".join(f"{t} seed {s}: {a}/{f}" for t, _, s, _, a, f in worst))
@@ -109,13 +114,16 @@ if __name__ == "__main__":
     ap.add_argument("--mode", choices=["full", "fast"], default="full")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--slide", choices=["on", "off", "both"], default="on")
+    ap.add_argument("--known-map", choices=["off", "on", "both"], default="off",
+                    help="give the robot the building's map (slam.known_map); both: side by side")
     ap.add_argument("--planner", action="append", default=None, metavar="KEY=VALUE,...",
                     help="a variant of the planner settings (repeatable; an empty string is the defaults)")
     ap.add_argument("--classes", default="1,2,3", help="link-state classes of the targets: 1 LOS, 2 1-NLOS, 3 2+")
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args()
-    slides = {"on": [True], "off": [False], "both": [True, False]}[args.slide]
+    choice = {"on": [True], "off": [False], "both": [True, False]}
+    slides, known = choice[args.slide], choice[args.known_map][::-1]  # the unknown map first
     variants = [_variant(v) for v in (args.planner or [""])]
     classes = tuple(int(v) for v in args.classes.split(","))
-    print(json.dumps([run(args.maps, args.mode, args.repeats, s, args.jobs, v, classes)
-                      for s in slides for v in variants]))
+    print(json.dumps([run(args.maps, args.mode, args.repeats, s, args.jobs, v, classes, k)
+                      for s in slides for k in known for v in variants]))

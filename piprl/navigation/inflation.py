@@ -42,8 +42,8 @@ def inflated_at(obstacle: np.ndarray, rows: np.ndarray, cols: np.ndarray, radius
 
 
 class InflatedMap:
-    """An obstacle map and its inflation by ``radius_m`` (``hard`` by ``radius_m - squeeze_m``), updated as
-    cells turn obstacle or free.
+    """An obstacle map and its inflation: ``soft`` by ``radius_m + berth_m``, ``hard`` by ``radius_m - squeeze_m``,
+    updated as cells turn obstacle or free.
 
     Each inflated cell keeps the number of obstacle cells whose disc covers it, so a change costs one disc
     stamp instead of a new dilation of the whole map; the grid's outside counts as an obstacle.
@@ -52,14 +52,16 @@ class InflatedMap:
         obstacle: ``(H, W)`` bool initial obstacle cells.
         radius_m: the robot radius.
         resolution_m: the cell size.
-        squeeze_m: ``hard`` inflates by ``radius_m - squeeze_m`` (0: the same as ``soft``).
+        squeeze_m: ``hard`` inflates by ``radius_m - squeeze_m``.
+        berth_m: ``soft`` inflates by ``radius_m + berth_m`` (with ``squeeze_m``, 0: the same as ``hard``).
     """
 
-    def __init__(self, obstacle: np.ndarray, radius_m: float, resolution_m: float, squeeze_m: float = 0.0):
+    def __init__(self, obstacle: np.ndarray, radius_m: float, resolution_m: float, squeeze_m: float = 0.0,
+                 berth_m: float = 0.0):
         self.shape = obstacle.shape
         self.resolution_m = resolution_m
-        self._discs = [_disc(radius_m, resolution_m)]
-        if squeeze_m > 0:
+        self._discs = [_disc(radius_m + berth_m, resolution_m)]  # the largest first: it sets the ring
+        if squeeze_m > 0 or berth_m > 0:
             self._discs.append(_disc(radius_m - squeeze_m, resolution_m))
         self.k = self._discs[0].shape[0] // 2
         k, (h, w) = self.k, self.shape
@@ -99,13 +101,13 @@ class InflatedMap:
         self.set(cells[~values], False)
 
     def soft(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
-        """``(r1 - r0, c1 - c0)`` bool: cells within the robot radius of an obstacle, in a window (a read-only
-        view that follows later changes)."""
+        """``(r1 - r0, c1 - c0)`` bool: cells within the robot radius (and the berth) of an obstacle, in a window
+        (a read-only view that follows later changes)."""
         k = self.k
         return self._inflated[0][r0 + k:r1 + k, c0 + k:c1 + k]
 
     def hard(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
-        """Like :meth:`soft` with the radius shrunk by the squeeze: cells the robot believes it would hit."""
+        """Like :meth:`soft` with the radius shrunk by the squeeze (no berth): cells the robot believes it would hit."""
         k = self.k
         return self._inflated[-1][r0 + k:r1 + k, c0 + k:c1 + k]
 

@@ -45,6 +45,10 @@ class PlannerConfig:
             robot radius but not closer than ``radius_m - squeeze_m`` are passable at this fraction of the
             speed: a doorway that mapping noise narrowed stays a way through, though a costly one. A map known
             to be exact (fast mode) sets ``squeeze_m`` to 0.
+        berth_m: on a map that may be wrong (SLAM), cells within this much beyond the robot radius of an obstacle
+            are passable at ``squeeze_speed`` too, and straight aims keep this far clear: a pose estimate a few
+            cm off grazes what a way along an obstacle's edge passes, and every graze costs turns. Fast mode
+            (the exact map and pose) plans without it.
         unknown_speed: on SLAM's map, a cell no depth ray has reached yet is passable at this fraction of the
             speed. 1 is ANS's planner (the unexplored is free); below 1 a way through what the robot has seen
             beats an equally long guess through what it has not. Cells explored while a field is in use count
@@ -69,13 +73,14 @@ class PlannerConfig:
     forward_m: float = 0.25
     squeeze_m: float = 0.05
     squeeze_speed: float = 0.2
+    berth_m: float = 0.05
     unknown_speed: float = 1.0
     unknown_free_m: float = 0.0
     turn_commit_deg: float = 45.0
 
     def __post_init__(self):
         check_ranges(self, positive=("squeeze_speed", "unknown_speed"),
-                     nonnegative=("unknown_free_m", "turn_commit_deg"))
+                     nonnegative=("unknown_free_m", "turn_commit_deg", "berth_m"))
         if self.unknown_speed > 1:
             raise ValueError(f"PlannerConfig.unknown_speed: must be 1 or less (1: as free), got {self.unknown_speed!r}")
 
@@ -113,7 +118,7 @@ class _Field:
     goal_rc: tuple[int, int]
     window: tuple[int, int, int, int]  # r0, r1, c0, c1
     hard: np.ndarray  # cells the robot believes it would hit (inflated by radius - squeeze), visited cells open
-    soft: np.ndarray  # cells within the full robot radius of an obstacle, visited cells open
+    soft: np.ndarray  # cells within the full robot radius (and the berth) of an obstacle, visited cells open
     blocked: np.ndarray  # ``hard`` with the robot's own cells opened too: what Fast Marching runs on
     distance: np.ndarray  # (r1 - r0, c1 - c0) metres to the goal region
     goal_cells: np.ndarray  # (G, 2) window cells of the goal region

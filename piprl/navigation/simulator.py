@@ -195,11 +195,11 @@ class WinSimulator:
         if self.fast:
             self._inflated = self._true_inflated  # the true map never changes: inflated once per task
         else:
-            self._slam = Slam(self.plan, self.task.start, cfg.depth, cfg.slam)
+            self._slam = Slam(self.plan, self.task.start, cfg.depth, cfg.slam, self._known_obstacles)
             self._slam.integrate(self.task.start, self.scan)
             self._slam_poses = 1
             self._inflated = InflatedMap(self._slam.obstacle_map(), cfg.planner.radius_m, self.plan.resolution_m,
-                                         cfg.planner.squeeze_m)
+                                         cfg.planner.squeeze_m, cfg.planner.berth_m)
         self.planner = Planner(self.plan, self._inflated, cfg.planner,
                                None if self.fast else self._slam.explored)
         self.planner.visit(self.task.start.x_m, self.task.start.y_m)
@@ -217,13 +217,18 @@ class WinSimulator:
         from the depth scans at every pose of the episode so far."""
         if self._slam is None:
             self._slam = Slam(self.plan, self.task.start, self.config.depth,
-                              replace(self.config.slam, scan_matching=False))
+                              replace(self.config.slam, scan_matching=False), self._known_obstacles)
         if self.fast:
             for pose in self.path[self._slam_poses:]:
                 self._slam.integrate(pose, self.depth.scan(pose))
                 self._slam.pose = pose
             self._slam_poses = len(self.path)
         return self._slam
+
+    @property
+    def _known_obstacles(self) -> np.ndarray | None:
+        """The true obstacles when the robot is given the building's map (``slam.known_map``), else None."""
+        return self.true_obstacles if self.config.slam.known_map else None
 
     @property
     def pose_estimate(self) -> Pose:

@@ -38,6 +38,10 @@ class SlamConfig:
         obstacle_logodds: a cell is an obstacle above this log-odds (0.85 is one hit, 1.7 two).
         collision_logodds: log-odds a collision adds to the cells it marks: strong evidence, yet rays that later
             pass through a wrongly marked cell (the pose estimate was off) clear it again.
+        known_map: the robot is given the building's map: SLAM's map starts as the true floor plan, every cell
+            explored and as certain as the map ever gets (``±clamp_logodds``), and scans go on updating it.
+            The pose is still estimated. Separates what exploring an unknown building costs from what the
+            Option and the pose estimate cost (``benchmarks/oracle_npl.py --known-map both``).
     """
 
     hit_logodds: float = 0.85
@@ -56,6 +60,7 @@ class SlamConfig:
     min_gain: float = 0.03
     obstacle_logodds: float = 0.0
     collision_logodds: float = 2.0
+    known_map: bool = False
 
 
 # the odometry sensor's mean error per action: what calibration removes (the random part stays)
@@ -66,14 +71,15 @@ class Slam:
     """Builds the map ``m_t`` (obstacle and explored probability, 5 cm cells) and the pose estimate ``p̂_t``.
 
     The map shares the floor plan's frame and size (the robot knows its start pose, as ANS assumes); the
-    floor plan's cells are never read. Each :meth:`update` composes the (calibrated) odometry reading with the
-    last estimate, optionally refines it by correlative scan matching (a grid search over a small pose window
-    maximising the scan's robust log-likelihood on the current map plus a Gaussian prior around the
-    odometry), then ray-casts the scan into the map.
+    floor plan's cells are never read (a map given in advance comes as ``known_obstacles``). Each
+    :meth:`update` composes the (calibrated) odometry reading with the last estimate, optionally refines it by
+    correlative scan matching (a grid search over a small pose window maximising the scan's robust
+    log-likelihood on the current map plus a Gaussian prior around the odometry), then ray-casts the scan
+    into the map.
     """
 
     def __init__(self, plan: FloorPlan, start: Pose, depth: DepthSensorConfig = DepthSensorConfig(),
-                 config: SlamConfig = SlamConfig()):
+                 config: SlamConfig = SlamConfig(), known_obstacles: np.ndarray | None = None):
         self.frame, self.depth, self.config = plan, depth, config
         self.logodds = np.zeros(plan.shape, dtype=np.float32)
         self.explored = np.zeros(plan.shape, dtype=bool)
@@ -101,6 +107,15 @@ class Slam:
         self._ring_counts = np.zeros((len(self._levels), *padded), dtype=np.int16)
         self._field = np.full(padded, np.log(0.1))
         self._obstacles = 0
+        if known_obstacles is not None:  # (H, W) bool: the map the robot is given before it moves
+            known = np.asarray(known_obstacles, dtype=bool)
+            if known.shape != plan.shape:
+                raise ValueError(f"Slam: known_obstacles has shape {known.shape}, the map {plan.shape}")
+            self.logodds[:] = np.where(known, config.clamp_logodds, -config.clamp_logodds)
+            self.explored[:] = True
+            if config.scan_matching:
+                cells = np.flatnonzero(known)
+                self._update_field(cells, np.ones(len(cells), dtype=bool))
 
     # ---------------------------------------------------------------------------------- map
     @property

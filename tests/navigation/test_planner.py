@@ -28,10 +28,11 @@ def test_inflation_is_the_robots_own_collision_test(entry):
     assert np.array_equal(inflate(~plan.free, 0.10, plan.resolution_m), ~plan.traversable(0.10))
 
 
-def test_inflated_map_kept_current_cell_by_cell():
+@pytest.mark.parametrize("squeeze_m, berth_m", [(0.05, 0.0), (0.05, 0.05), (0.0, 0.05)])
+def test_inflated_map_kept_current_cell_by_cell(squeeze_m, berth_m):
     plan = load_bundled("Hometown")
     h, w = plan.shape
-    m = InflatedMap(~plan.free, 0.10, 0.05, squeeze_m=0.05)
+    m = InflatedMap(~plan.free, 0.10, 0.05, squeeze_m=squeeze_m, berth_m=berth_m)
     rng = np.random.default_rng(0)
     obstacle = ~plan.free
     for _ in range(10):
@@ -39,8 +40,8 @@ def test_inflated_map_kept_current_cell_by_cell():
         obstacle = obstacle.copy()
         obstacle.ravel()[cells] = rng.random(300) < 0.5
         m.update(cells, obstacle.ravel()[cells])
-    assert np.array_equal(m.soft(0, h, 0, w), inflate(obstacle, 0.10, 0.05))
-    assert np.array_equal(m.hard(0, h, 0, w), inflate(obstacle, 0.05, 0.05))
+    assert np.array_equal(m.soft(0, h, 0, w), inflate(obstacle, 0.10 + berth_m, 0.05))
+    assert np.array_equal(m.hard(0, h, 0, w), inflate(obstacle, 0.10 - squeeze_m, 0.05))
     r, c = m.nearest_free(0, 0)
     assert not m.hard(r, r + 1, c, c + 1)[0, 0]
 
@@ -298,3 +299,27 @@ def test_a_turn_in_place_keeps_its_direction_in_full_mode():
         assert reversals(task_id, seed, 0.0)[0] >= 40  # as ANS's controller decides: afresh at every turn
         kept, found = reversals(task_id, seed, PlannerConfig().turn_commit_deg)
         assert found and kept <= 10, (task_id, kept)
+
+
+def test_a_robot_given_the_buildings_map_plans_on_it_and_explores_nothing():
+    # R7's target lies behind two walls: on an unknown map the oracle first tries the room nearer the target
+    # (196 actions at seed 0, 64 the fewest); given the map it drives the way round at once (79)
+    from piprl.agents.baselines import OracleAgent
+    from piprl.experiments.evaluate import run_episode
+    from piprl.navigation.envs import WinOptionEnv
+    from piprl.perception.slam import SlamConfig
+
+    actions = {}
+    for known in (False, True):
+        config = SimConfig(mode="full", slam=SlamConfig(known_map=known))
+        env = WinOptionEnv("R7", mode="full", config=config)
+        env.reset(seed=0)
+        sim = env.unwrapped.sim
+        assert np.array_equal(sim.slam.obstacle_map(), sim.true_obstacles) == known
+        episode = run_episode(env, OracleAgent(), 0)
+        assert episode.success
+        actions[known] = episode.actions / episode.fewest_actions
+    assert actions[True] < 1.5 < 2.0 < actions[False], actions
+    fast = WinSimulator(v1_task("U1"), SimConfig(mode="fast", slam=SlamConfig(known_map=True)))
+    fast.reset(np.random.default_rng(0))
+    assert np.array_equal(fast.slam.obstacle_map(), fast.true_obstacles)  # what an agent reading the map sees

@@ -84,3 +84,24 @@ def test_calibrated_odometry_survives_a_half_turn_in_place():
             slam.update(r.odometry, depth.scan(robot.pose), Action.LEFT)
         errors[calibrated] = pose_error(slam.pose, robot.pose)[0]
     assert errors[True] < 0.03 < 0.1 < errors[False], errors
+
+
+def test_a_known_map_starts_as_the_true_one_and_scans_go_on_updating_it(rng):
+    plan = box_room(81, 61)
+    start = Pose(2.0, -1.5, 0.0)
+    for matching in (False, True):
+        slam = Slam(plan, start, config=SlamConfig(scan_matching=matching), known_obstacles=~plan.free)
+        assert np.array_equal(slam.obstacle_map(), ~plan.free) and slam.explored.all()
+        if matching:  # the scan matcher's field knows the given walls as if they had been seen
+            d = ndimage.distance_transform_edt(plan.free) * plan.resolution_m
+            sigma, k = slam.config.sigma_m, slam._k
+            fresh = np.where(d <= 3 * sigma + 1e-9, np.log(0.1 + np.exp(-0.5 * (d / sigma) ** 2)), np.log(0.1))
+            np.testing.assert_allclose(slam._field[k:-k, k:-k], fresh, atol=1e-12)
+    wrong = ~plan.free
+    wrong[30, 60] = True  # a pillar 1 m ahead that the given map has and the room does not
+    slam = Slam(plan, start, known_obstacles=wrong)
+    for _ in range(20):  # rays through the pillar's cell clear it, as certain as the map began
+        slam.integrate(start, DepthSensor(plan).scan(start))
+    assert not slam.obstacle_map()[30, 60]
+    with pytest.raises(ValueError, match="known_obstacles has shape"):
+        Slam(plan, start, known_obstacles=np.zeros((3, 3), dtype=bool))
