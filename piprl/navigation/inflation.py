@@ -30,11 +30,16 @@ def inflate(obstacle: np.ndarray, radius_m: float, resolution_m: float) -> np.nd
     return ndimage.binary_dilation(padded, structure=disc)[k:k + obstacle.shape[0], k:k + obstacle.shape[1]]
 
 
+def disc_offsets(radius_m: float, resolution_m: float) -> np.ndarray:
+    """``(D, 2)`` row and column offsets of the cells whose obstacle :func:`inflate` counts against a cell."""
+    disc = _disc(radius_m, resolution_m)
+    return np.argwhere(disc) - disc.shape[0] // 2
+
+
 def inflated_at(obstacle: np.ndarray, rows: np.ndarray, cols: np.ndarray, radius_m: float,
                 resolution_m: float) -> np.ndarray:
     """``(K,)`` bool: :func:`inflate` at the cells ``(rows, cols)`` only (each tested against the disc's cells)."""
-    disc = _disc(radius_m, resolution_m)
-    offsets = np.argwhere(disc) - disc.shape[0] // 2
+    offsets = disc_offsets(radius_m, resolution_m)
     r, c = rows[:, None] + offsets[:, 0], cols[:, None] + offsets[:, 1]
     h, w = obstacle.shape
     inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
@@ -53,7 +58,7 @@ class InflatedMap:
         radius_m: the robot radius.
         resolution_m: the cell size.
         squeeze_m: ``hard`` inflates by ``radius_m - squeeze_m``.
-        berth_m: ``soft`` inflates by ``radius_m + berth_m`` (with ``squeeze_m``, 0: the same as ``hard``).
+        berth_m: ``soft`` inflates by ``radius_m + berth_m``; with both 0, ``soft`` and ``hard`` are one map.
     """
 
     def __init__(self, obstacle: np.ndarray, radius_m: float, resolution_m: float, squeeze_m: float = 0.0,

@@ -162,17 +162,20 @@ def reaches(free: np.ndarray, r: int, c: int, goal: np.ndarray) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def clear_run_m(soft: np.ndarray, origin_x_m: float, origin_y_m: float, res_m: float, x_m: float, y_m: float,
-                cos: float, sin: float, samples: int, none_m: float) -> float:
-    """How far from ``(x_m, y_m)`` along ``(cos, sin)`` the samples every ``res_m`` (``1 .. samples``) stay on
-    the map and off ``soft`` (``(H, W)``): the last clear sample's distance, 0 when the first is blocked and
-    ``none_m`` when none is."""
-    h, w = soft.shape
+def clear_run_m(obstacle: np.ndarray, offsets: np.ndarray, origin_x_m: float, origin_y_m: float, res_m: float,
+                x_m: float, y_m: float, cos: float, sin: float, samples: int, none_m: float) -> float:
+    """How far from ``(x_m, y_m)`` along ``(cos, sin)`` the samples every ``res_m`` (``1 .. samples``) stay where
+    the disc ``offsets`` (``(D, 2)`` cells) round their cell holds no cell of ``obstacle`` (``(H, W)``; the grid's
+    outside counts as one): the last clear sample's distance, 0 when the first is blocked and ``none_m`` when
+    none is."""
+    h, w = obstacle.shape
     for j in range(1, samples + 1):
         s = j * res_m
         r, c = nearest_cell(x_m + s * cos, y_m + s * sin, origin_x_m, origin_y_m, res_m)
-        if not (0 <= r < h and 0 <= c < w) or soft[r, c]:
-            return (j - 1) * res_m
+        for d in range(len(offsets)):
+            rr, cc = r + offsets[d, 0], c + offsets[d, 1]
+            if not (0 <= rr < h and 0 <= cc < w) or obstacle[rr, cc]:
+                return (j - 1) * res_m
     return none_m
 
 

@@ -12,7 +12,7 @@ import numpy as np
 from scipy import ndimage
 
 from piprl.checks import check_ranges
-from piprl.navigation.inflation import InflatedMap
+from piprl.navigation.inflation import InflatedMap, disc_offsets
 from piprl.navigation.kernels import clear_run_m
 from piprl.navigation.npl import fewest_actions
 from piprl.navigation.planner import Planner, PlannerConfig
@@ -390,14 +390,18 @@ class WinSimulator:
     def clearance_m(self, angle_deg: float, max_m: float = 10.0) -> float:
         """Free distance from the pose estimate along ``angle_deg`` on the planner's map, m.
 
-        The robot's disc must fit (the planner's inflation) at every 5 cm step; unexplored cells count as
-        free, as for the planner. 0 when the first step is already blocked.
+        The robot's disc must fit (the planner's inflation by the robot radius, without the berth) at every 5 cm
+        step; unexplored cells count as free, as for the planner. 0 when the first step is already blocked.
         """
         p, res = self.pose_estimate, self.plan.resolution_m
         th = math.radians(angle_deg)
-        h, w = self.plan.shape
-        return clear_run_m(self.inflated.soft(0, h, 0, w), *self.plan.grid_frame, float(p.x_m), float(p.y_m),
-                           math.cos(th), math.sin(th), int(max_m / res), float(max_m))
+        return clear_run_m(self.inflated.obstacle, self._robot_disc, *self.plan.grid_frame, float(p.x_m),
+                           float(p.y_m), math.cos(th), math.sin(th), int(max_m / res), float(max_m))
+
+    @_task_cached
+    def _robot_disc(self) -> np.ndarray:
+        """``(D, 2)`` the cells round a cell that the robot's disc overlaps (the planner's radius)."""
+        return disc_offsets(self.config.planner.radius_m, self.plan.resolution_m)
 
     @_task_cached
     def _true_inflated(self) -> InflatedMap:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from piprl.navigation.inflation import InflatedMap
+from piprl.navigation.inflation import InflatedMap, disc_offsets
 from piprl.navigation.kernels import (
     cells_in_view,
     clear_run_m,
@@ -90,7 +90,11 @@ def test_steps_clear_and_clear_run_as_the_vectorised_tests(plan, soft):
         rr, cc = plan.world_to_cell(x + steps * math.cos(a), y + steps * math.sin(a))
         hit = np.flatnonzero(~plan.inside(rr, cc) | soft[np.clip(rr, 0, h - 1), np.clip(cc, 0, w - 1)])
         want = float(steps[hit[0] - 1]) if len(hit) and hit[0] > 0 else (0.0 if len(hit) else 10.0)
-        assert clear_run_m(soft, ox, oy, res, x, y, math.cos(a), math.sin(a), 200, 10.0) == want
+        assert clear_run_m(soft, np.zeros((1, 2), dtype=np.int64), ox, oy, res, x, y, math.cos(a), math.sin(a),
+                           200, 10.0) == want
+        # the obstacles themselves with the robot's disc: the same as the inflated map, cell for cell
+        assert clear_run_m(~plan.free, disc_offsets(0.10, res), ox, oy, res, x, y, math.cos(a), math.sin(a),
+                           200, 10.0) == want
     assert outcomes == {True, False}
 
 

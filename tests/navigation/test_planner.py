@@ -303,7 +303,7 @@ def test_a_turn_in_place_keeps_its_direction_in_full_mode():
 
 def test_a_robot_given_the_buildings_map_plans_on_it_and_explores_nothing():
     # R7's target lies behind two walls: on an unknown map the oracle first tries the room nearer the target
-    # (196 actions at seed 0, 64 the fewest); given the map it drives the way round at once (79)
+    # (284 actions at seed 0, 64 the fewest); given the map it drives the way round at once (61)
     from piprl.agents.baselines import OracleAgent
     from piprl.experiments.evaluate import run_episode
     from piprl.navigation.envs import WinOptionEnv
