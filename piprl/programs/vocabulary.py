@@ -71,7 +71,8 @@ WIN_VOCABULARY = Vocabulary((
     Term("goal_reached", "the target is within the success radius"),
     Term("waypoint_reached", "the current waypoint is reached"),
     Term("option_blocked", "the last decision's Option moved the robot less than 0.1 m without reaching the target"),
-    Term("aoa_clearance", "free distance along the strongest path's AoA on the planner's map, m (0 if no path)"),
+    Term("aoa_clearance", "free distance along the strongest path's AoA on the planner's map (as far as the robot's "
+         "disc fits), m (0 if no path)"),
     Term("Pi", "the action set: waypoint angles -170, -160, …, 180 deg"),
     Term("angle", "the angle being judged: each candidate in an ActionRestriction, the executed one in an Effect"),
     Term("cost", "the cost of the last decision (geodesic distance from the waypoint to the target, m)"),

@@ -44,6 +44,7 @@ planner:
   forward_m: 0.25
   squeeze_m: 0.05
   squeeze_speed: 0.2
+  berth_m: 0.05
   unknown_speed: 1.0
   unknown_free_m: 0.0
   turn_commit_deg: 45.0
@@ -64,6 +65,7 @@ slam:
   min_gain: 0.03
   obstacle_logodds: 0.0
   collision_logodds: 2.0
+  known_map: false
 depth:
   fov_deg: 90.0
   num_rays: 91
