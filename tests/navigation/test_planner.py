@@ -323,3 +323,28 @@ def test_a_robot_given_the_buildings_map_plans_on_it_and_explores_nothing():
     fast = WinSimulator(v1_task("U1"), SimConfig(mode="fast", slam=SlamConfig(known_map=True)))
     fast.reset(np.random.default_rng(0))
     assert np.array_equal(fast.slam.obstacle_map(), fast.true_obstacles)  # what an agent reading the map sees
+
+
+def test_aoa_clearance_is_where_the_robots_disc_fits_without_the_berth():
+    # with the berth inside it, reverse AoA's waypoints fell 5 cm short of where the robot fits (PiPRL's LOS NPL
+    # rose from 1.06 to 1.09 at 20 repeats)
+    import math
+
+    from piprl.navigation.kernels import clear_run_m
+
+    sim = WinSimulator(v1_task("U1"), SimConfig(mode="full"))
+    sim.reset(np.random.default_rng(0))
+    sim.drive_to((12.5, -13.0), 20)
+    p, res = sim.pose_estimate, sim.plan.resolution_m
+    fits = inflate(sim.obstacles(), 0.10, res)
+    h, w = sim.plan.shape
+    one = np.zeros((1, 2), dtype=np.int64)
+    shorter = 0
+    for angle in range(-180, 180, 10):
+        a = math.radians(angle)
+        want = clear_run_m(fits, one, *sim.plan.grid_frame, p.x_m, p.y_m, math.cos(a), math.sin(a), 200, 10.0)
+        assert sim.clearance_m(angle) == want
+        berth = clear_run_m(sim.inflated.soft(0, h, 0, w), one, *sim.plan.grid_frame, p.x_m, p.y_m, math.cos(a),
+                            math.sin(a), 200, 10.0)
+        shorter += berth < want
+    assert shorter > 0  # the planner's soft map does keep the berth
