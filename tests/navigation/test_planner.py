@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from piprl.navigation.inflation import InflatedMap, inflate, inflated_at
+from piprl.navigation.kernels import clear_run_m
 from piprl.navigation.planner import Planner, PlannerConfig
 from piprl.navigation.simulator import SimConfig, WinSimulator
 from piprl.navigation.tasks import Target, Task, load_tasks
@@ -328,10 +329,6 @@ def test_a_robot_given_the_buildings_map_plans_on_it_and_explores_nothing():
 def test_aoa_clearance_is_where_the_robots_disc_fits_without_the_berth():
     # with the berth inside it, reverse AoA's waypoints fell 5 cm short of where the robot fits (PiPRL's LOS NPL
     # rose from 1.06 to 1.09 at 20 repeats)
-    import math
-
-    from piprl.navigation.kernels import clear_run_m
-
     sim = WinSimulator(v1_task("U1"), SimConfig(mode="full"))
     sim.reset(np.random.default_rng(0))
     sim.drive_to((12.5, -13.0), 20)
