@@ -405,8 +405,11 @@ class WinSimulator:
 
     @_task_cached
     def _true_inflated(self) -> InflatedMap:
-        """The true map inflated by the robot radius (built once per task; never changed)."""
-        return InflatedMap(self.true_obstacles, self.config.planner.radius_m, self.plan.resolution_m)
+        """The true map inflated by the robot radius (built once per task; never changed), with its nearest-free
+        table: every blocked waypoint's goal cell is looked up, whatever the episodes before asked."""
+        inflated = InflatedMap(self.true_obstacles, self.config.planner.radius_m, self.plan.resolution_m)
+        inflated.nearest_table()
+        return inflated
 
     def _run(self, f, pose: Pose, stg: tuple[int, int], budget: int, waypoint_xy: tuple[float, float],
              goal_xy: tuple[float, float], taken: list[Action], poses_held: dict) -> tuple[list[Action], bool]:

@@ -47,6 +47,32 @@ def test_inflated_map_kept_current_cell_by_cell(squeeze_m, berth_m):
     assert not m.hard(r, r + 1, c, c + 1)[0, 0]
 
 
+def test_the_nearest_free_cell_is_the_nearest_one_searched_or_looked_up():
+    # a blocked waypoint's goal cell: a window search once returned a free cell in the window's corner although
+    # a nearer one lay just outside it (Bowlus (14, 300): 38.3 cells away where one is 37.7 away)
+    from scipy import ndimage
+
+    plan = load_bundled("Bowlus")
+    h, w = plan.shape
+    m = InflatedMap(~plan.free, 0.10, plan.resolution_m)
+    blocked = m.hard(0, h, 0, w)
+    distance = ndimage.distance_transform_edt(blocked)
+    rows, cols = np.nonzero(blocked)
+    pick = np.random.default_rng(0).choice(len(rows), 400, replace=False)
+    cells = [(14, 300), *zip(rows[pick].tolist(), cols[pick].tolist(), strict=True)]
+    searched = [m.nearest_free(r, c) for r, c in cells]
+    for (r, c), (fr, fc) in zip(cells, searched, strict=True):
+        assert not blocked[fr, fc]
+        assert math.hypot(fr - r, fc - c) == pytest.approx(distance[r, c])
+    table = m.nearest_table()
+    for r, c in cells:  # a current table is used
+        assert m.nearest_free(r, c) == (table[0, r, c], table[1, r, c])
+        assert math.hypot(table[0, r, c] - r, table[1, r, c] - c) == pytest.approx(distance[r, c])
+    version = m.version
+    m.set(np.flatnonzero(plan.free)[-1:], True)  # a changed map (far from the cell) searches again
+    assert m.version > version and m.nearest_free(14, 300) == searched[0]
+
+
 def corridor_task(plan: FloorPlan, start: Pose, target_xy) -> Task:
     return Task("Z", plan.name, start, Target("Z1", *target_xy, 1, 0.0))
 
