@@ -3,7 +3,7 @@
 Waypoint env: random angles from the task's start, an episode restarting when it ends; ``decisions_per_s`` is
 the waypoint-env ``step`` rate (each runs the Option for several low-level actions, printed too). "cold" forgets
 the Option outcomes fast mode remembers; "replayed" runs the same seeds again, as training revisits a start.
-The last line is JSON.
+The last line is JSON. ``--set KEY=VALUE`` measures under other settings (``--set planner.window_growth=1.5``).
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from piprl.experiments.parallel import one_core
+from piprl.experiments.settings import load_settings
 from piprl.navigation.envs import WinLowLevelEnv, WinWaypointEnv
 
 
@@ -45,11 +46,12 @@ def low_level_rate(env: WinLowLevelEnv, seed: int, steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def run(repeats: int, task: str) -> dict:
+def run(repeats: int, task: str, overrides: list[str] = ()) -> dict:
     one_core()
-    out: dict = {"task": task, "repeats": repeats}
+    config, _ = load_settings(None, overrides)
+    out: dict = {"task": task, "repeats": repeats, "settings": list(overrides)}
     for mode, decisions in (("fast", 200), ("full", 30)):
-        way = WinWaypointEnv(task, mode=mode)
+        way = WinWaypointEnv(task, mode=mode, config=config)
         waypoint_rate(way, 0, 5, forget=True)  # warm-up: radio map, tables, first field
         cold, replayed = [], []
         for seed in range(repeats):
@@ -64,7 +66,7 @@ def run(repeats: int, task: str) -> dict:
         if replayed:
             out["fast_replayed_decisions_per_s"] = round(statistics.median(replayed), 1)
             line += f"; {statistics.median(replayed):,.0f} decisions/s replayed"
-        low = WinLowLevelEnv(task, mode=mode)
+        low = WinLowLevelEnv(task, mode=mode, config=config)
         low_level_rate(low, 0, 20)
         steps = statistics.median(low_level_rate(low, seed, 300) for seed in range(repeats))
         out[f"{mode}_low_level_steps_per_s"] = round(steps)
@@ -76,5 +78,6 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--task", default="U1")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a setting (repeatable)")
     args = ap.parse_args()
-    print(json.dumps(run(args.repeats, args.task)))
+    print(json.dumps(run(args.repeats, args.task, args.set)))

@@ -40,6 +40,10 @@ class PlannerConfig:
         blocked_move_m: a forward step shorter than this counts as blocked and marks what it hit.
         margin_m: Fast Marching runs on the box around robot and goal grown by this much; the box grows when the
             way between them leaves it.
+        window_growth: each time the way leaves the box, its margin grows by this factor. In full mode most of
+            Fast Marching's time goes into the boxes grown after newly seen obstacles closed the way in the first
+            one: 1.5 makes full mode about 1.2× faster, but the known-target oracle took 2.4 % more actions on the
+            training maps (README, Navigation), so the default stays 3.
         forward_m: the nominal forward step, for the controller's collision check.
         squeeze_m, squeeze_speed: on a map that may be wrong (SLAM), cells closer to an obstacle than the
             robot radius but not closer than ``radius_m - squeeze_m`` are passable at this fraction of the
@@ -70,6 +74,7 @@ class PlannerConfig:
     lateral_tolerance_m: float = 0.05
     blocked_move_m: float = 0.20
     margin_m: float = 1.0
+    window_growth: float = 3.0
     forward_m: float = 0.25
     squeeze_m: float = 0.05
     squeeze_speed: float = 0.2
@@ -81,6 +86,8 @@ class PlannerConfig:
     def __post_init__(self):
         check_ranges(self, positive=("squeeze_speed", "unknown_speed"),
                      nonnegative=("unknown_free_m", "turn_commit_deg", "berth_m"))
+        if self.window_growth <= 1:
+            raise ValueError(f"PlannerConfig.window_growth: must be more than 1, got {self.window_growth!r}")
         if self.unknown_speed > 1:
             raise ValueError(f"PlannerConfig.unknown_speed: must be 1 or less (1: as free), got {self.unknown_speed!r}")
 
@@ -255,7 +262,7 @@ class Planner:
             if whole or not self._connected(goal_rc, robot_rc):
                 self._field = None
                 return None
-            margin *= 3  # the way leaves the window: grow it
+            margin = math.ceil(margin * self.config.window_growth)  # the way leaves the window: grow it
 
     def _reaches(self, f: _Field, rc: tuple[int, int]) -> bool:
         r0, r1, c0, c1 = f.window

@@ -100,6 +100,24 @@ def test_a_collision_marks_only_what_is_ahead():
         assert float(x) > 2.0 and math.hypot(float(x) - 2.0, float(y) + 1.5) < 0.2
 
 
+def test_a_window_the_way_leaves_grows_only_as_far_as_the_way_needs():
+    # robot and goal 4 m apart on either side of a wall whose gap lies 1.6-2.2 m below the line between them
+    cells = box_room(161, 161).cells.copy()
+    cells[:, 79:82] = CellClass.WALL
+    cells[112:126, 79:82] = CellClass.NAVIGABLE
+    plan = FloorPlan(cells, 0.05, (0.0, 0.0), "gap")
+    fields = {}
+    for growth in (3.0, 1.5):
+        planner = Planner(plan, InflatedMap(~plan.free, 0.10, 0.05), PlannerConfig(squeeze_m=0.0, window_growth=growth))
+        fields[growth] = planner.field((80, 120), (80, 40))
+    (r0, r1, _, _), (q0, q1, _, _) = fields[3.0].window, fields[1.5].window
+    assert (r1 - r0, q1 - q0) == (2 * 60 + 1, 2 * 45 + 1)  # margins 20 -> 60 cells, and 20 -> 30 -> 45
+    d3, d15 = (f.distance[80 - f.window[0], 40 - f.window[2]] for f in (fields[3.0], fields[1.5]))
+    assert d15 == pytest.approx(d3) and 5.0 < d15 < 6.0  # the same way through the gap
+    with pytest.raises(ValueError, match=r"PlannerConfig\.window_growth"):
+        PlannerConfig(window_growth=1.0)
+
+
 def test_unreachable_is_found_by_a_check_not_a_search():
     cells = box_room(121, 121).cells.copy()
     cells[58:62, :] = CellClass.WALL  # the far half is sealed off
