@@ -12,6 +12,7 @@ import argparse
 import json
 import statistics
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -46,7 +47,7 @@ def low_level_rate(env: WinLowLevelEnv, seed: int, steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def run(repeats: int, task: str, overrides: list[str] = ()) -> dict:
+def run(repeats: int, task: str, overrides: Sequence[str] = ()) -> dict:
     one_core()
     config, _ = load_settings(None, overrides)
     out: dict = {"task": task, "repeats": repeats, "settings": list(overrides)}

@@ -121,7 +121,7 @@ class InflatedMap:
         nothing is). With a current :meth:`nearest_table` it is looked up there."""
         if not self.hard(r, r + 1, c, c + 1)[0, 0]:
             return r, c
-        if self._nearest is None or self._nearest[0] != self.version:
+        if self._current_table() is None:
             h, w = self.shape
             for grow in (8, 32):  # a small window almost always holds it
                 r0, r1, c0, c1 = max(0, r - grow), min(h, r + grow + 1), max(0, c - grow), min(w, c + grow + 1)
@@ -131,19 +131,21 @@ class InflatedMap:
                     # a free cell farther than the window's half-width may lose to one just outside the window
                     if d[r - r0, c - c0] <= grow:
                         return int(ri[r - r0, c - c0]) + r0, int(ci[r - r0, c - c0]) + c0
-            if self.nearest_table() is None:
-                return r, c
-        table = self._nearest[1]
-        return int(table[0, r, c]), int(table[1, r, c])
+        table = self.nearest_table()
+        return (r, c) if table is None else (int(table[0, r, c]), int(table[1, r, c]))
 
     def nearest_table(self) -> np.ndarray | None:
         """``(2, H, W)`` the row and column of every cell's :meth:`nearest_free` cell on the map as it is now
         (kept until the map changes), or None when every cell is ``hard``. A map that never changes (fast mode's
         true map) builds it once and looks every cell up in it."""
-        if self._nearest is None or self._nearest[0] != self.version:
+        if self._current_table() is None:
             h, w = self.shape
             blocked = self.hard(0, h, 0, w)
             if blocked.all():
                 return None
             self._nearest = (self.version, ndimage.distance_transform_edt(blocked, return_indices=True)[1])
         return self._nearest[1]
+
+    def _current_table(self) -> np.ndarray | None:
+        """The nearest-free table if it was built on the map as it is now, else None."""
+        return self._nearest[1] if self._nearest is not None and self._nearest[0] == self.version else None

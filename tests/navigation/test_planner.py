@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from piprl.navigation.inflation import InflatedMap, inflate, inflated_at
 from piprl.navigation.kernels import clear_run_m
@@ -50,8 +51,6 @@ def test_inflated_map_kept_current_cell_by_cell(squeeze_m, berth_m):
 def test_the_nearest_free_cell_is_the_nearest_one_searched_or_looked_up():
     # a blocked waypoint's goal cell: a window search once returned a free cell in the window's corner although
     # a nearer one lay just outside it (Bowlus (14, 300): 38.3 cells away where one is 37.7 away)
-    from scipy import ndimage
-
     plan = load_bundled("Bowlus")
     h, w = plan.shape
     m = InflatedMap(~plan.free, 0.10, plan.resolution_m)
