@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -11,7 +12,7 @@ from piprl.navigation.inflation import inflated_at
 from piprl.navigation.planner import distance_field
 from piprl.navigation.simulator import WinSimulator
 
-_BANDS_M = (4.0, 16.0)  # Fast Marching's reach, tried in turn before the whole map
+_BANDS_M = (4.0, 8.0, 16.0)  # Fast Marching's reach, tried in turn before the whole map
 _BAND_MARGIN_M = 0.5
 
 
@@ -28,9 +29,8 @@ def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.ra
     """
     explored = sim.slam.explored
     obstacles = sim.obstacles()
-    free = explored & ~obstacles
+    rows, cols = _frontier_cells(explored, obstacles)
     # the few cells next to the unexplored are tested for clearance and avoidance, not the whole map
-    rows, cols = np.nonzero(free & ndimage.binary_dilation(~explored))
     keep = ~inflated_at(obstacles, rows, cols, 0.15, sim.plan.resolution_m)
     if len(avoid):
         X, Y = (a[rows, cols] for a in sim.plan.cell_centres_m)
@@ -48,7 +48,7 @@ def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.ra
     for narrow_m in (*_BANDS_M, None):
         # the nearest frontier is usually close: march only as far as it, which gives exactly the distances
         # the whole march gives up to there (a margin keeps clear of the band's edge)
-        dist = distance_field(blocked, (int(rc[0]), int(rc[1])), sim.plan.resolution_m, narrow_m=narrow_m)
+        dist = _distances(blocked, (int(rc[0]), int(rc[1])), sim.plan.resolution_m, narrow_m)
         candidates = frontier & np.isfinite(dist) & (dist >= min_distance_m)
         nearest = dist[candidates].min() if candidates.any() else np.inf
         if narrow_m is None or nearest + 1e-9 < narrow_m - _BAND_MARGIN_M:
@@ -60,3 +60,34 @@ def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.ra
     i = int(best[rng.integers(len(best))]) if rng is not None else int(best[0])
     x, y = sim.plan.cell_to_world(*np.unravel_index(i, d.shape))
     return float(x), float(y)
+
+
+def _frontier_cells(explored: np.ndarray, obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns of the explored free cells next to an unexplored one (4-connected), looked for in the
+    box of explored cells and the ring round it: the rest of the map holds none."""
+    rows_any, cols_any = np.flatnonzero(explored.any(axis=1)), np.flatnonzero(explored.any(axis=0))
+    if not len(rows_any):
+        return rows_any, cols_any
+    h, w = explored.shape
+    r0, r1 = max(0, int(rows_any[0]) - 1), min(h, int(rows_any[-1]) + 2)
+    c0, c1 = max(0, int(cols_any[0]) - 1), min(w, int(cols_any[-1]) + 2)
+    seen = explored[r0:r1, c0:c1]
+    rows, cols = np.nonzero(seen & ~obstacles[r0:r1, c0:c1] & ndimage.binary_dilation(~seen))
+    return rows + r0, cols + c0
+
+
+def _distances(blocked: np.ndarray, rc: tuple[int, int], resolution_m: float, narrow_m: float | None) -> np.ndarray:
+    """``(H, W)`` Fast-Marching distances from ``rc`` over the unblocked cells, as far as ``narrow_m`` (``inf``
+    beyond). A band's march runs on the box round ``rc`` that holds it: no way shorter than the band leaves the
+    box, so the distances are the whole map's, and the march sets up 33,000 cells for a 4 m band instead of a
+    480 × 480 map's 230,000 (about 3× faster)."""
+    if narrow_m is None:
+        return distance_field(blocked, rc, resolution_m)
+    # the box reaches past the band: a march's distances may fall a little short of the straight line's
+    k = math.ceil((narrow_m + _BAND_MARGIN_M) / resolution_m)
+    h, w = blocked.shape
+    r0, r1, c0, c1 = max(0, rc[0] - k), min(h, rc[0] + k + 1), max(0, rc[1] - k), min(w, rc[1] + k + 1)
+    out = np.full(blocked.shape, np.inf)
+    out[r0:r1, c0:c1] = distance_field(blocked[r0:r1, c0:c1], (rc[0] - r0, rc[1] - c0), resolution_m,
+                                       narrow_m=narrow_m)
+    return out

@@ -53,8 +53,9 @@ def test_a_frontier_the_robot_could_not_get_to_is_skipped():
 
 
 def test_the_march_stops_at_the_nearest_frontier_with_the_same_choice(monkeypatch):
-    # the explorer marches only as far as the nearest frontier (4 m, then 16 m, then all of the map); on a big
-    # map part-explored from many poses it picks exactly what the whole march picks, near and far
+    # the explorer marches only as far as the nearest frontier (4 m, 8 m, 16 m, then all of the map), each band
+    # on the box round the robot that holds it; on a big map part-explored from many poses it picks exactly what
+    # the whole march picks, near and far
     from piprl.navigation import exploration
     from piprl.navigation.tasks import task_by_id
 
@@ -74,3 +75,42 @@ def test_the_march_stops_at_the_nearest_frontier_with_the_same_choice(monkeypatc
             assert banded == whole
             picks.append(banded)
     assert any(p is not None for p in picks) and len(set(picks)) > 5
+
+
+def test_a_bands_march_on_its_box_gives_the_whole_maps_distances():
+    from piprl.navigation.exploration import _distances
+    from piprl.navigation.planner import distance_field
+    from piprl.navigation.tasks import task_by_id
+
+    sim = WinSimulator(task_by_id("U1"), SimConfig(mode="full"))
+    sim.reset(np.random.default_rng(0))
+    h, w = sim.plan.shape
+    blocked = sim.inflated.soft(0, h, 0, w).copy()  # SLAM's first map: the unexplored counts as free
+    rc = tuple(int(v) for v in sim.plan.world_to_cell(sim.pose_estimate.x_m, sim.pose_estimate.y_m))
+    whole = distance_field(blocked, rc, sim.plan.resolution_m)
+    for band in (4.0, 8.0):
+        d = _distances(blocked, rc, sim.plan.resolution_m, band)
+        near = whole < band - 0.5
+        assert near.sum() > 1000 and np.array_equal(d[near], whole[near])  # bit for bit
+        assert not np.isfinite(d[whole > band + 0.5]).any()
+
+
+def test_frontier_cells_are_looked_for_in_the_explored_box_alone():
+    from scipy import ndimage
+
+    from piprl.navigation.exploration import _frontier_cells
+
+    rng = np.random.default_rng(0)
+    for trial in range(200):  # boxes at the map's edges and corners, empty maps, maps all explored
+        h, w = (int(v) for v in rng.integers(1, 40, size=2))
+        explored = np.zeros((h, w), dtype=bool)
+        if trial % 4:
+            r, c = rng.integers(0, h), rng.integers(0, w)
+            explored[r:r + rng.integers(1, 40), c:c + rng.integers(1, 40)] = True
+            explored &= rng.random((h, w)) < 0.9
+        elif trial % 8 == 4:
+            explored[:] = True
+        obstacles = rng.random((h, w)) < 0.2
+        whole = np.nonzero(explored & ~obstacles & ndimage.binary_dilation(~explored))
+        got = _frontier_cells(explored, obstacles)
+        assert all(np.array_equal(a, b) for a, b in zip(whole, got, strict=True)), trial
