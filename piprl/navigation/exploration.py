@@ -41,14 +41,14 @@ def frontier_waypoint(sim: WinSimulator, min_distance_m: float = 1.0, rng: np.ra
     frontier = np.zeros(explored.shape, dtype=bool)
     frontier[rows[keep], cols[keep]] = True
     pose = sim.pose_estimate
-    rc = sim.plan.world_to_cell(pose.x_m, pose.y_m)
+    rc = sim.planner.grid_cell(pose.x_m, pose.y_m)  # a pose estimate past a cropped map's edge: its nearest cell
     h, w = sim.plan.shape
     blocked = sim.inflated.soft(0, h, 0, w).copy()
     blocked[rc] = False
     for narrow_m in (*_BANDS_M, None):
         # the nearest frontier is usually close: march only as far as it, which gives exactly the distances
         # the whole march gives up to there (a margin keeps clear of the band's edge)
-        dist = _distances(blocked, (int(rc[0]), int(rc[1])), sim.plan.resolution_m, narrow_m)
+        dist = _distances(blocked, rc, sim.plan.resolution_m, narrow_m)
         candidates = frontier & np.isfinite(dist) & (dist >= min_distance_m)
         nearest = dist[candidates].min() if candidates.any() else np.inf
         if narrow_m is None or nearest + 1e-9 < narrow_m - _BAND_MARGIN_M:

@@ -114,3 +114,20 @@ def test_frontier_cells_are_looked_for_in_the_explored_box_alone():
         whole = np.nonzero(explored & ~obstacles & ndimage.binary_dilation(~explored))
         got = _frontier_cells(explored, obstacles)
         assert all(np.array_equal(a, b) for a, b in zip(whole, got, strict=True)), trial
+
+
+def test_a_pose_estimate_past_the_maps_edge_explores_from_the_nearest_cell():
+    # a cropped map's floor runs off the grid, and SLAM's estimate of a robot at the edge can lie beyond it
+    from piprl.world import CellClass, FloorPlan
+
+    cells = np.full((40, 120), CellClass.NAVIGABLE, dtype=np.int8)
+    cells[:2], cells[-2:] = CellClass.WALL, CellClass.WALL  # a corridor open at both ends
+    plan = FloorPlan(cells, 0.05, (0.0, 0.0), "open corridor")
+    sim = WinSimulator(Task("Z", plan.name, Pose(5.5, -1.0, 0.0), Target("Z1", 1.0, -1.0, 1, 0.0)),
+                       SimConfig(mode="fast"), plan=plan)
+    sim.reset(np.random.default_rng(0))
+    sim.slam.explored[:] = True
+    sim.slam.explored[18:22, 60] = False  # 3 m west of the edge
+    sim.robot.pose = Pose(5.99, -1.0, 180.0)  # rounds to column 120 of 120
+    x, y = frontier_waypoint(sim)
+    assert math.hypot(x - 3.0, y + 1.0) < 0.1
