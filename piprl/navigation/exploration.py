@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy import ndimage
 
-from piprl.navigation.inflation import inflated_at
+from piprl.navigation.inflation import box_round, inflated_at
 from piprl.navigation.planner import distance_field
 from piprl.navigation.simulator import WinSimulator
 
@@ -85,8 +85,7 @@ def _distances(blocked: np.ndarray, rc: tuple[int, int], resolution_m: float, na
         return distance_field(blocked, rc, resolution_m)
     # the box reaches past the band: a march's distances may fall a little short of the straight line's
     k = math.ceil((narrow_m + _BAND_MARGIN_M) / resolution_m)
-    h, w = blocked.shape
-    r0, r1, c0, c1 = max(0, rc[0] - k), min(h, rc[0] + k + 1), max(0, rc[1] - k), min(w, rc[1] + k + 1)
+    r0, r1, c0, c1 = box_round(rc, rc, k, blocked.shape)
     out = np.full(blocked.shape, np.inf)
     out[r0:r1, c0:c1] = distance_field(blocked[r0:r1, c0:c1], (rc[0] - r0, rc[1] - c0), resolution_m,
                                        narrow_m=narrow_m)

@@ -10,6 +10,15 @@ from scipy import ndimage
 from piprl.navigation.kernels import stamp_discs
 
 
+def box_round(a: tuple[int, int], b: tuple[int, int], margin_cells: int, shape: tuple[int, int]
+              ) -> tuple[int, int, int, int]:
+    """``(r0, r1, c0, c1)``: the box holding cells ``a`` and ``b`` grown by ``margin_cells``, cut to a grid of
+    ``shape`` (rows ``r0 <= r < r1``, columns ``c0 <= c < c1``)."""
+    h, w = shape
+    return (max(0, min(a[0], b[0]) - margin_cells), min(h, max(a[0], b[0]) + margin_cells + 1),
+            max(0, min(a[1], b[1]) - margin_cells), min(w, max(a[1], b[1]) + margin_cells + 1))
+
+
 def _disc(radius_m: float, resolution_m: float) -> np.ndarray:
     """``(2k+1, 2k+1)`` bool: offsets whose cell lies within ``radius_m`` of a cell centre (edge to centre)."""
     k = max(0, math.ceil(radius_m / resolution_m + 0.5))
@@ -122,9 +131,8 @@ class InflatedMap:
         if not self.hard(r, r + 1, c, c + 1)[0, 0]:
             return r, c
         if self._current_table() is None:
-            h, w = self.shape
             for grow in (8, 32):  # a small window almost always holds it
-                r0, r1, c0, c1 = max(0, r - grow), min(h, r + grow + 1), max(0, c - grow), min(w, c + grow + 1)
+                r0, r1, c0, c1 = box_round((r, c), (r, c), grow, self.shape)
                 blocked = self.hard(r0, r1, c0, c1)
                 if not blocked.all():
                     d, (ri, ci) = ndimage.distance_transform_edt(blocked, return_indices=True)

@@ -12,7 +12,7 @@ import numpy as np
 import skfmm
 
 from piprl.checks import check_ranges
-from piprl.navigation.inflation import InflatedMap
+from piprl.navigation.inflation import InflatedMap, box_round
 from piprl.navigation.kernels import (
     cells_in_view,
     first_stop,
@@ -182,11 +182,6 @@ class Planner:
         if 0 <= r < h and 0 <= c < w:
             self.visited[r, c] = True
 
-    def _window(self, a: tuple[int, int], b: tuple[int, int], margin_cells: int) -> tuple[int, int, int, int]:
-        h, w = self.plan.shape
-        return (max(0, min(a[0], b[0]) - margin_cells), min(h, max(a[0], b[0]) + margin_cells + 1),
-                max(0, min(a[1], b[1]) - margin_cells), min(w, max(a[1], b[1]) + margin_cells + 1))
-
     def _blocked(self, window: tuple[int, int, int, int], robot_rc: tuple[int, int]
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """A window's ``hard`` and ``soft`` inflation with visited cells opened, and ``hard`` with the robot's own
@@ -235,7 +230,7 @@ class Planner:
                 return f
         margin = max(1, round(self.config.margin_m / self.res))
         while True:
-            window = self._window(goal_rc, robot_rc, margin)
+            window = box_round(goal_rc, robot_rc, margin, self.plan.shape)
             r0, r1, c0, c1 = window
             hard, soft, blocked = self._blocked(window, robot_rc)
             g = (goal_rc[0] - r0, goal_rc[1] - c0)
