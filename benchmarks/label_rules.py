@@ -7,7 +7,10 @@ A receiver's link state depends on how a path through a wall or a piece of furni
   class is the lowest order among detectable paths (:func:`~piprl.radio.radiomap.true_link_state`);
 - ``walls second``: a wall crossing makes the path at least second order, a furniture crossing counts one;
 - ``strongest one``, ``strongest second``: the class of the strongest detectable path alone (WAN's README:
-  "if the strongest path is LOS or NLOS"), with either count.
+  "if the strongest path is LOS or NLOS"), with either count;
+- ``five strongest second``: the lowest order among the five strongest detectable paths, crossings counted as
+  ``second`` counts them: as many paths as WAN's estimator reports, so a weaker path it cannot report does not
+  decide the class.
 
 For each rule: same class with WAN on Bowlus (transmitter 3), then the classifier trained as ``piprl radio
 classifier --train`` trains it (500 estimates per task radio map of A–O, seed 0) and tested on P–U (seed 1),
@@ -26,10 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
+from piprl.radio.classifier import NUM_PATHS
 from piprl.radio.radiomap import beamformed_snr_db, true_link_state
 from piprl.radio.tracer import REFRACTION, WALL, path_order
 
-RULES = ("one", "second", "none", "walls second", "strongest one", "strongest second")
+RULES = ("one", "second", "none", "walls second", "strongest one", "strongest second", "five strongest second")
 WAN_CSV = Path(__file__).resolve().parents[2] / "shared" / "data" / "wan_bowlus" / "Bowlus_Tx_3_beam_search.csv.gz"
 
 
@@ -47,7 +51,11 @@ def labels(paths, config) -> np.ndarray:
     rows = np.arange(len(heard))
     by_lowest = [true_link_state(dataclasses.replace(paths, nlos_order=order[r]), config) for r in order]
     by_strongest = [np.where(~heard, 0, np.minimum(order[r][rows, strongest], 2) + 1) for r in ("one", "second")]
-    return np.stack([*by_lowest, *by_strongest], axis=1).astype(int)
+    # slots are sorted strongest first, so the detectable ones come first
+    heard_five = dataclasses.replace(paths, power_dbm=np.where(np.arange(paths.power_dbm.shape[1]) < NUM_PATHS,
+                                                                paths.power_dbm, np.nan), nlos_order=order["second"])
+    by_five = true_link_state(heard_five, config)
+    return np.stack([*by_lowest, *by_strongest, by_five], axis=1).astype(int)
 
 
 class _Labelled:
