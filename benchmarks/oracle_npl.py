@@ -98,8 +98,11 @@ def _variant(text: str) -> dict:
         if key not in defaults:
             raise SystemExit(f"--planner: no planner setting {key!r} (settings: {', '.join(sorted(defaults))})")
         try:
-            out[key] = type(defaults[key])(value)
-        except ValueError:
+            if isinstance(defaults[key], bool):  # bool("false") is True
+                out[key] = {"true": True, "false": False}[value.lower()]
+            else:
+                out[key] = type(defaults[key])(value)
+        except (ValueError, KeyError):
             raise SystemExit(f"--planner: {key} needs a {type(defaults[key]).__name__}, got {value!r}") from None
     try:
         PlannerConfig(**out)  # out-of-range values fail here, before any episode runs

@@ -12,7 +12,7 @@ import numpy as np
 import skfmm
 
 from piprl.checks import check_ranges
-from piprl.navigation.inflation import InflatedMap, box_round
+from piprl.navigation.inflation import InflatedMap, box_round, inflated_at
 from piprl.navigation.kernels import (
     cells_in_view,
     first_stop,
@@ -59,6 +59,9 @@ class PlannerConfig:
             as explored from its next replanning on.
         unknown_free_m: with ``unknown_speed`` below 1, the unexplored within this distance of the robot still
             counts as free: the robot sees it within a turn or two.
+        replan_on_berth: a field in use is planned again when a cell on the way ahead comes within the berth of a
+            newly seen obstacle (True), or only when one comes within the robot radius itself (False): the way
+            then stays a way the robot fits through, though with less than the berth to spare.
         turn_commit_deg: a turn in place under way keeps its direction unless the other way reaches a heading as
             good (a clear step, a miss of the aim within 10° of the chosen heading's) by more than this many degrees
             less turning. Noisy turns shift the robot and its aim a little, so an aim about behind the robot
@@ -82,6 +85,7 @@ class PlannerConfig:
     unknown_speed: float = 1.0
     unknown_free_m: float = 0.0
     turn_commit_deg: float = 45.0
+    replan_on_berth: bool = True
 
     def __post_init__(self):
         check_ranges(self, positive=("squeeze_speed", "unknown_speed"),
@@ -221,11 +225,10 @@ class Planner:
                 return f
             r0, r1, c0, c1 = f.window
             hard, soft, _ = self._blocked(f.window, robot_rc)
-            changed = (hard != f.hard) | (soft != f.soft)
             # distances along the way ahead stay right while nothing on it changed: obstacles that appear
             # elsewhere only lengthen other ways (a cleared obstacle's shortcut waits for the next field)
             way = f.descend(robot_rc[0] - r0, robot_rc[1] - c0, self.config.lookahead_cells)
-            if not changed[way[:, 0], way[:, 1]].any() and not changed[robot_rc[0] - r0, robot_rc[1] - c0]:
+            if not self._way_changed(f, hard, soft, np.vstack([way, (robot_rc[0] - r0, robot_rc[1] - c0)])):
                 f.hard, f.soft, f.version = hard, soft, self.inflated.version
                 return f
         margin = max(1, round(self.config.margin_m / self.res))
@@ -258,6 +261,24 @@ class Planner:
                 self._field = None
                 return None
             margin = math.ceil(margin * self.config.window_growth)  # the way leaves the window: grow it
+
+    def _way_changed(self, f: _Field, hard: np.ndarray, soft: np.ndarray, cells: np.ndarray) -> bool:
+        """Whether the map changed at any of the ``(K, 2)`` window ``cells`` (the way ahead and the robot's cell)
+        since ``f`` was planned, given the window's ``hard`` and ``soft`` inflation now. Without
+        ``replan_on_berth``, a cell that only came within the berth, not within the robot radius, of an obstacle
+        does not count."""
+        rows, cols = cells[:, 0], cells[:, 1]
+        if (hard[rows, cols] != f.hard[rows, cols]).any():
+            return True
+        moved = soft[rows, cols] != f.soft[rows, cols]
+        if not moved.any():
+            return False
+        if self.config.replan_on_berth:
+            return True
+        near = cells[moved & soft[rows, cols]]  # newly within radius + berth: within the radius itself too?
+        r0, _r1, c0, _c1 = f.window
+        return bool(inflated_at(self.inflated.obstacle, near[:, 0] + r0, near[:, 1] + c0, self.config.radius_m,
+                                self.res).any())
 
     def _reaches(self, f: _Field, rc: tuple[int, int]) -> bool:
         r0, r1, c0, c1 = f.window

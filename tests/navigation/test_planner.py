@@ -302,6 +302,26 @@ def test_unknown_speed_weighs_what_the_robot_has_not_seen(unknown_speed, through
     assert (way.min() < 16) == (through == "unknown")
 
 
+@pytest.mark.parametrize("replan_on_berth", [True, False])
+def test_a_way_is_planned_again_when_the_berth_or_the_radius_closes_in(replan_on_berth):
+    # a way straight across an open room; an obstacle then appears 3 cells beside it (the way's cells come
+    # within the berth, 0.125 m < 0.15 m, not within the radius), later one 2 cells beside it (0.075 m < 0.10 m)
+    plan = box_room(81, 61)
+    config = PlannerConfig(squeeze_m=0.05, berth_m=0.05, replan_on_berth=replan_on_berth)
+    inflated = InflatedMap(~plan.free, 0.10, 0.05, squeeze_m=0.05, berth_m=0.05)
+    planner = Planner(plan, inflated, config)
+    robot, goal = planner.cell(0.5, -1.5), planner.goal_cell((3.5, -1.5))
+    f = planner.field(goal, robot)
+    way = f.descend(robot[0] - f.window[0], robot[1] - f.window[2], 400)
+    assert (way[:, 0] + f.window[0] == robot[0]).all()  # straight along the robot's row
+    w = plan.shape[1]
+    inflated.set(np.array([(robot[0] - 3) * w + robot[1] + 20]), True)
+    again = planner.field(goal, robot)
+    assert (again is not f) == replan_on_berth
+    inflated.set(np.array([(robot[0] + 2) * w + robot[1] + 30]), True)
+    assert planner.field(goal, robot) is not again  # within the radius: planned again either way
+
+
 @pytest.mark.parametrize("bad", [dict(unknown_speed=0.0), dict(unknown_speed=1.5), dict(unknown_free_m=-1.0)])
 def test_planner_settings_out_of_range_are_refused(bad):
     with pytest.raises(ValueError, match=r"PlannerConfig\.unknown"):
