@@ -270,12 +270,12 @@ class Planner:
         rows, cols = cells[:, 0], cells[:, 1]
         if (hard[rows, cols] != f.hard[rows, cols]).any():
             return True
-        moved = soft[rows, cols] != f.soft[rows, cols]
-        if not moved.any():
+        soft_changed = soft[rows, cols] != f.soft[rows, cols]
+        if not soft_changed.any():
             return False
         if self.config.replan_on_berth:
             return True
-        near = cells[moved & soft[rows, cols]]  # newly within radius + berth: within the radius itself too?
+        near = cells[soft_changed & soft[rows, cols]]  # newly within radius + berth: within the radius itself too?
         r0, _r1, c0, _c1 = f.window
         return bool(inflated_at(self.inflated.obstacle, near[:, 0] + r0, near[:, 1] + c0, self.config.radius_m,
                                 self.res).any())
