@@ -88,27 +88,16 @@ def run(maps: str, mode: str, repeats: int, slide: bool, jobs: int, planner: dic
 
 
 def _variant(text: str) -> dict:
-    """``"unknown_speed=0.5,unknown_free_m=1.6"`` as PlannerConfig keyword arguments, each of its default's type."""
-    from piprl.navigation.planner import PlannerConfig
+    """``"unknown_speed=0.5,unknown_free_m=1.6"`` as PlannerConfig keyword arguments, read as
+    ``--set planner.KEY=VALUE`` reads them (types, ranges and unknown keys are checked there)."""
+    from piprl.experiments.settings import load_settings
 
-    defaults = {f.name: f.default for f in dataclasses.fields(PlannerConfig)}
-    out = {}
-    for item in filter(None, text.split(",")):
-        key, _, value = (part.strip() for part in item.partition("="))
-        if key not in defaults:
-            raise SystemExit(f"--planner: no planner setting {key!r} (settings: {', '.join(sorted(defaults))})")
-        try:
-            if isinstance(defaults[key], bool):  # bool("false") is True
-                out[key] = {"true": True, "false": False}[value.lower()]
-            else:
-                out[key] = type(defaults[key])(value)
-        except (ValueError, KeyError):
-            raise SystemExit(f"--planner: {key} needs a {type(defaults[key]).__name__}, got {value!r}") from None
+    items = [item.strip() for item in text.split(",") if item.strip()]
     try:
-        PlannerConfig(**out)  # out-of-range values fail here, before any episode runs
+        planner = load_settings(None, [f"planner.{item}" for item in items])[0].planner
     except ValueError as e:
         raise SystemExit(f"--planner: {e}") from None
-    return out
+    return {key: getattr(planner, key) for key in (item.partition("=")[0].strip() for item in items)}
 
 
 if __name__ == "__main__":

@@ -258,7 +258,7 @@ def _check_keys(cls, data, source: str, prefix: str) -> None:
     for key, value in data.items():
         if key not in hints:
             near = difflib.get_close_matches(str(key), list(hints), n=1)
-            hint = f"; did you mean {prefix}{near[0]}?" if near else f"; {prefix or 'the top level'} has " \
+            hint = f"; did you mean {prefix}{near[0]}?" if near else f"; {prefix.rstrip('.') or 'the top level'} has " \
                                                                      f"{', '.join(hints)}"
             raise ValueError(f"{source}: unknown setting {prefix}{key}{hint}")
         sub = _dataclass_of(hints[key])

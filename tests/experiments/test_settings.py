@@ -53,6 +53,7 @@ def test_an_integer_for_a_float_names_the_same_radio_maps():
 @pytest.mark.parametrize("data, message", [
     ({"radio": {"max_depht": 3}}, "unknown setting radio.max_depht; did you mean radio.max_depth?"),
     ({"radioo": {}}, "unknown setting radioo; did you mean radio?"),
+    ({"planner": {"nosuch": 1}}, "unknown setting planner.nosuch; planner has radius_m, stg_cells,"),
     ({"radio": {"max_depth": "x"}}, "radio.max_depth: expected a whole number, got 'x'"),
     ({"radio": {"max_depth": -1}}, "radio.max_depth: must be a finite number of 0 or more, got -1"),
     ({"radio": {"tx_height_m": 3.5}}, "radio.tx_height_m: must be below the ceiling"),
