@@ -73,7 +73,8 @@ def _classifier(args: argparse.Namespace) -> int:
     from piprl.radio.training import evaluate, fit, sample_estimates
     from piprl.world import load_scene
 
-    config = settings_of(args)[0].radio
+    sim = settings_of(args)[0]
+    config = sim.radio
     cache = Path(args.cache_dir) if args.cache_dir else None
 
     def radio_maps(maps: str):
@@ -95,8 +96,10 @@ def _classifier(args: argparse.Namespace) -> int:
         print(f"wrote {out}")
     else:
         clf = LinkStateClassifier.load(args.weights)
-    report = evaluate(clf, test)
-    print(f"link-state classifier on maps {args.test_maps}: accuracy {report['accuracy']:.3f} "
+    report = {**evaluate(clf, test, sim.link_state_bias), "link_state_bias": sim.link_state_bias}
+    argmax = "" if sim.link_state_bias == 0 else \
+        f" with link_state_bias {sim.link_state_bias:g} (the argmax: {evaluate(clf, test)['accuracy']:.3f})"
+    print(f"link-state classifier on maps {args.test_maps}: accuracy {report['accuracy']:.3f}{argmax} "
           f"over {report['samples']} estimates (WAN: 0.896 on 20 unseen maps)")
     print("confusion (rows true, columns predicted):")
     print(f"{'':>9}" + "".join(f"{n:>9}" for n in CLASS_NAMES) + f"{'recall':>9}")

@@ -78,6 +78,9 @@ class SimConfig:
         detector: the camera's object detector (``info["detection"]``; V-SLAM's sensor), None for none.
         classifier: the link-state classifier's weights in full mode (``piprl radio classifier --train --out
             FILE``), None for the shipped ones.
+        link_state_bias: log-odds the classifier adds to LOS and first-order NLOS before it decides, in full
+            mode and in fast mode's measured readings: above 0, a receiver is read more readily as one whose
+            strongest path can be walked back along (``piprl.radio.classifier.decide``). 0 is the plain argmax.
     """
 
     mode: Mode = "full"
@@ -93,9 +96,13 @@ class SimConfig:
     depth: DepthSensorConfig = field(default_factory=DepthSensorConfig)
     detector: DetectorConfig | None = field(default_factory=DetectorConfig)
     classifier: str | None = None
+    link_state_bias: float = 0.0
 
     def __post_init__(self):
         check_ranges(self, positive=("success_radius_m", "horizon", "option_steps", "arrive_m"))
+        if isinstance(self.link_state_bias, bool) or not isinstance(self.link_state_bias, int | float) \
+                or not math.isfinite(self.link_state_bias):
+            raise ValueError(f"SimConfig.link_state_bias: must be a finite number, got {self.link_state_bias!r}")
         if self.mode not in ("full", "fast"):
             raise ValueError(f"SimConfig.mode: must be 'full' or 'fast', got {self.mode!r}")
         if self.fast_readings not in ("exact", "measured"):
@@ -478,7 +485,7 @@ class WinSimulator:
         world frame the robot believes in (``heading_estimate_deg``), and the classifier's link state."""
         window = self.sweep.measure(self.radio_map.channel_at(x_m, y_m), heading_deg, rng)
         est = self.sweep.estimate(window, heading_estimate_deg)
-        return est, self.classifier.predict(est)
+        return est, self.classifier.predict(est, self.config.link_state_bias)
 
     @_task_cached
     def _readings(self) -> dict[int, tuple[np.ndarray, PathEstimate, int]]:

@@ -77,12 +77,13 @@ class LinkStateClassifier:
         h = np.exp(h - h.max(axis=1, keepdims=True))
         return h / h.sum(axis=1, keepdims=True)
 
-    def predict(self, estimate: PathEstimate) -> int:
-        """The link-state estimate (0 outage, 1 LOS, 2 1-NLOS, 3 2+-NLOS) for one path estimate."""
+    def predict(self, estimate: PathEstimate, bias: float = 0.0) -> int:
+        """The link-state estimate (0 outage, 1 LOS, 2 1-NLOS, 3 2+-NLOS) for one path estimate, decided by
+        :func:`decide` with ``bias``."""
         if estimate.num_detected == 0:
             return 0  # nothing heard: outage by definition, whatever the weights say
         x = classifier_inputs(estimate.aoa_deg, estimate.aod_deg, estimate.snr_db)
-        return int(np.argmax(self.probabilities(x)[0]))
+        return int(decide(self.probabilities(x), bias)[0])
 
     @classmethod
     def from_model(cls, model, info: dict) -> LinkStateClassifier:
@@ -119,6 +120,21 @@ class LinkStateClassifier:
             raise ValueError(f"{path} holds a classifier for {shapes[0][1]} inputs; this piprl's has "
                              f"{LAYER_SIZES[0]} (retrain it: piprl radio classifier --train)")
         return cls(weights, info)
+
+
+def decide(probabilities: np.ndarray, bias: float = 0.0) -> np.ndarray:
+    """``(N,)`` classes from ``(N, 4)`` probabilities: the most probable after ``bias`` is added to the log-odds of
+    LOS and first-order NLOS (``SimConfig.link_state_bias``).
+
+    The agents act on one boundary, between the classes whose strongest path can be walked back along (LOS,
+    first-order NLOS: reverse AoA) and the rest, and a first-order receiver misread as higher-order costs more
+    than the reverse. The bias moves only that boundary; LOS against first-order NLOS stays the argmax's.
+    0 is the plain argmax.
+    """
+    with np.errstate(divide="ignore"):
+        score = np.log(np.asarray(probabilities, dtype=float))
+    score[:, 1:3] += bias
+    return np.argmax(score, axis=1)
 
 
 def default_weights_path() -> Path:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from piprl.radio.classifier import CLASS_NAMES, LinkStateClassifier, classifier_inputs, confusion, train
+from piprl.radio.classifier import CLASS_NAMES, LinkStateClassifier, classifier_inputs, confusion, decide, train
 from piprl.radio.measurement import BeamSweep
 from piprl.radio.radiomap import RadioMap
 
@@ -43,10 +43,11 @@ def sample_estimates(radio_maps: Iterable[RadioMap], per_map: int, seed: int, de
     return ClassifierData(np.stack(xs), np.array(ys))
 
 
-def evaluate(clf: LinkStateClassifier, data: ClassifierData) -> dict:
-    """Accuracy, per-class recall and the confusion matrix (rows true, columns predicted)."""
+def evaluate(clf: LinkStateClassifier, data: ClassifierData, bias: float = 0.0) -> dict:
+    """Accuracy, per-class recall and the confusion matrix (rows true, columns predicted) of the classes
+    :func:`~piprl.radio.classifier.decide` gives with ``bias``."""
     detected = np.abs(data.x).sum(axis=1) > 0
-    pred = np.where(detected, np.argmax(clf.probabilities(data.x), axis=1), 0)
+    pred = np.where(detected, decide(clf.probabilities(data.x), bias), 0)
     m = confusion(data.y, pred)
     recall = {CLASS_NAMES[c]: round(float(m[c, c] / m[c].sum()), 3) if m[c].sum() else None
               for c in range(len(CLASS_NAMES))}

@@ -185,3 +185,24 @@ def test_fast_mode_can_hear_what_full_mode_measures():
     assert 0 < wrong < 40  # the estimator errs on some receivers, as it does in full mode
     with pytest.raises(ValueError, match="fast_readings"):
         SimConfig(fast_readings="true")
+
+
+def test_the_link_state_bias_reaches_full_modes_estimate():
+    from piprl.navigation.simulator import SimConfig, WinSimulator
+    from piprl.navigation.tasks import task_by_id
+
+    task = task_by_id(SMALL_TASK)
+    sims = {b: WinSimulator(task, SimConfig(link_state_bias=b)) for b in (0.0, 50.0)}
+    rm = sims[0.0].radio_map
+    states = {b: [] for b in sims}
+    for k, (x_m, y_m) in enumerate(rm.paths.rx_xy_m[rm.link_state == 3][::41][:30]):
+        for b, sim in sims.items():
+            sim.reset(np.random.default_rng(k))
+            sim.robot.pose = Pose(float(x_m), float(y_m), 0.0)
+            feats, est, state = sim.sense()
+            assert feats[16] == state == sim.classifier.predict(est, b)
+            states[b].append(state)
+    assert 3 in states[0.0] and 3 not in states[50.0]
+    for bad in (float("nan"), float("inf"), True, "1"):
+        with pytest.raises(ValueError, match="link_state_bias"):
+            SimConfig(link_state_bias=bad)

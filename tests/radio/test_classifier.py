@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from piprl.radio.cache import build_radio_map
-from piprl.radio.classifier import LinkStateClassifier, classifier_inputs, confusion
+from piprl.radio.classifier import LinkStateClassifier, classifier_inputs, confusion, decide
 from piprl.radio.config import RadioConfig
 from piprl.radio.features import MISSING_SNR_DB, wireless_features
 from piprl.radio.measurement import PathEstimate
@@ -74,3 +74,34 @@ def test_outage_when_nothing_is_heard():
 def test_confusion_counts():
     assert confusion([0, 1, 1, 3], [0, 1, 2, 3]).tolist() == [[1, 0, 0, 0], [0, 1, 1, 0], [0, 0, 0, 0],
                                                                [0, 0, 0, 1]]
+
+
+def test_the_bias_moves_only_the_boundary_to_higher_order_nlos():
+    p = np.random.default_rng(0).dirichlet(np.ones(4), size=5000)
+    argmax = np.argmax(p, axis=1)
+    np.testing.assert_array_equal(decide(p, 0.0), argmax)
+    last = argmax
+    for bias in (0.5, 1.0, 2.0, 4.0):
+        now = decide(p, bias)
+        moved = now != argmax
+        assert moved.any()
+        assert np.isin(argmax[moved], (0, 3)).all() and np.isin(now[moved], (1, 2)).all()
+        # LOS against first-order NLOS is still the argmax's
+        np.testing.assert_array_equal(now[moved], np.where(p[moved, 1] >= p[moved, 2], 1, 2))
+        assert (np.isin(now, (1, 2)) >= np.isin(last, (1, 2))).all()  # what was walked back along still is
+        last = now
+    assert not np.isin(decide(p, 50.0), (0, 3)).any()
+    assert np.isin(decide(p, -50.0), (0, 3)).all()
+
+
+def test_the_bias_reaches_the_reports_and_the_estimates():
+    rm = build_radio_map(two_rooms(), (1.5, -1.0), RadioConfig())
+    data = sample_estimates([rm], 300, seed=0)
+    clf = LinkStateClassifier.load()
+    plain, biased = evaluate(clf, data), evaluate(clf, data, bias=50.0)
+    m = np.array(biased["confusion"])
+    assert plain["confusion"] != biased["confusion"] and m[:, 3].sum() == 0
+    assert m[0, 0] == np.array(plain["confusion"])[0, 0]  # nothing heard stays outage
+    est = PathEstimate(np.array([10.0, 80.0, *[np.nan] * 3]), np.array([150.0, -60.0, *[np.nan] * 3]),
+                       np.array([12.0, 9.0, *[np.nan] * 3]))
+    assert clf.predict(est, 50.0) in (1, 2) and clf.predict(est, -50.0) in (0, 3)
