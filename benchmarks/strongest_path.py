@@ -1,0 +1,74 @@
+"""Where the strongest traced path comes from, by the receiver's true link state, and whether its AoA points home.
+
+Over every receiver of the task radio maps of ``--maps``, grouped by true link state: what the strongest path
+does (line of sight, straight through walls or furniture without a bounce, bounces with or without crossings)
+and how far its angle of arrival lies from the bearing to the transmitter. Reverse AoA walks along that angle,
+so where it points at the transmitter, walking it back is a good policy whatever the link state says. The
+last line is JSON.
+
+    python benchmarks/strongest_path.py --maps P-U
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import Counter
+
+import numpy as np
+
+from piprl.navigation.tasks import load_tasks, select_map_tasks
+from piprl.radio.cache import load_or_build
+from piprl.radio.classifier import CLASS_NAMES
+from piprl.radio.config import RadioConfig
+from piprl.radio.tracer import DIFFRACTION, REFRACTION, SPECULAR
+from piprl.world import load_scene
+
+
+def path_kind(bounces: int, crossings: int) -> str:
+    """A strongest path's kind from its numbers of bounces (reflections, diffractions) and refractions."""
+    if bounces == 0:
+        return "through walls or furniture" if crossings else "line of sight"
+    return f"{bounces} bounce{'s' if bounces > 1 else ''}" + (" and crossings" if crossings else "")
+
+
+def strongest_paths(spec: str, within_deg: float) -> dict:
+    config = RadioConfig()
+    kinds: dict[int, Counter] = {c: Counter() for c in (1, 2, 3)}
+    errors: dict[int, list[np.ndarray]] = {c: [] for c in (1, 2, 3)}
+    tasks = select_map_tasks(spec, load_tasks())
+    for task in tasks:
+        rm = load_or_build(load_scene(task.scene), (task.target.x_m, task.target.y_m), config)
+        p, state = rm.paths, rm.link_state
+        to_tx = np.degrees(np.arctan2(task.target.y_m - p.rx_xy_m[:, 1], task.target.x_m - p.rx_xy_m[:, 0]))
+        error = np.abs((p.aoa_deg[:, 0] - to_tx + 180.0) % 360.0 - 180.0)
+        first = p.interactions[:, 0]
+        bounces = ((first == SPECULAR) | (first == DIFFRACTION)).sum(axis=-1)
+        crossings = (first == REFRACTION).sum(axis=-1)
+        for c in kinds:
+            sel = state == c
+            errors[c].append(error[sel])
+            kinds[c].update(path_kind(int(b), int(r)) for b, r in zip(bounces[sel], crossings[sel], strict=True))
+    out = {"maps": spec, "radio_maps": len(tasks), "within_deg": within_deg, "classes": {}}
+    for c, counts in kinds.items():
+        e = np.concatenate(errors[c])
+        total = sum(counts.values())
+        out["classes"][CLASS_NAMES[c]] = {
+            "receivers": total, "aoa_error_median_deg": round(float(np.median(e)), 1),
+            "aoa_within": round(float(np.mean(e <= within_deg)), 3),
+            "kinds": {k: round(v / total, 3) for k, v in counts.most_common()}}
+    return out
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--maps", default="P-U", help="maps, task ids or ranges of the task file")
+    ap.add_argument("--within-deg", type=float, default=20.0, help="an AoA this close to the bearing points home")
+    args = ap.parse_args()
+    out = strongest_paths(args.maps, args.within_deg)
+    print(f"{out['radio_maps']} radio maps of {out['maps']}, the strongest traced path by true link state:")
+    for name, c in out["classes"].items():
+        kinds = ", ".join(f"{k} {v:.0%}" for k, v in c["kinds"].items() if v >= 0.005)
+        print(f"  {name}: {c['receivers']:,} receivers; AoA within {args.within_deg:g}° of the transmitter for "
+              f"{c['aoa_within']:.0%} (median {c['aoa_error_median_deg']}°); {kinds}")
+    print(json.dumps(out))
