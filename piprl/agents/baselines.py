@@ -129,6 +129,9 @@ class OracleAgent:
 
     name = "oracle"
     reset_options = {"reveal_target": True}  # noqa: RUF012 - read, never changed
+    # settings that change only the link-state estimate, which the oracle never reads (nor do they draw on the
+    # episode's random numbers): its episodes serve an agent evaluated under other values (--oracle-from)
+    ignores_settings = ("classifier", "link_state_bias")
 
     def reset(self, rng: np.random.Generator) -> None:
         pass

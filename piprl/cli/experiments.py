@@ -57,13 +57,16 @@ def _evaluate(args: argparse.Namespace) -> int:
     backend = Backend(args.backend, args.jobs, args.address)
     oracle = None
     if args.oracle_from:
+        from piprl.agents.baselines import OracleAgent
         from piprl.experiments.evaluate import read_episodes_csv, read_evaluation_stamp, read_store
 
         held = read_evaluation_stamp(Path(args.oracle_from))
         if held.get("agent") != "oracle" or held.get("mode") != args.mode:
             raise ValueError(f"--oracle-from {args.oracle_from} holds {held.get('agent')} episodes in "
                              f"{held.get('mode')} mode, not the oracle's in {args.mode} mode")
-        if held["settings"] != settings:
+        held_read, read = ([c for c in changes if c.split("=", 1)[0] not in OracleAgent.ignores_settings]
+                           for changes in (held["settings"], settings))
+        if held_read != read:
             raise ValueError(f"--oracle-from {args.oracle_from} ran under other settings "
                              f"({', '.join(held['settings']) or 'the defaults'}; these: "
                              f"{', '.join(settings) or 'the defaults'})")

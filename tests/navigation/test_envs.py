@@ -203,6 +203,13 @@ def test_the_link_state_bias_reaches_full_modes_estimate():
             assert feats[16] == state == sim.classifier.predict(est, b)
             states[b].append(state)
     assert 3 in states[0.0] and 3 not in states[50.0]
+    # the oracle never reads the estimate, so its episodes serve evaluations under any bias (--oracle-from)
+    from piprl.agents.baselines import OracleAgent
+
+    runs = [run_episode(WinOptionEnv(task, config=SimConfig(link_state_bias=b)), OracleAgent(), seed=3)
+            for b in (0.0, 50.0)]
+    assert runs[0].actions == runs[1].actions and runs[0].success
+    assert all(k in OracleAgent.ignores_settings for k in ("classifier", "link_state_bias"))
     for bad in (float("nan"), float("inf"), True, "1"):
         with pytest.raises(ValueError, match="link_state_bias"):
             SimConfig(link_state_bias=bad)
