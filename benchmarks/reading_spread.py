@@ -38,7 +38,7 @@ def spread(task_ids: list[str], receivers: int, draws: int, seed: int) -> dict:
                 channel = rm.channel_at(x_m + rng.uniform(-half, half), y_m + rng.uniform(-half, half))
                 heading = float(rng.uniform(-180.0, 180.0))
                 est = sim.sweep.estimate(sim.sweep.measure(channel, heading, rng), heading)
-                states.append(int(sim.classifier.predict(est)))
+                states.append(int(sim.classifier.predict(est, sim.config.link_state_bias)))
                 seconds += time.perf_counter() - t0
             values, counts = np.unique(states, return_counts=True)
             truth = int(rm.link_state[i])

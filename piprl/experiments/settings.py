@@ -24,7 +24,7 @@ FILE_NAME = "settings.yaml"  # the copy every run folder keeps, loadable with --
 
 # Settings whose default changed how episodes run when they were added, each with the value that runs as piprl
 # did before: a stored folder whose settings.yaml lacks one ran under that value, whatever the default is now.
-INTRODUCED = {"planner.turn_commit_deg": 0.0, "planner.berth_m": 0.0}
+INTRODUCED = {"planner.turn_commit_deg": 0.0, "planner.berth_m": 0.0, "link_state_bias": 0.0}
 
 
 def settings_to_dict(config: SimConfig) -> dict:

@@ -80,7 +80,8 @@ class SimConfig:
             FILE``), None for the shipped ones.
         link_state_bias: log-odds the classifier adds to LOS and first-order NLOS before it decides, in full
             mode and in fast mode's measured readings: above 0, a receiver is read more readily as one whose
-            strongest path can be walked back along (``piprl.radio.classifier.decide``). 0 is the plain argmax.
+            strongest path can be walked back along (``piprl.radio.classifier.decide``); 0 is the plain argmax.
+            2 was chosen on the training maps A-O, with PiPRL's and WAN's NPL (README, "Learning").
     """
 
     mode: Mode = "full"
@@ -96,7 +97,7 @@ class SimConfig:
     depth: DepthSensorConfig = field(default_factory=DepthSensorConfig)
     detector: DetectorConfig | None = field(default_factory=DetectorConfig)
     classifier: str | None = None
-    link_state_bias: float = 0.0
+    link_state_bias: float = 2.0
 
     def __post_init__(self):
         check_ranges(self, positive=("success_radius_m", "horizon", "option_steps", "arrive_m"))

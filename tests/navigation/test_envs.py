@@ -175,7 +175,7 @@ def test_fast_mode_can_hear_what_full_mode_measures():
         feats, est, state = measured.sense()
         feats_again, est_again, state_again = again.sense()
         assert state_x == rm.link_state_at(x_m, y_m)
-        assert state == measured.classifier.predict(est) == state_again
+        assert state == measured.classifier.predict(est, measured.config.link_state_bias) == state_again
         np.testing.assert_array_equal(feats, feats_again)
         np.testing.assert_array_equal(est.aoa_deg, est_again.aoa_deg)
         assert feats[16] == state and feats_x[16] == state_x
