@@ -160,9 +160,9 @@ def test_evaluate_and_train_run_with_the_settings_and_store_them(building, tmp_p
     assert "ran under other settings" in capsys.readouterr().err
     # but not under settings the oracle never reads (the link-state estimate's)
     assert main(["evaluate", "--tasks", tasks, "--agent", "wan", "--repeats", "1", "--jobs", "1", "--config", str(run),
-                 "--set", "link_state_bias=2", "--oracle-from", str(ev), "--out", str(tmp_path / "wan_bias")]) == 0
+                 "--set", "link_state_bias=0", "--oracle-from", str(ev), "--out", str(tmp_path / "wan_bias")]) == 0
     wan = json.loads((tmp_path / "wan_bias" / "npl.json").read_text())
-    assert wan["config"]["settings"][-1] == "link_state_bias=2.0"
+    assert wan["config"]["settings"][-1] == "link_state_bias=0.0"
     assert [e["oracle_actions"] for e in wan["episodes"]] == [
         e["actions"] for e in json.loads((ev / "npl.json").read_text())["episodes"]]
     # train: the file's mode and horizon are the protocol's unless a flag gives them
