@@ -41,6 +41,7 @@ planner:
   lateral_tolerance_m: 0.05
   blocked_move_m: 0.2
   margin_m: 1.0
+  window_growth: 3.0
   forward_m: 0.25
   squeeze_m: 0.05
   squeeze_speed: 0.2
@@ -48,6 +49,7 @@ planner:
   unknown_speed: 1.0
   unknown_free_m: 0.0
   turn_commit_deg: 45.0
+  replan_on_berth: true
 slam:
   hit_logodds: 0.85
   miss_logodds: -0.4
@@ -76,3 +78,4 @@ detector:
   fov_deg: 90.0
   miss_probability: 0.1
 classifier: null
+link_state_bias: 2.0
