@@ -22,7 +22,7 @@ from piprl.radio.cache import load_or_build
 from piprl.radio.classifier import CLASS_NAMES
 from piprl.radio.config import RadioConfig
 from piprl.radio.tracer import DIFFRACTION, REFRACTION, SPECULAR
-from piprl.world import load_scene
+from piprl.world import load_scene, wrap_deg
 
 
 def path_kind(bounces: int, crossings: int) -> str:
@@ -41,7 +41,7 @@ def strongest_paths(spec: str, within_deg: float) -> dict:
         rm = load_or_build(load_scene(task.scene), (task.target.x_m, task.target.y_m), config)
         p, state = rm.paths, rm.link_state
         to_tx = np.degrees(np.arctan2(task.target.y_m - p.rx_xy_m[:, 1], task.target.x_m - p.rx_xy_m[:, 0]))
-        error = np.abs((p.aoa_deg[:, 0] - to_tx + 180.0) % 360.0 - 180.0)
+        error = np.abs(wrap_deg(p.aoa_deg[:, 0] - to_tx))
         first = p.interactions[:, 0]
         bounces = ((first == SPECULAR) | (first == DIFFRACTION)).sum(axis=-1)
         crossings = (first == REFRACTION).sum(axis=-1)

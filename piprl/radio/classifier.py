@@ -11,12 +11,14 @@ from pathlib import Path
 import numpy as np
 
 from piprl.radio.measurement import PathEstimate
+from piprl.radio.radiomap import LinkState
 
 CLASS_NAMES = ("outage", "LOS", "1-NLOS", "2+-NLOS")
 NUM_PATHS = 5
 NUM_INPUTS = 3 * NUM_PATHS + 4 * NUM_PATHS + 2 * (NUM_PATHS - 1)  # WAN 15, then 28 of geometry
 LAYER_SIZES = (NUM_INPUTS, 10, 6, 4)
 _DEFAULT = "link_state_classifier.pt"
+WALK_BACK = [LinkState.LOS, LinkState.NLOS1]  # the classes reverse AoA acts on
 
 
 def classifier_inputs(aoa_deg: np.ndarray, aod_deg: np.ndarray, snr_db: np.ndarray) -> np.ndarray:
@@ -133,7 +135,7 @@ def decide(probabilities: np.ndarray, bias: float = 0.0) -> np.ndarray:
     """
     with np.errstate(divide="ignore"):
         score = np.log(np.asarray(probabilities, dtype=float))
-    score[:, 1:3] += bias
+    score[:, WALK_BACK] += bias
     return np.argmax(score, axis=1)
 
 
