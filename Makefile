@@ -25,4 +25,4 @@ lint:
 	$(BIN)/ruff check .
 
 bench:
-	for b in benchmarks/*.py; do [ $$b = benchmarks/side_by_side.py ] || $(BIN)/python $$b || exit 1; done  # side_by_side wants a commit
+	for b in benchmarks/*.py; do [ $$b = benchmarks/side_by_side.py ] || $(BIN)/python $$b || exit 1; done  # side_by_side needs something to compare

@@ -1,14 +1,16 @@
-"""Speed of this tree against another commit, side by side: a benchmark's runs alternate between the two.
+"""Speed of this tree against another commit or another setting, side by side: a benchmark's runs alternate.
 
 This VM's speed drifts by ±20 % within minutes and by a third between days, so a figure from another session says
-little about a change; two versions run in turn, in the same minutes, do. The commit is checked out into a
-temporary git worktree; each run imports piprl from its own tree (``PYTHONPATH``, checked before the first run).
-The benchmark must print one JSON object as its last line, as those of ``benchmarks/`` do; every number in it
-(nested keys joined by dots) is reported as the median of its runs on each side and their ratio. Other values that
-differ between the sides are printed, since they say the two did not run the same thing.
+little about a change; two versions run in turn, in the same minutes, do. ``--against REV`` checks the commit out
+into a temporary git worktree; each run imports piprl from its own tree (``PYTHONPATH``, checked before the first
+run). ``--extra ARGS`` adds arguments to this tree's runs only (a setting to try against the default). The
+benchmark must print one JSON object as its last line, as those of ``benchmarks/`` do; every number in it (nested
+keys joined by dots) is reported as the median of its runs on each side and their ratio. Other values that differ
+between the sides are printed, since they say the two did not run the same thing.
 
-    python benchmarks/side_by_side.py 7ef0091 -- benchmarks/env_steps.py --repeats 3
-    python benchmarks/side_by_side.py HEAD~1 --runs 5 -- benchmarks/episode_speed.py --agent wan
+    python benchmarks/side_by_side.py --against 7ef0091 -- benchmarks/env_steps.py --repeats 3
+    python benchmarks/side_by_side.py --extra "--set planner.replan_on_berth=false" -- benchmarks/env_steps.py
+    python benchmarks/side_by_side.py --against HEAD~1 --runs 5 -- benchmarks/episode_speed.py --agent wan
 
 "This tree" is the working tree as it stands, uncommitted changes included. The last line is JSON.
 """
@@ -18,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import statistics
 import subprocess
 import sys
@@ -97,42 +100,53 @@ def compare(here: list[dict], there: list[dict]) -> dict:
     return {"numbers": numbers, "differ": differ}
 
 
-def side_by_side(rev: str, script: str, args: Sequence[str], runs: int, warm_ups: int = 1,
-                 repo: Path = ROOT) -> dict:
-    """``runs`` runs of ``script`` on each side, alternating (the commit first, then this tree, and so on), after
-    ``warm_ups`` runs on each side that are not counted: a fresh worktree compiles its Numba kernels on first use."""
+def _commit(rev: str, repo: Path) -> str:
+    out = subprocess.run(["git", "-C", str(repo), "rev-parse", "--verify", f"{rev}^{{commit}}"],
+                         capture_output=True, text=True, check=False)
+    if out.returncode != 0:
+        raise SystemExit(f"{rev!r} is not a commit of {repo}")
+    return out.stdout.strip()
+
+
+def side_by_side(script: str, args: Sequence[str], runs: int, warm_ups: int = 1, against: str | None = None,
+                 extra: Sequence[str] = (), repo: Path = ROOT) -> dict:
+    """``runs`` runs of ``script args`` on each side, alternating, after ``warm_ups`` uncounted runs on each side (a
+    fresh worktree compiles its Numba kernels on first use). "There" is commit ``against`` (or this tree when
+    None), "here" this tree with ``extra`` appended to the arguments; there runs first."""
     if runs < 1 or warm_ups < 0:
         raise SystemExit(f"--runs: at least 1 (got {runs}); --warm-ups: 0 or more (got {warm_ups})")
-    sha = subprocess.run(["git", "-C", str(repo), "rev-parse", "--verify", f"{rev}^{{commit}}"],
-                         capture_output=True, text=True, check=False)
-    if sha.returncode != 0:
-        raise SystemExit(f"{rev!r} is not a commit of {repo}")
-    sha = sha.stdout.strip()
+    if against is None and not extra:
+        raise SystemExit("nothing to compare: give --against REV, --extra ARGS or both")
+    sha = None if against is None else _commit(against, repo)
+    here_args = [*args, *extra]
     with tempfile.TemporaryDirectory(prefix="piprl-side-") as tmp:
-        tree = Path(tmp) / "tree"
-        subprocess.run(["git", "-C", str(repo), "worktree", "add", "--detach", "--quiet", str(tree), sha],
-                       check=True)
+        tree = repo if sha is None else Path(tmp) / "tree"
+        if sha is not None:
+            subprocess.run(["git", "-C", str(repo), "worktree", "add", "--detach", "--quiet", str(tree), sha],
+                           check=True)
         try:
             _check_imports_from(repo)
             _check_imports_from(tree)
             for _ in range(warm_ups):
                 run_once(tree, script, args)
-                run_once(repo, script, args)
+                run_once(repo, script, here_args)
             here, there = [], []
             for i in range(runs):
                 there.append(run_once(tree, script, args))
-                here.append(run_once(repo, script, args))
+                here.append(run_once(repo, script, here_args))
                 print(f"run {i + 1} of {runs} done", file=sys.stderr)
         finally:
-            subprocess.run(["git", "-C", str(repo), "worktree", "remove", "--force", str(tree)], check=False)
-    return {"script": script, "args": list(args), "there": sha, "runs": runs, "warm_ups": warm_ups,
-            **compare(here, there)}
+            if sha is not None:
+                subprocess.run(["git", "-C", str(repo), "worktree", "remove", "--force", str(tree)], check=False)
+    return {"script": script, "args": list(args), "there": sha, "extra": list(extra), "runs": runs,
+            "warm_ups": warm_ups, **compare(here, there)}
 
 
 def report(result: dict) -> None:
-    there = result["there"][:10]
-    print(f"{result['script']} {' '.join(result['args'])}: this tree against {there}, {result['runs']} runs each "
-          f"after {result['warm_ups']} uncounted, alternating (medians; ratio = this tree / {there})")
+    here = "this tree" + (f" with {' '.join(result['extra'])}" if result["extra"] else "")
+    there = result["there"][:10] if result["there"] else "this tree"
+    print(f"{result['script']} {' '.join(result['args'])}: {here} against {there}, {result['runs']} runs each after "
+          f"{result['warm_ups']} uncounted, alternating (medians; ratio = {here} / {there})")
     same = []
     for k, v in result["numbers"].items():
         if len(set(v["here_runs"] + v["there_runs"])) == 1:
@@ -148,9 +162,12 @@ def report(result: dict) -> None:
 
 
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 usage="%(prog)s REV [--runs N] [--warm-ups N] -- BENCHMARK [ARGS ...]")
-    ap.add_argument("rev", help="the commit to measure against (a hash, tag or HEAD~1)")
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+        usage="%(prog)s [--against REV] [--extra ARGS] [--runs N] [--warm-ups N] -- BENCHMARK [ARGS ...]")
+    ap.add_argument("--against", metavar="REV", help="the commit to measure against (a hash, tag or HEAD~1)")
+    ap.add_argument("--extra", default="", metavar="ARGS",
+                    help="arguments added to this tree's runs only, one quoted string (a setting to try)")
     ap.add_argument("--runs", type=int, default=3, help="runs on each side (default 3)")
     ap.add_argument("--warm-ups", type=int, default=1, help="uncounted runs on each side first (default 1)")
     argv = sys.argv[1:]
@@ -158,6 +175,6 @@ if __name__ == "__main__":
     a, bench = ap.parse_args(argv[:cut]), argv[cut + 1:]
     if not bench:
         ap.error("give the benchmark after --, e.g. -- benchmarks/env_steps.py --repeats 3")
-    res = side_by_side(a.rev, bench[0], bench[1:], a.runs, a.warm_ups)
+    res = side_by_side(bench[0], bench[1:], a.runs, a.warm_ups, a.against, shlex.split(a.extra))
     report(res)
     print(json.dumps(res))

@@ -48,7 +48,7 @@ def two_versions(tmp_path) -> tuple[Path, str]:
 def test_side_by_side_runs_each_tree_with_its_own_code(two_versions):
     side = _load(BENCHMARKS / "side_by_side.py")
     repo, sha = two_versions
-    res = side.side_by_side(sha, "bench.py", ["--x"], runs=2, warm_ups=0, repo=repo)
+    res = side.side_by_side("bench.py", ["--x"], runs=2, warm_ups=0, against=sha, repo=repo)
     speed = res["numbers"]["speed.per_s"]
     assert (speed["here"], speed["there"], speed["ratio"]) == (2, 1, 2.0)
     assert speed["here_runs"] == [2, 2] and speed["there_runs"] == [1, 1]
@@ -57,15 +57,28 @@ def test_side_by_side_runs_each_tree_with_its_own_code(two_versions):
     assert _git(repo, "worktree", "list").count("\n") == 1  # the temporary worktree is gone
 
 
+def test_side_by_side_tries_extra_arguments_in_this_tree(two_versions):
+    side = _load(BENCHMARKS / "side_by_side.py")
+    repo, sha = two_versions
+    res = side.side_by_side("bench.py", ["--x"], runs=1, warm_ups=1, extra=["--y", "1"], repo=repo)
+    assert res["there"] is None and res["numbers"]["speed.per_s"]["ratio"] == 1.0  # this tree on both sides
+    assert res["differ"] == {"arg": {"here": [["--x", "--y", "1"]], "there": [["--x"]]}}
+    both = side.side_by_side("bench.py", [], runs=1, warm_ups=0, against=sha, extra=["--y"], repo=repo)
+    assert both["numbers"]["speed.per_s"]["ratio"] == 2.0 and both["differ"]["arg"] == {"here": [["--y"]],
+                                                                                           "there": [[]]}
+
+
 def test_side_by_side_refuses_what_it_cannot_measure(two_versions):
     side = _load(BENCHMARKS / "side_by_side.py")
     repo, sha = two_versions
     with pytest.raises(SystemExit, match="is not a commit"):
-        side.side_by_side("no-such-rev", "bench.py", [], runs=1, repo=repo)
+        side.side_by_side("bench.py", [], runs=1, against="no-such-rev", repo=repo)
+    with pytest.raises(SystemExit, match="nothing to compare"):
+        side.side_by_side("bench.py", [], runs=1, repo=repo)
     with pytest.raises(SystemExit, match="does not exist"):
-        side.side_by_side(sha, "missing.py", [], runs=1, repo=repo)
+        side.side_by_side("missing.py", [], runs=1, against=sha, repo=repo)
     (repo / "bench.py").write_text("print('no JSON here')\n")
     _git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "--quiet", "-am", "two")
     with pytest.raises(SystemExit, match="not a JSON object"):
-        side.side_by_side("HEAD", "bench.py", [], runs=1, warm_ups=0, repo=repo)
+        side.side_by_side("bench.py", [], runs=1, warm_ups=0, against="HEAD", repo=repo)
     assert _git(repo, "worktree", "list").count("\n") == 1
