@@ -145,7 +145,8 @@ def side_by_side(script: str, args: Sequence[str], runs: int, warm_ups: int = 1,
 def report(result: dict) -> None:
     here = "this tree" + (f" with {' '.join(result['extra'])}" if result["extra"] else "")
     there = result["there"][:10] if result["there"] else "this tree"
-    print(f"{result['script']} {' '.join(result['args'])}: {here} against {there}, {result['runs']} runs each after "
+    runs = f"{result['runs']} run{'s' if result['runs'] != 1 else ''}"
+    print(f"{' '.join([result['script'], *result['args']])}: {here} against {there}, {runs} each after "
           f"{result['warm_ups']} uncounted, alternating (medians; ratio = {here} / {there})")
     same = []
     for k, v in result["numbers"].items():
