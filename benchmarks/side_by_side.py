@@ -28,19 +28,9 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
+from piprl.experiments.settings import leaves
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def flatten(obj: dict, prefix: str = "") -> dict:
-    """``{"a": {"b": 1}}`` → ``{"a.b": 1}``."""
-    out = {}
-    for k, v in obj.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(flatten(v, f"{key}."))
-        else:
-            out[key] = v
-    return out
 
 
 def last_json(stdout: str, what: str) -> dict:
@@ -80,7 +70,7 @@ def run_once(tree: Path, script: str, args: Sequence[str]) -> dict:
                          text=True, check=False)
     if out.returncode != 0:
         raise SystemExit(f"{script} failed in {tree} (exit {out.returncode}):\n{out.stderr.strip()[-2000:]}")
-    return flatten(last_json(out.stdout, f"{script} in {tree}"))
+    return dict(leaves(last_json(out.stdout, f"{script} in {tree}")))
 
 
 def compare(here: list[dict], there: list[dict]) -> dict:
@@ -125,8 +115,8 @@ def side_by_side(script: str, args: Sequence[str], runs: int, warm_ups: int = 1,
             subprocess.run(["git", "-C", str(repo), "worktree", "add", "--detach", "--quiet", str(tree), sha],
                            check=True)
         try:
-            _check_imports_from(repo)
-            _check_imports_from(tree)
+            for t in dict.fromkeys((repo, tree)):
+                _check_imports_from(t)
             for _ in range(warm_ups):
                 run_once(tree, script, args)
                 run_once(repo, script, here_args)

@@ -50,7 +50,7 @@ def settings_from_dict(data: Any, source: str = "settings") -> SimConfig:
         raise ValueError(f"{source}: {e}") from None
     except ValueError as e:  # a dataclass's own range check names its class and field
         raise ValueError(f"{source}: {_as_key(str(e))}") from None
-    for key, value in _leaves(settings_to_dict(config)):
+    for key, value in leaves(settings_to_dict(config)):
         if isinstance(value, float) and not math.isfinite(value):
             raise ValueError(f"{source}: {key}: must be a finite number, got {value}")
     return config
@@ -139,8 +139,8 @@ def write_settings(config: SimConfig, folder: str | Path) -> Path:
 def changed_settings(config: SimConfig, base: SimConfig = SimConfig(), ignore: tuple[str, ...] = ()) -> list[str]:
     """``key=value`` of every setting that differs from ``base`` (the defaults), in file order, leaving out the
     keys in ``ignore`` (an evaluation stamps its ``mode`` on its own)."""
-    held = dict(_leaves(settings_to_dict(base)))
-    return [f"{k}={v if isinstance(v, str) else json.dumps(v)}" for k, v in _leaves(settings_to_dict(config))
+    held = dict(leaves(settings_to_dict(base)))
+    return [f"{k}={v if isinstance(v, str) else json.dumps(v)}" for k, v in leaves(settings_to_dict(config))
             if held.get(k, object()) != v and k not in ignore]
 
 
@@ -191,10 +191,11 @@ def _plain(value):
     return value
 
 
-def _leaves(d: dict, prefix: str = ""):
+def leaves(d: dict, prefix: str = ""):
+    """``(key, value)`` for every value of nested dicts that is not a dict, nested keys joined by dots."""
     for k, v in d.items():
         if isinstance(v, dict):
-            yield from _leaves(v, f"{prefix}{k}.")
+            yield from leaves(v, f"{prefix}{k}.")
         else:
             yield f"{prefix}{k}", v
 
