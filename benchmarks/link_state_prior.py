@@ -33,7 +33,8 @@ RULES = {"outage worst": lambda a, b: (4 if b == 0 else b) > (4 if a == 0 else a
 def transitions(maps: str, episodes: int, horizon: int, seed: int) -> list[list[int]]:
     """Per episode, the link-state estimate at each neural decision and after the last one."""
     from piprl.agents.decision import Decider
-    from piprl.agents.learner import NUM_ANGLES, OBS_SCALE
+    from piprl.agents.encoding import DEFAULT_ENCODING, encoding
+    from piprl.agents.learner import NUM_ANGLES
     from piprl.agents.ppo import RecurrentActorCritic
     from piprl.experiments.train import select_tasks
     from piprl.navigation.envs import WinOptionEnv
@@ -42,8 +43,9 @@ def transitions(maps: str, episodes: int, horizon: int, seed: int) -> list[list[
     from piprl.radio.features import LINK_STATE
 
     torch.manual_seed(seed)
-    model = RecurrentActorCritic(17, NUM_ANGLES, 64, OBS_SCALE)
-    decider = Decider(model, load_bundled_program("meta_no_link_state_prior.rlang"), epsilon=0.1)
+    model = RecurrentActorCritic(encoding(DEFAULT_ENCODING).size, NUM_ANGLES, 64)
+    decider = Decider(model, encoding(DEFAULT_ENCODING), load_bundled_program("meta_no_link_state_prior.rlang"),
+                      epsilon=0.1)
     rng = np.random.default_rng(seed)
     out = []
     for task in select_tasks(maps):

@@ -3,7 +3,12 @@
 Each decision's low-level actions are put down to what the agent said it did (``why``: "reverse AoA",
 "explore", "neural policy", "neural policy (guided)" when the SNR prior replaced the network's sample, …), the
 link-state estimate it decided on, and the true link state at the robot's true pose then. "misread" actions
-are those taken on an estimate that differs from the truth. The last line is JSON.
+are those taken on an estimate that differs from the truth.
+
+For the neural policy's decisions made where a path was heard it also puts the network's choice beside reverse
+AoA's in the same state: how far the network's heading lies from the strongest path's AoA, and the cost c (the
+geodesic distance from the waypoint to the transmitter, the reward's) of the network's waypoint against that of
+a waypoint 2.5 m along the AoA from the same pose estimate. The last line is JSON.
 
     python benchmarks/where_actions_go.py --agents piprl,wan --classes 3 --repeats 3
     python benchmarks/where_actions_go.py --agents piprl --checkpoint runs/train/policy.pt --maps P,Q
@@ -25,9 +30,12 @@ STATES = ("outage", "LOS", "1-NLOS", "2+-NLOS")
 
 def _attribute(task_id: str, agent_name: str, checkpoint: str | None, mode: str, seeds: list[int]) -> dict:
     """Actions by ``(why, estimate, truth)`` over ``seeds`` of one task, with the episodes' totals."""
+    import math
+
     from piprl.experiments.evaluate import make_agent, run_episode
     from piprl.experiments.parallel import one_core
     from piprl.navigation.envs import WinOptionEnv
+    from piprl.world.robot import wrap_deg
 
     one_core()
     env = WinOptionEnv(task_id, mode=mode)
@@ -35,6 +43,7 @@ def _attribute(task_id: str, agent_name: str, checkpoint: str | None, mode: str,
     by: collections.Counter = collections.Counter()
     decisions: collections.Counter = collections.Counter()
     actions = fewest = found = 0
+    against: list[tuple[float, float, float]] = []  # neural decisions: (|heading − AoA| deg, c neural, c reverse AoA)
     for seed in seeds:
         record: list[dict] = []
         episode = run_episode(env, agent, seed, record=record)
@@ -44,9 +53,28 @@ def _attribute(task_id: str, agent_name: str, checkpoint: str | None, mode: str,
             truth = int(env.sim.radio_map.link_state_at(start.x_m, start.y_m))
             by[(now["why"], before["link_state"], truth)] += now["actions"] - before["actions"]
             decisions[now["why"]] += 1
+            if now["why"].startswith("neural policy") and now["aoa_deg"] is not None:
+                (x, y), (wx, wy), aoa = now["from"], now["waypoint"], now["aoa_deg"]
+                back = (x + 2.5 * math.cos(math.radians(aoa)), y + 2.5 * math.sin(math.radians(aoa)))
+                against.append((abs(float(wrap_deg(math.degrees(math.atan2(wy - y, wx - x)) - aoa))),
+                                env.sim.distance_to_target_m(wx, wy), env.sim.distance_to_target_m(*back)))
         actions, fewest, found = actions + episode.actions, fewest + episode.fewest_actions, found + episode.success
     return {"by": by, "decisions": decisions, "actions": actions, "fewest": fewest, "found": found,
-            "episodes": len(seeds)}
+            "episodes": len(seeds), "against": against}
+
+
+def against_reverse_aoa(rows: list[tuple[float, float, float]]) -> dict:
+    """The neural policy's decisions where a path was heard, against reverse AoA's in the same states."""
+    import numpy as np
+
+    if not rows:
+        return {"decisions": 0}
+    gap, mine, back = (np.array(c) for c in zip(*rows, strict=True))
+    return {"decisions": len(rows), "heading_from_aoa_median_deg": round(float(np.median(gap)), 1),
+            "within_20_deg": round(float(np.mean(gap <= 20)), 3),
+            "cost_m_mean": round(float(mine.mean()), 2), "reverse_aoa_cost_m_mean": round(float(back.mean()), 2),
+            "closer_than_reverse_aoa": round(float(np.mean(mine < back - 0.05)), 3),
+            "farther_than_reverse_aoa": round(float(np.mean(mine > back + 0.05)), 3)}
 
 
 def run(agents: list[str], checkpoint: str | None, maps: str, classes: set[int], mode: str, repeats: int,
@@ -75,9 +103,17 @@ def run(agents: list[str], checkpoint: str | None, maps: str, classes: set[int],
                       f"(misread: {wrong / max(n, 1):.0%})")
             for (why, est, truth), n in sorted(by.items(), key=lambda kv: -kv[1])[:6]:
                 print(f"    {why} on {STATES[est]} where it is {STATES[truth]}: {n:,}")
+            vs = against_reverse_aoa([r for p in parts for r in p["against"]])
+            if vs["decisions"]:
+                print(f"  neural decisions with a path heard: {vs['decisions']:,}; heading "
+                      f"{vs['heading_from_aoa_median_deg']}° from the AoA (median), {vs['within_20_deg']:.0%} within "
+                      f"20°; waypoint cost {vs['cost_m_mean']} m against reverse AoA's "
+                      f"{vs['reverse_aoa_cost_m_mean']} m (closer {vs['closer_than_reverse_aoa']:.0%}, farther "
+                      f"{vs['farther_than_reverse_aoa']:.0%})")
             out["agents"][name] = {"found": found, "episodes": episodes, "actions": total, "fewest_actions": fewest,
                                    "misread_actions": misread, "actions_by_kind": dict(kinds.most_common()),
-                                   "decisions_by_kind": dict(decisions.most_common())}
+                                   "decisions_by_kind": dict(decisions.most_common()),
+                                   "neural_against_reverse_aoa": vs}
     return out
 
 

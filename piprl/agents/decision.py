@@ -6,7 +6,8 @@ waypoint, not a PPO transition, and the GRU memory does not advance) or the neur
 prior's ActionRestriction may replace by a uniform draw from the allowed set. After the environment's step,
 :meth:`Decider.judge` applies the decision's Effects to the transition: the cost the policy loss sees
 (ĉ = #allowed · π(Ω′) · c when replaced) and whether the link-state prior ends the episode. NPRL has no program:
-every decision is neural and unguided.
+every decision is neural and unguided. The network reads the features through the policy's encoding
+(:mod:`piprl.agents.encoding`), which needs the heading estimate of each environment's ``info``.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from piprl.agents.encoding import Encoding, headings_deg
 from piprl.agents.guidance import Guided, guide
 from piprl.agents.ppo import RecurrentActorCritic
 from piprl.navigation.envs import ANGLE, WAYPOINT
@@ -44,6 +46,7 @@ class Decision:
         guided: what the guidance did (None for symbolic decisions).
         effects: the Effects that judge the transition (PiPRL's neural decisions).
         state: the program state the decision was made in.
+        inputs: the network's encoded input at this decision (what a PPO transition stores).
     """
 
     action: tuple[int, Any]
@@ -57,6 +60,7 @@ class Decision:
     guided: Guided | None
     effects: tuple[str, ...]
     state: Mapping[str, Any]
+    inputs: np.ndarray
 
     @property
     def weight(self) -> float:
@@ -65,12 +69,17 @@ class Decision:
 
 
 class Decider:
-    """The decision step: the network, the compiled meta-program (``None`` for NPRL) and ε."""
+    """The decision step: the network and its input encoding, the compiled meta-program (``None`` for NPRL)
+    and ε."""
 
-    def __init__(self, model: RecurrentActorCritic, program: Program | None, epsilon: float,
+    def __init__(self, model: RecurrentActorCritic, encoding: Encoding, program: Program | None, epsilon: float,
                  policy: str = "main"):
-        self.model, self.epsilon, self.policy = model, epsilon, policy
+        self.model, self.encoding, self.epsilon, self.policy = model, encoding, epsilon, policy
         self.program = CompiledProgram(program) if program is not None else None
+
+    def inputs(self, obs: np.ndarray, infos: Sequence[Mapping]) -> np.ndarray:
+        """``(B, encoding.size)`` network inputs for ``(B, 17)`` features and their environments' ``info``."""
+        return self.encoding(obs, headings_deg(infos))
 
     def decide(self, obs: np.ndarray, infos: Sequence[Mapping], starts: np.ndarray, hidden: torch.Tensor,
                rng: np.random.Generator, explore: bool) -> tuple[list[Decision], torch.Tensor]:
@@ -80,8 +89,9 @@ class Decider:
         ``(1, B, H)``. Exploring draws ε-greedy samples; evaluating samples π. Random numbers come from ``rng``
         in environment order: the sample (and the ε draw when exploring), then the program's choices.
         """
+        inputs = self.inputs(obs, infos)
         with torch.no_grad():
-            logits, values, new_hidden = self.model(torch.as_tensor(obs, dtype=torch.float32)[None],
+            logits, values, new_hidden = self.model(torch.as_tensor(inputs)[None],
                                                      torch.as_tensor(starts, dtype=torch.float32)[None], hidden)
         probs = torch.softmax(logits[0].double(), -1).numpy()
         probs /= probs.sum(axis=1, keepdims=True)
@@ -92,15 +102,15 @@ class Decider:
                 sampled = int(rng.integers(len(p)))
             else:
                 sampled = int(rng.choice(len(p), p=p))
-            decisions.append(self._decide_one(p, float(values[0, b]), sampled, info["program_state"], rng))
+            decisions.append(self._decide_one(p, float(values[0, b]), sampled, info["program_state"], rng, inputs[b]))
         keep = torch.as_tensor([d.symbolic for d in decisions]).view(1, -1, 1)
         return decisions, torch.where(keep, hidden, new_hidden)
 
-    def _decide_one(self, probs: np.ndarray, value: float, sampled: int, state: Mapping, rng: np.random.Generator
-                    ) -> Decision:
+    def _decide_one(self, probs: np.ndarray, value: float, sampled: int, state: Mapping, rng: np.random.Generator,
+                    inputs: np.ndarray) -> Decision:
         if self.program is None:  # NPRL: the network alone
             return Decision((ANGLE, sampled), False, "neural policy", probs, value, sampled, sampled,
-                            float(np.log(max(probs[sampled], 1e-12))), None, (), state)
+                            float(np.log(max(probs[sampled], 1e-12))), None, (), state, inputs)
         state = {**state, NEURAL_POLICY: probs}
         outcomes = self.program.policy(self.policy, state)
         if not outcomes:
@@ -111,7 +121,7 @@ class Decider:
         if outcome.kind == "option":
             w = np.asarray(outcome.bindings["waypoint"], dtype=float)
             return Decision((WAYPOINT, w), True, f"{outcome.name} (program)", probs, value, sampled, sampled, 0.0, None,
-                            (), state)
+                            (), state, inputs)
         if outcome.kind == "external" and outcome.name == NEURAL_POLICY:
             mask = np.ones(len(WAYPOINT_ANGLES_DEG), dtype=bool)
             if outcome.restriction is not None:
@@ -119,7 +129,7 @@ class Decider:
             g = guide(sampled, probs, mask, rng)
             why = "neural policy" + (" (guided)" if g.replaced else "")
             return Decision((ANGLE, g.action), False, why, probs, value, sampled, g.action,
-                            float(np.log(max(probs[g.action], 1e-12))), g, outcome.effects, state)
+                            float(np.log(max(probs[g.action], 1e-12))), g, outcome.effects, state, inputs)
         raise ValueError(f"the meta-program chose {outcome.kind} {outcome.name!r}, which the agent cannot run")
 
     def judge(self, decision: Decision, cost: float, link_state_after: int) -> tuple[float, bool]:

@@ -27,17 +27,16 @@ import numpy as np
 import torch
 
 from piprl.agents.decision import Decider
+from piprl.agents.encoding import DEFAULT_ENCODING, DEG_SCALE, DEG_SCALED, Encoding, encoding
 from piprl.agents.ppo import PPOConfig, RecurrentActorCritic, Rollout, update, value_of
 from piprl.navigation.envs import WinOptionEnv
 from piprl.programs.program import Program, load_bundled_program, load_program
-from piprl.radio.features import LINK_STATE, NUM_FEATURES
+from piprl.radio.features import LINK_STATE
 
 AGENTS = ("piprl", "nprl")
 ABLATIONS = {"snr": "meta_no_snr_prior.rlang", "link-state": "meta_no_link_state_prior.rlang"}
 NUM_ANGLES = 36
 MAIN_POLICY = "main"  # the meta-program's Policy the agent runs at every decision
-# feature scales: angles in degrees, SNR in dB (-250 marks a missing path), the link state 0–3
-OBS_SCALE = np.array([180.0] * 10 + [50.0] * 6 + [3.0], dtype=np.float32)
 
 
 def meta_program_file(agent: str, ablate: str | None = None) -> str | None:
@@ -103,6 +102,8 @@ class LearnerConfig:
             (:func:`read_program_files`), the program first. It must declare ``Policy main``, which the agent
             runs at every decision (``piprl train --program FILE``). ``None``: the bundled ``meta.rlang`` (or
             the ablation's).
+        encoding: how the network reads the 17 features (:mod:`piprl.agents.encoding`): ``trig-world`` (the
+            default), ``trig-body``, or ``deg-scaled``, what every policy from before encodings used and reads.
     """
 
     agent: str = "piprl"
@@ -112,9 +113,11 @@ class LearnerConfig:
     seq_len: int = 16
     seed: int = 0
     program: ProgramFiles | None = None
+    encoding: str = DEFAULT_ENCODING
 
     def __post_init__(self):
         meta_program_file(self.agent, self.ablate)  # refuses unknown agents and ablations, and NPRL's ablations
+        encoding(self.encoding)  # refuses an unknown one
         if self.program is not None:
             if self.agent != "piprl":
                 raise ValueError("LearnerConfig.program: a meta-program guides PiPRL; NPRL runs without one")
@@ -134,7 +137,7 @@ class LearnerConfig:
     @classmethod
     def from_dict(cls, d: dict) -> LearnerConfig:
         program = d.get("program")  # runs from before programs of one's own hold none
-        return cls(**{**d, "ppo": PPOConfig(**d["ppo"]),
+        return cls(**{"encoding": DEG_SCALED, **d, "ppo": PPOConfig(**d["ppo"]),  # before encodings: deg-scaled
                       "program": tuple((str(n), str(t)) for n, t in program) if program is not None else None})
 
 
@@ -186,8 +189,9 @@ class Learner:
     def __init__(self, config: LearnerConfig = LearnerConfig()):
         self.config = config
         torch.manual_seed(config.seed)
-        self.model = RecurrentActorCritic(NUM_FEATURES, NUM_ANGLES, config.ppo.hidden, OBS_SCALE)
-        self.decider = Decider(self.model, meta_program(config), config.ppo.epsilon, MAIN_POLICY)
+        self.encoding: Encoding = encoding(config.encoding)
+        self.model = RecurrentActorCritic(self.encoding.size, NUM_ANGLES, config.ppo.hidden)
+        self.decider = Decider(self.model, self.encoding, meta_program(config), config.ppo.epsilon, MAIN_POLICY)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.ppo.learning_rate)
         self.rng = np.random.default_rng(config.seed)
         self.generator = torch.Generator().manual_seed(config.seed)  # minibatch order
@@ -219,7 +223,7 @@ class Learner:
             else:
                 cost = -float(r)
                 policy_cost, stop = self.decider.judge(d, cost, int(next_obs[LINK_STATE]))
-                s.transitions.add(s.obs, s.start, d.executed, d.logprob, d.value, -cost, -policy_cost)
+                s.transitions.add(d.inputs, s.start, d.executed, d.logprob, d.value, -cost, -policy_cost)
                 s.neural, s.start, s.policy_return_m = s.neural + 1, False, s.policy_return_m - cost
                 if d.guided is not None and d.guided.replaced:
                     s.weights.append(d.weight)
@@ -228,7 +232,8 @@ class Learner:
                 # A cut episode (horizon, or the link-state prior restarting the search) is not a terminal
                 # state: the value of where the robot got to stays in the target, so ending early is never a
                 # way to dodge cost.
-                s.transitions.end_segment(0.0 if terminated else value_of(self.model, next_obs, s.hidden))
+                s.transitions.end_segment(0.0 if terminated else value_of(
+                    self.model, self.decider.inputs(next_obs[None], [info])[0], s.hidden))
                 self.buffer.extend(s.transitions)
                 ended_by = "success" if terminated else "horizon" if truncated else "link-state prior"
                 logs.append(EpisodeLog(bool(info["success"]), ended_by, int(info["actions"]),
@@ -262,18 +267,34 @@ class Learner:
         return {"config": self.config.to_dict(), "model": self.model.state_dict(),
                 "optimizer": self.optimizer.state_dict(), "rng": self.rng.bit_generator.state,
                 "generator": self.generator.get_state(), "updates": self.updates,
-                "buffer": {"obs": torch.as_tensor(np.array(b.obs, dtype=np.float32).reshape(-1, NUM_FEATURES)),
+                "buffer": {"obs": torch.as_tensor(np.array(b.obs, dtype=np.float32).reshape(-1, self.encoding.size)),
                            **{k: list(getattr(b, k)) for k in (*Rollout.FIELDS[1:], "ends", "bootstraps")}}}
 
     @classmethod
     def from_state_dict(cls, state: dict) -> Learner:
         learner = cls(LearnerConfig.from_dict(state["config"]))
-        learner.model.load_state_dict(state["model"])
+        learner.model.load_state_dict(model_weights(state["model"], learner.config.encoding))
         learner.optimizer.load_state_dict(state["optimizer"])
         learner.rng.bit_generator.state = state["rng"]
         learner.generator.set_state(state["generator"])
         learner.updates = int(state["updates"])
         buf = state["buffer"]
-        learner.buffer = Rollout(list(buf["obs"].numpy()), *(list(buf[k]) for k in (
+        obs = buf["obs"].numpy()
+        if "obs_scale" in state["model"]:  # from before encodings: the buffer holds the raw features
+            obs = obs / DEG_SCALE
+        learner.buffer = Rollout(list(obs), *(list(buf[k]) for k in (
             *Rollout.FIELDS[1:], "ends", "bootstraps")))
         return learner
+
+
+def model_weights(weights: dict, encoding_name: str) -> dict:
+    """A stored network's weights as :class:`RecurrentActorCritic` takes them. Networks from before encodings
+    divided their input by a buffer ``obs_scale`` inside the network; under ``deg-scaled`` the encoding does
+    that division now, so the buffer is dropped once it is checked to hold that encoding's scale."""
+    if not isinstance(weights, dict) or "obs_scale" not in weights:
+        return weights
+    scale = weights["obs_scale"]
+    if encoding_name != DEG_SCALED or not isinstance(scale, torch.Tensor) or scale.shape != DEG_SCALE.shape \
+            or not torch.equal(scale.float(), torch.as_tensor(DEG_SCALE)):
+        raise ValueError("the network scales its inputs in a way this piprl does not know (obs_scale)")
+    return {k: v for k, v in weights.items() if k != "obs_scale"}

@@ -9,12 +9,17 @@ import numpy as np
 import torch
 
 from piprl.agents.decision import Decider, Decision
-from piprl.agents.learner import MAIN_POLICY, NUM_ANGLES, OBS_SCALE, LearnerConfig, agent_name, meta_program
+from piprl.agents.encoding import encoding
+from piprl.agents.learner import MAIN_POLICY, NUM_ANGLES, LearnerConfig, agent_name, meta_program, model_weights
 from piprl.agents.ppo import RecurrentActorCritic
-from piprl.radio.features import LINK_STATE, NUM_FEATURES
+from piprl.radio.features import LINK_STATE
 
-POLICY_FORMAT = "piprl-policy/1"  # policy.pt: the network and how it was trained
-CHECKPOINT_FORMAT = "piprl-train/1"  # checkpoint.pt: the whole training state
+# policy.pt (the network and how it was trained) and checkpoint.pt (the whole training state). Version 2 records
+# the input encoding; version 1 files, from before encodings, read the features deg-scaled and still load.
+POLICY_FORMAT = "piprl-policy/2"
+CHECKPOINT_FORMAT = "piprl-train/2"
+POLICY_FORMATS = ("piprl-policy/1", POLICY_FORMAT)
+CHECKPOINT_FORMATS = ("piprl-train/1", CHECKPOINT_FORMAT)
 
 
 def shipped_policy(agent: str) -> Path:
@@ -34,19 +39,19 @@ def load_policy(path: str | Path) -> tuple[RecurrentActorCritic, LearnerConfig, 
         raise ValueError(f"{path} is not a readable piprl policy ({type(e).__name__}: {e})") from e
     fmt = ck.get("format") if isinstance(ck, dict) else None
     try:
-        if fmt == POLICY_FORMAT:
+        if fmt in POLICY_FORMATS:
             cfg, weights = ck["config"]["learner"], ck["model"]
-        elif fmt == CHECKPOINT_FORMAT:
+        elif fmt in CHECKPOINT_FORMATS:
             cfg, weights = ck["train_config"]["learner"], ck["learner"]["model"]
         else:
             raise ValueError(f"{path} is not a piprl policy (format {fmt!r})")
         config = LearnerConfig.from_dict(cfg)
     except (KeyError, TypeError, AttributeError) as e:
         raise ValueError(f"{path}: not a piprl policy of this version ({type(e).__name__}: {e})") from None
-    model = RecurrentActorCritic(NUM_FEATURES, NUM_ANGLES, config.ppo.hidden, OBS_SCALE)
+    model = RecurrentActorCritic(encoding(config.encoding).size, NUM_ANGLES, config.ppo.hidden)
     try:
-        model.load_state_dict(weights)
-    except (RuntimeError, TypeError, AttributeError) as e:
+        model.load_state_dict(model_weights(weights, config.encoding))
+    except (RuntimeError, TypeError, AttributeError, ValueError) as e:
         first = str(e).strip().splitlines()[-1].strip() if str(e).strip() else type(e).__name__
         raise ValueError(f"{path}: the weights do not fit the network its configuration describes ({first})") from None
     model.eval()
@@ -62,7 +67,8 @@ class PolicyAgent:
     def __init__(self, path: str | Path):
         self.model, self.config, self.meta = load_policy(path)
         self.name = agent_name(self.config)
-        self.decider = Decider(self.model, meta_program(self.config), 0.0, MAIN_POLICY)
+        self.decider = Decider(self.model, encoding(self.config.encoding), meta_program(self.config), 0.0,
+                               MAIN_POLICY)
 
     def reset(self, rng: np.random.Generator) -> None:
         self.rng = rng

@@ -58,13 +58,12 @@ class RecurrentActorCritic(nn.Module):
     """Two-layer encoder → fully connected layer → GRU → actor (logits) and critic (value) heads.
 
     Inputs are ``(T, B, obs_dim)`` sequences with ``(T, B)`` episode-start flags that reset the GRU state;
-    outputs are ``(T, B, num_actions)`` logits, ``(T, B)`` values and the last ``(1, B, hidden)`` state.
+    outputs are ``(T, B, num_actions)`` logits, ``(T, B)`` values and the last ``(1, B, hidden)`` state. The
+    inputs are taken as they come: WIN's features reach it through an encoding (:mod:`piprl.agents.encoding`).
     """
 
-    def __init__(self, obs_dim: int, num_actions: int, hidden: int = 64, obs_scale: np.ndarray | None = None):
+    def __init__(self, obs_dim: int, num_actions: int, hidden: int = 64):
         super().__init__()
-        scale = torch.ones(obs_dim) if obs_scale is None else torch.as_tensor(obs_scale, dtype=torch.float32)
-        self.register_buffer("obs_scale", scale)
         self.encoder = nn.Sequential(nn.Linear(obs_dim, hidden), nn.Tanh(), nn.Linear(hidden, hidden), nn.Tanh())
         self.fc = nn.Sequential(nn.Linear(hidden, hidden), nn.Tanh())
         self.gru = nn.GRU(hidden, hidden)
@@ -79,7 +78,7 @@ class RecurrentActorCritic(nn.Module):
         return torch.zeros(1, batch, self.gru.hidden_size)
 
     def forward(self, obs: torch.Tensor, starts: torch.Tensor, state: torch.Tensor):
-        x = self.fc(self.encoder(obs / self.obs_scale))
+        x = self.fc(self.encoder(obs))
         outs = []
         for t in range(x.shape[0]):  # reset the memory where an episode starts
             state = state * (1.0 - starts[t]).view(1, -1, 1)

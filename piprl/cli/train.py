@@ -12,7 +12,7 @@ from piprl.cli.args import add_settings_options, maps, nonnegative_int, positive
 _OPTIONS = {"agent": "agent", "ablate": "ablate", "maps": "tasks", "tasks": "tasks_file",
             "max_episodes": "max_episodes", "min_episodes": "min_episodes", "rotation_tasks": "rotation_tasks",
             "rotation_max_episodes": "rotation_max_episodes", "mode": "mode", "horizon": "horizon", "seed": "seed",
-            "num_envs": "num_envs"}
+            "num_envs": "num_envs", "encoding": "encoding"}
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -74,6 +74,8 @@ def _table(args: argparse.Namespace) -> int:
 
 
 def register(groups) -> None:
+    from piprl.agents.encoding import DEFAULT_ENCODING, ENCODINGS
+
     r = groups.add_parser("train-table", help="episodes and seconds per task of training runs, side by side")
     r.add_argument("runs", nargs="+", help="run folders of `piprl train`")
     r.set_defaults(func=_table)
@@ -96,6 +98,8 @@ def register(groups) -> None:
                    help="NPRL: earlier tasks revisited after each task (default 2)")
     t.add_argument("--rotation-max-episodes", type=positive_int,
                    help="NPRL: most episodes per revisit (default 100)")
+    t.add_argument("--encoding", choices=list(ENCODINGS),
+                   help=f"how the network reads the wireless features (default {DEFAULT_ENCODING}; see docs/api.md)")
     t.add_argument("--mode", choices=["fast", "full"], help="environment fidelity (default fast)")
     t.add_argument("--horizon", type=positive_int, help="most low-level actions per episode (default 1000)")
     t.add_argument("--seed", type=int, help="network and learner seed (default 0)")

@@ -21,7 +21,7 @@ from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import Task, check_task_radio, load_tasks, select_map_tasks, split_task_id
 from piprl.radio.classifier import CLASS_NAMES
-from piprl.radio.features import LINK_STATE
+from piprl.radio.features import AOA, LINK_STATE, MISSING_SNR_DB, PATH_SNR
 
 
 def make_agent(name: str, checkpoint: str | Path | None = None):
@@ -74,8 +74,8 @@ def run_episode(env: WinOptionEnv, agent, seed: int, record: list | None = None,
                 frames: list | None = None) -> Episode:
     """Run one episode to success or the horizon; ``record`` collects the start (``waypoint`` None, the link-state
     estimate at action 0), then each decision's waypoint, reason, link-state estimate after it, starting pose
-    estimate and the actions taken so far; ``frames`` the environment's ``render()`` at the start and after each
-    decision."""
+    estimate, the strongest path's AoA it was made on (``aoa_deg``, None when no path was heard) and the actions
+    taken so far; ``frames`` the environment's ``render()`` at the start and after each decision."""
     t0 = time.perf_counter()
     obs, info = env.reset(seed=seed, options=dict(getattr(agent, "reset_options", None) or {}))
     agent.reset(np.random.default_rng(seed + 7919))
@@ -89,10 +89,11 @@ def run_episode(env: WinOptionEnv, agent, seed: int, record: list | None = None,
     while not done:
         action, why = agent.act(obs, info)
         x, y, _ = info["program_state"]["pose_estimate"]
+        aoa = float(obs[AOA][0]) if obs[PATH_SNR][0] > MISSING_SNR_DB else None
         obs, _, terminated, truncated, info = env.step(action)
         if record is not None:
             record.append({"waypoint": info["waypoint_xy_m"], "why": why, "link_state": int(obs[LINK_STATE]),
-                           "from": (float(x), float(y)), "actions": info["actions"]})
+                           "from": (float(x), float(y)), "aoa_deg": aoa, "actions": info["actions"]})
         done = terminated or truncated
         if frames is not None:
             frames.append(env.render())

@@ -12,7 +12,7 @@ import numpy as np
 from tqdm import tqdm
 
 from piprl.agents.learner import EpisodeLog, Learner, LearnerConfig, agent_name
-from piprl.agents.policy_agent import CHECKPOINT_FORMAT, POLICY_FORMAT
+from piprl.agents.policy_agent import CHECKPOINT_FORMAT, CHECKPOINT_FORMATS, POLICY_FORMAT
 from piprl.experiments.checkpoints import atomic_save, atomic_write_text, load_latest
 from piprl.experiments.settings import write_settings
 from piprl.navigation.envs import WinOptionEnv
@@ -141,8 +141,8 @@ def load_checkpoint(path: Path) -> dict:
     """A training checkpoint: the newest readable of ``checkpoint.pt`` and the copies a crash may leave."""
 
     def check(ck: dict) -> None:
-        if ck.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(f"format {ck.get('format')!r} is not {CHECKPOINT_FORMAT!r}")
+        if ck.get("format") not in CHECKPOINT_FORMATS:
+            raise ValueError(f"format {ck.get('format')!r} is not one of {', '.join(CHECKPOINT_FORMATS)}")
         try:
             TrainConfig.from_dict(ck["train_config"])
             Learner.from_state_dict(ck["learner"])

@@ -7,8 +7,9 @@ import pytest
 import torch
 
 from piprl.agents.decision import Decider
+from piprl.agents.encoding import encoding
 from piprl.agents.guidance import corrected_cost
-from piprl.agents.learner import NUM_ANGLES, OBS_SCALE
+from piprl.agents.learner import NUM_ANGLES
 from piprl.agents.ppo import RecurrentActorCritic
 from piprl.navigation.envs import ANGLE, WAYPOINT
 from piprl.programs.program import load_bundled_program
@@ -16,8 +17,9 @@ from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 from tests.programs.conftest import win_state
 
 torch.manual_seed(0)
-MODEL = RecurrentActorCritic(17, NUM_ANGLES, 16, OBS_SCALE)
-PIPRL = Decider(MODEL, load_bundled_program("meta.rlang"), epsilon=0.1)
+ENCODING = encoding("trig-world")
+MODEL = RecurrentActorCritic(ENCODING.size, NUM_ANGLES, 16)
+PIPRL = Decider(MODEL, ENCODING, load_bundled_program("meta.rlang"), epsilon=0.1)
 
 
 def decide(decider, states, seed=0, explore=True, hidden=None):
@@ -63,7 +65,7 @@ def test_link_state_prior_judges_the_decisions_own_transition():
 
 
 def test_nprl_decides_every_step_itself_unguided():
-    nprl = Decider(MODEL, None, epsilon=0.0)
+    nprl = Decider(MODEL, ENCODING, None, epsilon=0.0)
     decisions, _ = decide(nprl, [win_state(link_state_estimate=1)] * 8, explore=False)
     assert all(not d.symbolic and d.guided is None and d.action == (ANGLE, d.sampled) for d in decisions)
     assert nprl.judge(decisions[0], cost=2.5, link_state_after=0) == (2.5, False)

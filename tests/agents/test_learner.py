@@ -89,7 +89,7 @@ def test_unknown_agent_or_ablation_is_refused():
         Learner(LearnerConfig(agent="nprl", ablate="snr"))
     ablated = Learner(LearnerConfig(agent="piprl", ablate="snr"))
     assert "snr_prior" not in ablated.decider.program.program.declarations
-    assert torch.isfinite(ablated.model.obs_scale).all()
+    assert ablated.model.encoder[0].in_features == ablated.encoding.size
 
 
 def run_batch(learner: Learner, envs: list, seeds: tuple[int, ...]) -> list:
