@@ -7,7 +7,7 @@ the policy on the 18 LOS targets of P–U in full mode beside reverse AoA (PiPRL
 to reverse AoA) and the known-target oracle, on the same seeds. The run folder keeps every training and
 evaluation, so a stopped run continues. Prints a table and, last, a JSON line.
 
-    python benchmarks/representation_check.py --encodings trig-world,deg-scaled --episodes 40 --repeats 3
+    python benchmarks/representation_check.py --encodings trig-world,deg-scaled --episodes 100 --repeats 3
 """
 
 from __future__ import annotations
@@ -29,12 +29,18 @@ def los_tasks(maps: str) -> str:
     return ",".join(f"{m}1-{m}3" for m in maps)
 
 
-def train(encoding: str, episodes: int, seed: int, out: Path) -> Path:
-    """NPRL on the LOS tasks of A–O, ``episodes`` per task (resumed if ``out`` holds the run); its policy."""
+def train(encoding: str, episodes: int, seed: int, out: Path, reward_scale: float | None = None) -> Path:
+    """NPRL on the LOS tasks of A–O, ``episodes`` per task (resumed if ``out`` holds the run); its policy.
+    ``reward_scale`` replaces the learner's default."""
+    from dataclasses import replace
+
     from piprl.agents.learner import LearnerConfig
     from piprl.experiments.train import TrainConfig, Trainer
 
-    config = TrainConfig(learner=LearnerConfig(agent="nprl", encoding=encoding, seed=seed),
+    learner = LearnerConfig(agent="nprl", encoding=encoding, seed=seed)
+    if reward_scale is not None:
+        learner = replace(learner, ppo=replace(learner.ppo, reward_scale=reward_scale))
+    config = TrainConfig(learner=learner,
                          tasks=los_tasks(TRAIN_MAPS), max_episodes=episodes, min_episodes=episodes,
                          rotation_tasks=0)
     done = out / "policy.json"
@@ -71,14 +77,17 @@ def summary(episodes: list, reference: list | None = None) -> dict:
     return row
 
 
-def run(encodings: list[str], episodes: int, repeats: int, out: Path, seed: int = 0, jobs: int = 2) -> dict:
+def run(encodings: list[str], episodes: int, repeats: int, out: Path, seed: int = 0, jobs: int = 2,
+        reward_scales: list[float | None] = (None,)) -> dict:
     oracle = evaluate_los("oracle", None, repeats, out / "eval" / "oracle", jobs)
     reverse_aoa = evaluate_los("piprl", None, repeats, out / "eval" / "piprl", jobs, oracle)
     rows = {"oracle": summary(oracle), "reverse AoA (piprl)": summary(reverse_aoa)}
     for enc in encodings:
-        policy = train(enc, episodes, seed, out / "train" / enc)
-        rows[f"nprl, {enc}"] = summary(evaluate_los("nprl", policy, repeats, out / "eval" / f"nprl-{enc}", jobs,
-                                                    oracle), reverse_aoa)
+        for scale in reward_scales:
+            name = enc + (f"-scale{scale:g}" if scale is not None else "")
+            policy = train(enc, episodes, seed, out / "train" / name, scale)
+            rows[f"nprl, {name}"] = summary(evaluate_los("nprl", policy, repeats, out / "eval" / f"nprl-{name}", jobs,
+                                                         oracle), reverse_aoa)
     return {"train": f"NPRL on {los_tasks(TRAIN_MAPS)}, fast mode, {episodes} episodes per task, seed {seed}",
             "test": f"LOS targets of P-U, full mode, {repeats} repeats", "rows": rows}
 
@@ -89,13 +98,16 @@ def main() -> None:
     torch.set_num_threads(1)
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--encodings", default="trig-world,deg-scaled")
-    p.add_argument("--episodes", type=int, default=40, help="training episodes per LOS task")
+    p.add_argument("--episodes", type=int, default=100, help="training episodes per LOS task")
     p.add_argument("--repeats", type=int, default=3, help="evaluation repeats per LOS test target")
+    p.add_argument("--reward-scales", default="",
+                   help="comma-separated reward scales to train each encoding with (default: the learner's)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--out", type=Path, default=Path("runs/representation_check"))
     args = p.parse_args()
-    result = run(args.encodings.split(","), args.episodes, args.repeats, args.out, args.seed, args.jobs)
+    scales = [float(v) for v in args.reward_scales.split(",") if v] or [None]
+    result = run(args.encodings.split(","), args.episodes, args.repeats, args.out, args.seed, args.jobs, scales)
     print(f"{result['train']}; tested on {result['test']}")
     print(f"{'agent':<24} {'LOS NPL [95 %]':>20} {'found':>6}  minus reverse AoA")
     for name, r in result["rows"].items():

@@ -7,10 +7,12 @@ import json
 from pathlib import Path
 from typing import Any
 
+from piprl.errors import BadValue
+
 MAX_TEXT_BYTES = 64 * 1024 * 1024  # a map, task or state file larger than this is refused unread
 
 
-class InputFileError(ValueError):
+class InputFileError(BadValue):
     """A file that cannot be read as what it claims to be; the message names the file (and line)."""
 
     def __init__(self, path: str | Path, message: str, line: int | None = None):
@@ -19,18 +21,46 @@ class InputFileError(ValueError):
         self.path, self.line, self.detail = str(path), line, message
 
 
-def read_text(path: str | Path, max_bytes: int = MAX_TEXT_BYTES) -> str:
-    """A regular file's UTF-8 text, at most ``max_bytes``."""
+MAX_WEIGHTS_BYTES = 256 * 1024 * 1024  # policies are 150 kB, checkpoints a few MB; PyTorch files are not compressed
+
+
+def regular_file(path: str | Path) -> Path:
+    """``path`` if it names a regular file (or a link to one); a FIFO, a device or a folder would block a reader
+    or never end, so anything else is an :class:`InputFileError`, found without opening it."""
     path = Path(path)
     if not path.is_file():
         raise InputFileError(path, "no such file" if not path.exists() else "not a regular file")
+    return path
+
+
+def load_weights(path: str | Path, what: str, max_bytes: int = MAX_WEIGHTS_BYTES) -> Any:
+    """A PyTorch file of tensors and plain values (``torch.load(weights_only=True)``: nothing in it runs), at most
+    ``max_bytes`` (its tensors are stored uncompressed, so that bounds what loading it allocates). A file that is
+    not one gets one :class:`InputFileError` naming it as not ``what``, never PyTorch's own message."""
+    import torch
+
+    path = regular_file(path)
+    size = path.stat().st_size
+    if size > max_bytes:
+        raise InputFileError(path, f"{size:,} bytes; a {what} is at most {max_bytes // (1024 * 1024)} MiB")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # a pickle of code, a truncated zip, text: each refused alike, with its kind
+        raise InputFileError(path, f"not a {what} (not a PyTorch weights file piprl can read: "
+                                   f"{type(e).__name__})") from None
+
+
+def read_text(path: str | Path, max_bytes: int = MAX_TEXT_BYTES) -> str:
+    """A regular file's UTF-8 text, at most ``max_bytes``."""
+    path = regular_file(path)
     try:
         with open(path, "rb") as f:
             data = f.read(max_bytes + 1)
     except OSError as e:
         raise InputFileError(path, f"cannot read the file ({e.strerror or e})") from None
     if len(data) > max_bytes:
-        raise InputFileError(path, f"larger than {max_bytes // (1024 * 1024)} MiB")
+        size = f"{max_bytes // (1024 * 1024)} MiB" if max_bytes >= 1024 * 1024 else f"{max_bytes // 1024} KiB"
+        raise InputFileError(path, f"larger than {size}")
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as e:
@@ -45,6 +75,89 @@ def parse_json(text: str, path: str | Path) -> Any:
         raise InputFileError(path, f"not valid JSON: {e.msg} at column {e.colno}", line=e.lineno) from None
     except RecursionError:
         raise InputFileError(path, "JSON nested too deeply") from None
+
+
+MAX_YAML_BYTES = 1024 * 1024  # settings and ROS map files are a few kB; a larger one is refused unread
+MAX_YAML_DEPTH = 50  # settings nest three deep
+
+
+def _yaml_loader():
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        """YAML without aliases (one alias can stand for a whole tree, and nine levels of ten for a billion
+        nodes), nested at most :data:`MAX_YAML_DEPTH` deep, and without a key given twice in one mapping."""
+
+        depth = 0
+
+        def compose_node(self, parent, index):
+            if self.check_event(yaml.AliasEvent):
+                mark = self.peek_event().start_mark
+                raise yaml.composer.ComposerError(None, None, "aliases (*name) are not accepted", mark)
+            self.depth += 1
+            if self.depth > MAX_YAML_DEPTH:
+                raise yaml.composer.ComposerError(None, None, f"nested more than {MAX_YAML_DEPTH} deep",
+                                                  self.peek_event().start_mark)
+            try:
+                return super().compose_node(parent, index)
+            finally:
+                self.depth -= 1
+
+        def construct_mapping(self, node, deep=False):
+            seen = set()
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=True)
+                if not _hashable(key):
+                    continue  # the base class refuses an unhashable key, naming it
+                if key in seen:
+                    raise yaml.constructor.ConstructorError(None, None, f"the key {brief(key)} is given twice",
+                                                            key_node.start_mark)
+                seen.add(key)
+            return super().construct_mapping(node, deep)
+
+    return Loader
+
+
+def _hashable(value) -> bool:
+    try:
+        hash(value)
+    except TypeError:
+        return False
+    return True
+
+
+def parse_yaml(text: str, where: str | Path) -> Any:
+    """YAML from text (read from the file ``where``, or given as an option): safe tags only, no aliases, nesting
+    and keys bounded (see :func:`_yaml_loader`). Errors are :class:`InputFileError` with the line and column."""
+    import yaml
+
+    try:
+        return yaml.load(text, Loader=_yaml_loader())
+    except yaml.MarkedYAMLError as e:
+        mark = e.problem_mark or e.context_mark
+        column = f" (column {mark.column + 1})" if mark else ""
+        raise InputFileError(where, f"not YAML piprl reads: {e.problem or e.context}{column}",
+                             line=mark.line + 1 if mark else None) from None
+    except yaml.YAMLError as e:
+        raise InputFileError(where, f"not YAML piprl reads: {brief(str(e), 200)}") from None
+    except RecursionError:
+        raise InputFileError(where, "YAML nested too deeply") from None
+
+
+def read_yaml(path: str | Path, max_bytes: int = MAX_YAML_BYTES) -> Any:
+    """A YAML file of at most ``max_bytes`` (see :func:`read_text` and :func:`parse_yaml`)."""
+    return parse_yaml(read_text(path, max_bytes), path)
+
+
+def brief(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` cut to about ``limit`` characters: what a one-line message shows of a value it refuses."""
+    return clip(repr(value), limit)
+
+
+def clip(text: str, limit: int = 120) -> str:
+    """``text`` on one line, cut to about ``limit`` characters."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else f"{text[:limit]}… ({len(text):,} characters)"
 
 
 def read_json(path: str | Path, max_bytes: int = MAX_TEXT_BYTES) -> Any:

@@ -22,6 +22,7 @@ import torch
 from piprl.agents.encoding import Encoding, headings_deg
 from piprl.agents.guidance import Guided, guide
 from piprl.agents.ppo import RecurrentActorCritic
+from piprl.errors import BadValue
 from piprl.navigation.envs import ANGLE, WAYPOINT
 from piprl.programs.compiled import CompiledProgram
 from piprl.programs.program import Program
@@ -114,7 +115,7 @@ class Decider:
         state = {**state, NEURAL_POLICY: probs}
         outcomes = self.program.policy(self.policy, state)
         if not outcomes:
-            raise ValueError("the meta-program chose no action in this state")
+            raise BadValue("the meta-program chose no action in this state")
         weights = np.array([o.probability for o in outcomes])
         outcome = outcomes[int(rng.choice(len(outcomes), p=weights / weights.sum()))] if len(outcomes) > 1 \
             else outcomes[0]
@@ -130,7 +131,7 @@ class Decider:
             why = "neural policy" + (" (guided)" if g.replaced else "")
             return Decision((ANGLE, g.action), False, why, probs, value, sampled, g.action,
                             float(np.log(max(probs[g.action], 1e-12))), g, outcome.effects, state, inputs)
-        raise ValueError(f"the meta-program chose {outcome.kind} {outcome.name!r}, which the agent cannot run")
+        raise BadValue(f"the meta-program chose {outcome.kind} {outcome.name!r}, which the agent cannot run")
 
     def judge(self, decision: Decision, cost: float, link_state_after: int) -> tuple[float, bool]:
         """``(cost for the policy loss, whether the link-state prior ends the episode)`` for the transition a

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from piprl.errors import BadValue
 from piprl.radio.features import (
     AOA,
     AOD,
@@ -123,7 +124,7 @@ def encoding(name: str) -> Encoding:
     try:
         return ENCODINGS[name]
     except (KeyError, TypeError):
-        raise ValueError(f"unknown observation encoding {name!r}; piprl knows {', '.join(ENCODINGS)}") from None
+        raise BadValue(f"unknown observation encoding {name!r}; piprl knows {', '.join(ENCODINGS)}") from None
 
 
 def headings_deg(infos) -> np.ndarray:

@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 
+from piprl.errors import BadValue
 from piprl.navigation.envs import ANGLE
 
 
@@ -29,7 +30,7 @@ class PolicyFunctionAgent:
         except (TypeError, ValueError):
             value = None
         if value is None or not value.is_integer() or not 0 <= value < 36:
-            raise ValueError(f"{self.name} returned {out!r}; a policy returns one waypoint angle index, 0 to 35")
+            raise BadValue(f"{self.name} returned {out!r}; a policy returns one waypoint angle index, 0 to 35")
         return (ANGLE, int(value)), self.name
 
 
@@ -42,16 +43,16 @@ def load_external_agent(spec: str):
     """
     module_name, _, attr = spec.partition(":")
     if not module_name or not attr:
-        raise ValueError(f"--agent {spec!r}: an outside agent is given as module:callable (e.g. my_agents:make)")
+        raise BadValue(f"--agent {spec!r}: an outside agent is given as module:callable (e.g. my_agents:make)")
     if os.getcwd() not in sys.path:
         sys.path.insert(0, os.getcwd())  # `piprl` runs from .venv/bin; users expect their folder importable
     try:
         module = importlib.import_module(module_name)
     except ImportError as e:
-        raise ValueError(f"--agent {spec!r}: cannot import {module_name} ({e})") from None
+        raise BadValue(f"--agent {spec!r}: cannot import {module_name} ({e})") from None
     factory = getattr(module, attr, None)
     if not callable(factory):
-        raise ValueError(f"--agent {spec!r}: {module_name} has no callable {attr!r}")
+        raise BadValue(f"--agent {spec!r}: {module_name} has no callable {attr!r}")
     made = factory()
     if hasattr(made, "act") and hasattr(made, "reset"):
         if not hasattr(made, "name"):
@@ -59,5 +60,5 @@ def load_external_agent(spec: str):
         return made
     if callable(made):
         return PolicyFunctionAgent(made, spec)
-    raise ValueError(f"--agent {spec!r}: {attr}() returned {type(made).__name__}, neither an agent (reset, act) "
+    raise BadValue(f"--agent {spec!r}: {attr}() returned {type(made).__name__}, neither an agent (reset, act) "
                      "nor a policy function obs -> angle index")

@@ -29,6 +29,9 @@ import torch
 from piprl.agents.decision import Decider
 from piprl.agents.encoding import DEFAULT_ENCODING, DEG_SCALE, DEG_SCALED, Encoding, encoding
 from piprl.agents.ppo import PPOConfig, RecurrentActorCritic, Rollout, update, value_of
+from piprl.checks import SEED_RANGE, check_ranges, whole
+from piprl.errors import BadValue
+from piprl.files import brief
 from piprl.navigation.envs import WinOptionEnv
 from piprl.programs.program import Program, load_bundled_program, load_program
 from piprl.radio.features import LINK_STATE
@@ -42,12 +45,12 @@ MAIN_POLICY = "main"  # the meta-program's Policy the agent runs at every decisi
 def meta_program_file(agent: str, ablate: str | None = None) -> str | None:
     """The bundled meta-program an agent runs (``None`` for NPRL); ablations remove one program from PiPRL's."""
     if agent not in AGENTS:
-        raise ValueError(f"unknown agent {agent!r}; choose one of {', '.join(AGENTS)}")
+        raise BadValue(f"unknown agent {agent!r}; choose one of {', '.join(AGENTS)}")
     if ablate is not None and ablate not in ABLATIONS:
-        raise ValueError(f"unknown ablation {ablate!r}; choose one of {', '.join(ABLATIONS)}")
+        raise BadValue(f"unknown ablation {ablate!r}; choose one of {', '.join(ABLATIONS)}")
     if agent == "nprl":
         if ablate is not None:
-            raise ValueError("ablations remove programs from PiPRL; NPRL has none")
+            raise BadValue("ablations remove programs from PiPRL; NPRL has none")
         return None
     return ABLATIONS[ablate] if ablate else "meta.rlang"
 
@@ -94,7 +97,11 @@ class LearnerConfig:
         agent: ``"piprl"`` (meta-program over reverse AoA and the guided PPO) or ``"nprl"`` (PPO alone).
         ablate: ``None``, ``"snr"`` (no SNR prior and no cost correction) or ``"link-state"`` (no link-state
             prior); PiPRL only.
-        ppo: the PPO hyperparameters; ``reward_scale`` 0.05 brings the costs (metres) to order one.
+        ppo: the PPO hyperparameters. ``reward_scale`` 0.005: an episode's costs add up to about 200 m, and the
+            value loss must stay small beside the policy's for the shared trunk to learn the policy. Measured
+            on the LOS tasks of A–O (``benchmarks/representation_check.py``, docs/learning.md): at 0.05 and 0.02
+            the value loss stays at 15 and 3.5 and the policy learns nothing; at 0.005 and 0.001 it learns to
+            head along the strongest path. Policies from before this default keep the 0.05 they trained with.
         rollout_steps: neural transitions stored before an update (checked at episode ends).
         seq_len: length of the GRU sequences the update trains on.
         seed: initialises the network (``torch.manual_seed``) and the learner's random stream.
@@ -108,7 +115,7 @@ class LearnerConfig:
 
     agent: str = "piprl"
     ablate: str | None = None
-    ppo: PPOConfig = field(default_factory=lambda: PPOConfig(reward_scale=0.05))
+    ppo: PPOConfig = field(default_factory=lambda: PPOConfig(reward_scale=0.005))
     rollout_steps: int = 128
     seq_len: int = 16
     seed: int = 0
@@ -118,18 +125,21 @@ class LearnerConfig:
     def __post_init__(self):
         meta_program_file(self.agent, self.ablate)  # refuses unknown agents and ablations, and NPRL's ablations
         encoding(self.encoding)  # refuses an unknown one
+        if not isinstance(self.ppo, PPOConfig):
+            raise BadValue(f"LearnerConfig.ppo: must be PPO settings, got {brief(self.ppo)}")
+        check_ranges(self, {"rollout_steps": whole(1, 1_000_000), "seq_len": whole(1, 10_000), "seed": SEED_RANGE})
         if self.program is not None:
             if self.agent != "piprl":
-                raise ValueError("LearnerConfig.program: a meta-program guides PiPRL; NPRL runs without one")
+                raise BadValue("LearnerConfig.program: a meta-program guides PiPRL; NPRL runs without one")
             if self.ablate is not None:
-                raise ValueError("LearnerConfig.program: ablations remove programs from the paper's meta-program; "
+                raise BadValue("LearnerConfig.program: ablations remove programs from the paper's meta-program; "
                                  "with a program of your own, leave out what you want to ablate from it")
             if not self.program or not all(isinstance(f, tuple) and len(f) == 2 for f in self.program):
-                raise ValueError("LearnerConfig.program: (file name, text) pairs, the meta-program first")
+                raise BadValue("LearnerConfig.program: (file name, text) pairs, the meta-program first")
             for name, _ in self.program:  # names from a policy file: plain .rlang names, never paths
                 if not isinstance(name, str) or Path(name).name != name or name.startswith(".") \
                         or not name.endswith(".rlang") or "\\" in name:
-                    raise ValueError(f"LearnerConfig.program: {name!r} is not a program file name (NAME.rlang)")
+                    raise BadValue(f"LearnerConfig.program: {name!r} is not a program file name (NAME.rlang)")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -296,5 +306,5 @@ def model_weights(weights: dict, encoding_name: str) -> dict:
     scale = weights["obs_scale"]
     if encoding_name != DEG_SCALED or not isinstance(scale, torch.Tensor) or scale.shape != DEG_SCALE.shape \
             or not torch.equal(scale.float(), torch.as_tensor(DEG_SCALE)):
-        raise ValueError("the network scales its inputs in a way this piprl does not know (obs_scale)")
+        raise BadValue("the network scales its inputs in a way this piprl does not know (obs_scale)")
     return {k: v for k, v in weights.items() if k != "obs_scale"}

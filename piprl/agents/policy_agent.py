@@ -6,12 +6,13 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from piprl.agents.decision import Decider, Decision
 from piprl.agents.encoding import encoding
 from piprl.agents.learner import MAIN_POLICY, NUM_ANGLES, LearnerConfig, agent_name, meta_program, model_weights
 from piprl.agents.ppo import RecurrentActorCritic
+from piprl.errors import BadValue
+from piprl.files import InputFileError, brief, clip, load_weights
 from piprl.radio.features import LINK_STATE
 
 # policy.pt (the network and how it was trained) and checkpoint.pt (the whole training state). Version 2 records
@@ -26,17 +27,14 @@ def shipped_policy(agent: str) -> Path:
     """The policy shipped with piprl for ``agent`` (``piprl`` or ``nprl``), trained by ``piprl train``."""
     path = Path(str(resources.files("piprl.agents") / "data" / f"{agent}_policy.pt"))
     if not path.exists():
-        raise FileNotFoundError(f"no shipped {agent} policy at {path}; train one with `piprl train --agent {agent}`")
+        raise BadValue(f"no shipped {agent} policy at {path}; train one with `piprl train --agent {agent}`")
     return path
 
 
 def load_policy(path: str | Path) -> tuple[RecurrentActorCritic, LearnerConfig, dict]:
     """``(model, learner config, metadata)`` from a ``policy.pt`` or a training ``checkpoint.pt``."""
     path = Path(path)
-    try:
-        ck = torch.load(path, weights_only=True)
-    except Exception as e:
-        raise ValueError(f"{path} is not a readable piprl policy ({type(e).__name__}: {e})") from e
+    ck = load_weights(path, "piprl policy")
     fmt = ck.get("format") if isinstance(ck, dict) else None
     try:
         if fmt in POLICY_FORMATS:
@@ -44,16 +42,22 @@ def load_policy(path: str | Path) -> tuple[RecurrentActorCritic, LearnerConfig, 
         elif fmt in CHECKPOINT_FORMATS:
             cfg, weights = ck["train_config"]["learner"], ck["learner"]["model"]
         else:
-            raise ValueError(f"{path} is not a piprl policy (format {fmt!r})")
-        config = LearnerConfig.from_dict(cfg)
+            raise InputFileError(path, f"not a piprl policy (format {brief(fmt)})")
+        config = LearnerConfig.from_dict(cfg)  # checks every value, the network's size among them, before any
     except (KeyError, TypeError, AttributeError) as e:
-        raise ValueError(f"{path}: not a piprl policy of this version ({type(e).__name__}: {e})") from None
+        raise InputFileError(path, f"not a piprl policy of this version ({type(e).__name__}: "
+                                   f"{clip(str(e), 80)})") from None
+    except ValueError as e:
+        if isinstance(e, InputFileError):
+            raise
+        raise InputFileError(path, f"not a piprl policy this piprl can run ({clip(str(e))})") from None
     model = RecurrentActorCritic(encoding(config.encoding).size, NUM_ANGLES, config.ppo.hidden)
     try:
         model.load_state_dict(model_weights(weights, config.encoding))
     except (RuntimeError, TypeError, AttributeError, ValueError) as e:
         first = str(e).strip().splitlines()[-1].strip() if str(e).strip() else type(e).__name__
-        raise ValueError(f"{path}: the weights do not fit the network its configuration describes ({first})") from None
+        raise InputFileError(path, f"the weights do not fit the network its configuration describes "
+                                   f"({clip(first)})") from None
     model.eval()
     return model, config, {k: v for k, v in ck.items() if k not in ("model", "learner")}
 

@@ -18,6 +18,10 @@ import torch
 import torch.nn as nn
 from torch.distributions import Categorical
 
+from piprl.checks import Range, check_ranges, positive, whole
+
+MAX_HIDDEN = 4096  # units per layer: 4096 is about 200 million weights in the GRU and layers, 0.8 GB
+
 
 @dataclass(frozen=True)
 class PPOConfig:
@@ -37,7 +41,8 @@ class PPOConfig:
         hidden: width of the encoder, fully connected layer and GRU.
         reward_scale: rewards are multiplied by this before GAE. The trunk is shared, so with returns in the
             tens the value loss's gradient dominates the clipped gradient norm and the policy barely moves;
-            scaling returns to order one fixes that (0.05 for CartPole's +1 per step and WIN's metres).
+            scaling returns to order one fixes that (0.05 for CartPole's +1 per step; 0.005 for WIN's costs in
+            metres, :class:`~piprl.agents.learner.LearnerConfig`).
     """
 
     gamma: float = 0.99
@@ -52,6 +57,14 @@ class PPOConfig:
     max_grad_norm: float = 0.5
     hidden: int = 64
     reward_scale: float = 1.0
+
+    def __post_init__(self):
+        check_ranges(self, {
+            "gamma": Range(0, 1), "gae_lambda": Range(0, 1), "clip_coef": positive(10), "vf_coef": Range(0, 1000),
+            "ent_coef": Range(0, 1000), "learning_rate": Range(0, 10), "minibatch_size": whole(1, 1_000_000),
+            "update_epochs": whole(0, 1000), "epsilon": Range(0, 1), "max_grad_norm": positive(1e6),
+            "hidden": whole(1, MAX_HIDDEN),  # the network's size grows with its square
+            "reward_scale": positive(1e6)})
 
 
 class RecurrentActorCritic(nn.Module):

@@ -34,6 +34,10 @@ def _log_to_stderr() -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command. Input a user can fix (:class:`~piprl.errors.InputError`, and what the operating system
+    says of a file or folder) ends with one line and exit code 2 (1 for a program's error); anything else is a
+    bug in piprl and shows its traceback (exit code 70)."""
+    from piprl.errors import InputError
     from piprl.programs.errors import ProgramError
 
     args = build_parser().parse_args(argv)
@@ -49,11 +53,23 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so the exit flush fails silently
         return 0
-    except (KeyError, ValueError, FileNotFoundError, FileExistsError, ImportError) as e:
-        # user errors (unknown map, malformed file) end with one clear line, not a traceback
-        msg = e.args[0] if isinstance(e, KeyError) and e.args else str(e)
-        print(f"piprl: error: {msg}", file=sys.stderr)
+    except InputError as e:
+        print(f"piprl: error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # a folder that is a file, a disk that is full, a file that may not be read
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"piprl: error: {where}{e.strerror or e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("piprl: interrupted", file=sys.stderr)
+        return 130
+    except Exception:
+        import traceback
+
+        traceback.print_exc()
+        print("piprl: internal error: the traceback above is a bug in piprl, not a fault in your input; please "
+              "report it with the command that ran", file=sys.stderr)
+        return 70
 
 
 if __name__ == "__main__":

@@ -5,38 +5,49 @@ from __future__ import annotations
 import argparse
 import math
 
-
-def positive_int(text: str) -> int:
-    """An integer ≥ 1."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
-    return v
+from piprl.checks import SEED_RANGE
+from piprl.files import brief
 
 
-def nonnegative_int(text: str) -> int:
-    """An integer ≥ 0."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be 0 or more, got {v}")
-    return v
+def whole_number(low: int, high: int):
+    """An argument type: a whole number from ``low`` to ``high`` (each option's cap is in docs/limits.md)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {brief(text)}") from None
+        if not low <= v <= high:
+            raise argparse.ArgumentTypeError(f"must be a whole number from {low:,} to {high:,}, got {brief(text)}")
+        return v
+
+    parse.__name__ = "whole number"
+    return parse
 
 
-def positive_float(text: str) -> float:
-    """A finite number > 0."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(v) or v <= 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number above 0, got {text!r}")
-    return v
+def real_number(high: float):
+    """An argument type: a finite number above 0 and at most ``high``."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {brief(text)}") from None
+        if not math.isfinite(v) or not 0 < v <= high:
+            raise argparse.ArgumentTypeError(f"must be a number above 0 and at most {high:g}, got {brief(text)}")
+        return v
+
+    parse.__name__ = "number"
+    return parse
+
+
+positive_int = whole_number(1, 10_000_000)
+nonnegative_int = whole_number(0, 10_000_000)
+positive_float = real_number(1e9)
+seed = whole_number(SEED_RANGE.low, SEED_RANGE.high)  # one rule for every seed: see docs/limits.md
+repeats = whole_number(1, 10_000)  # episodes per target
+jobs = whole_number(1, 256)  # worker processes
+minutes = real_number(10_000_000)  # --max-minutes
 
 
 def xy(text: str) -> tuple[float, float]:
@@ -53,7 +64,9 @@ def xy(text: str) -> tuple[float, float]:
 def maps(text: str) -> str:
     """A map list (``A-O``, ``P,Q``, ``all``) that names at least one map (checked against the maps later)."""
     if not any(part.strip() for part in text.split(",")):
-        raise argparse.ArgumentTypeError(f"names no map: {text!r}")
+        raise argparse.ArgumentTypeError(f"names no map: {brief(text)}")
+    if len(text) > 10_000:
+        raise argparse.ArgumentTypeError(f"a list of {len(text):,} characters; at most 10,000")
     return text
 
 

@@ -10,14 +10,18 @@ from pathlib import Path
 
 from piprl.cli.args import (
     add_settings_options,
+    jobs,
     maps,
+    minutes,
     pose,
-    positive_float,
-    positive_int,
+    repeats,
+    seed,
     settings_command,
     settings_of,
+    whole_number,
     xy,
 )
+from piprl.errors import BadValue
 from piprl.experiments.parallel import BACKENDS
 
 AGENT_NAMES = ("piprl", "nprl", "wan", "wan-arrival", "vslam", "oracle")
@@ -62,12 +66,12 @@ def _evaluate(args: argparse.Namespace) -> int:
 
         held = read_evaluation_stamp(Path(args.oracle_from))
         if held.get("agent") != "oracle" or held.get("mode") != args.mode:
-            raise ValueError(f"--oracle-from {args.oracle_from} holds {held.get('agent')} episodes in "
+            raise BadValue(f"--oracle-from {args.oracle_from} holds {held.get('agent')} episodes in "
                              f"{held.get('mode')} mode, not the oracle's in {args.mode} mode")
         held_read, read = ([c for c in changes if c.split("=", 1)[0] not in OracleAgent.ignores_settings]
                            for changes in (held["settings"], settings))
         if held_read != read:
-            raise ValueError(f"--oracle-from {args.oracle_from} ran under other settings "
+            raise BadValue(f"--oracle-from {args.oracle_from} ran under other settings "
                              f"({', '.join(held['settings']) or 'the defaults'}; these: "
                              f"{', '.join(settings) or 'the defaults'})")
         held_dir = Path(args.oracle_from)
@@ -99,9 +103,9 @@ def _demo(args: argparse.Namespace) -> int:
     task = None
     if args.map is not None or args.tx is not None or args.start is not None:
         if args.map is None or args.tx is None:
-            raise ValueError("a one-off transmitter needs both --map FILE and --tx X,Y (--start is optional)")
+            raise BadValue("a one-off transmitter needs both --map FILE and --tx X,Y (--start is optional)")
         if args.task is not None or args.tasks is not None:
-            raise ValueError("--map/--tx make their own task; leave out --task and --tasks")
+            raise BadValue("--map/--tx make their own task; leave out --task and --tasks")
         task = one_off_task(args.map, args.tx, args.start, args.seed, cache, settings_of(args)[0].radio)
     config = _settings(args)
     ep, out = run_demo(args.task or "R4", args.agent, None, args.seed, args.out, cache, args.checkpoint,
@@ -123,7 +127,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     if args.config or args.settings:
         settings, chosen = settings_of(args)
         if "mode" in chosen or "horizon" in chosen:
-            raise ValueError("piprl reproduce sets mode and horizon by its protocol; leave them out of --config "
+            raise BadValue("piprl reproduce sets mode and horizon by its protocol; leave them out of --config "
                              "and --set")
         config = dataclasses.replace(config, sim=settings)
     out = Path(args.out or ("runs/reproduce_quick" if args.quick else "runs/reproduce"))
@@ -166,10 +170,10 @@ def register(groups) -> None:
     e.add_argument("--maps", type=maps, help="maps, task ids or ranges of them in the task file (default P-U; with "
                                              "--tasks: all of its maps; G5-G7,U: tasks G5 to G7 and map U)")
     e.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
-    e.add_argument("--repeats", type=positive_int, default=20)
+    e.add_argument("--repeats", type=repeats, default=20)
     e.add_argument("--mode", choices=["full", "fast"], help="simulator fidelity (default: the settings', full)")
-    e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--jobs", type=positive_int, default=None, help="parallel processes (default: all cores)")
+    e.add_argument("--seed", type=seed, default=0)
+    e.add_argument("--jobs", type=jobs, default=None, help="parallel processes (default: all cores)")
     e.add_argument("--backend", choices=BACKENDS, default="process",
                    help="where tasks run: local processes (default) or Ray (pip install -e '.[ray]')")
     e.add_argument("--address", help="with --backend ray: the cluster to join (default: start a local Ray)")
@@ -191,7 +195,8 @@ def register(groups) -> None:
                    help="the reference's evaluation folders, one per training run (one for WAN, which trains nothing)")
     c.add_argument("--over-oracle", action="store_true",
                    help="compare the NPL over the known-target oracle's actions on the same target and seed")
-    c.add_argument("--resamples", type=positive_int, default=9999, help="bootstrap resamples (default 9999)")
+    c.add_argument("--resamples", type=whole_number(1, 1_000_000), default=9999,
+                   help="bootstrap resamples (default 9999)")
     c.add_argument("--json", metavar="FILE", help="also write the figures to FILE as JSON")
     c.set_defaults(func=_compare)
 
@@ -203,7 +208,7 @@ def register(groups) -> None:
                    help="piprl (default: the shipped policy), nprl, wan, vslam or oracle")
     d.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
     d.add_argument("--mode", choices=["full", "fast"], help="simulator fidelity (default: the settings', full)")
-    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--seed", type=seed, default=0)
     d.add_argument("--out", default="demo.png", help="PNG to write (default demo.png; .png is added when missing)")
     d.add_argument("--animate", metavar="GIF", help="also play the episode decision by decision into a GIF")
     d.add_argument("--map", help="a one-off transmitter instead of a task: a floor-plan file (or bundled map)")
@@ -218,11 +223,11 @@ def register(groups) -> None:
     r.add_argument("--out", help="run folder (default runs/reproduce, or runs/reproduce_quick); run the same "
                                  "command again to continue a stopped run")
     r.add_argument("--quick", action="store_true", help="a small subset end to end, in minutes")
-    r.add_argument("--seeds", type=positive_int, default=1,
+    r.add_argument("--seeds", type=whole_number(1, 100), default=1,
                    help="training runs of each trained agent (seeds 0, 1, …; default 1): the orderings then resample "
                         "runs as well as targets")
-    r.add_argument("--max-minutes", type=positive_float, help="stop after this long (resume later)")
-    r.add_argument("--jobs", type=positive_int, default=None,
+    r.add_argument("--max-minutes", type=minutes, help="stop after this long (resume later)")
+    r.add_argument("--jobs", type=jobs, default=None,
                    help="parallel processes, shared by the trainings and the evaluations (an agent's evaluation "
                         "starts once its training is done; default: all cores)")
     r.add_argument("--backend", choices=BACKENDS, default="process", help="local processes (default) or Ray")

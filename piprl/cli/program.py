@@ -6,6 +6,7 @@ import argparse
 
 import numpy as np
 
+from piprl.errors import BadValue
 from piprl.files import read_json
 
 
@@ -37,7 +38,7 @@ def _explain(args: argparse.Namespace) -> int:
     program = load_program(args.file)
     state = read_json(args.state, max_bytes=16 * 1024 * 1024)
     if not isinstance(state, dict):
-        raise ValueError(f"{args.state}: the state must be a JSON object of name: value")
+        raise BadValue(f"{args.state}: the state must be a JSON object of name: value")
     state.setdefault("Pi", WAYPOINT_ANGLES_DEG)  # values are checked as the program reads them
     name = args.name or ("main" if "main" in program.declarations else next(iter(program.declarations)))
     decl = program.get(name)
@@ -59,7 +60,7 @@ def _explain(args: argparse.Namespace) -> int:
         outcome = (f"  cost {result.cost}, reward {result.reward}, terminate {list(result.terminate)}, "
                    f"reset {result.reset}, predictions {result.predictions}")
     else:
-        raise ValueError(f"{name} is a {decl.kind}; explain a Policy, Option, ActionRestriction or Effect")
+        raise BadValue(f"{name} is a {decl.kind}; explain a Policy, Option, ActionRestriction or Effect")
     print(f"{decl.kind} {name} on {args.state}:")
     for entry in trace:
         print("  " + entry.render())
@@ -90,7 +91,7 @@ def _copy(args: argparse.Namespace) -> int:
     files = sorted((f for f in data.iterdir() if f.name.endswith(".rlang")), key=lambda f: f.name)
     taken = [f.name for f in files if (folder / f.name).exists()]
     if taken:  # a user's edits are never overwritten
-        raise FileExistsError(f"{folder} already holds {', '.join(taken)}; copy into an empty or new folder")
+        raise BadValue(f"{folder} already holds {', '.join(taken)}; copy into an empty or new folder")
     folder.mkdir(parents=True, exist_ok=True)
     for f in files:
         (folder / f.name).write_text(f.read_text(encoding="utf-8"), encoding="utf-8")

@@ -6,7 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
-from piprl.cli.args import add_settings_options, maps, positive_int, settings_command, settings_of, xy
+from piprl.cli.args import add_settings_options, jobs, maps, seed, settings_command, settings_of, whole_number, xy
+from piprl.errors import BadValue
 from piprl.experiments.parallel import BACKENDS
 
 
@@ -44,7 +45,7 @@ def _build(args: argparse.Namespace) -> int:
               f"{100 * per_map[worst]:.1f} % ({Path(worst).name})")
         return 0
     if not args.map or args.tx is None:
-        raise ValueError("give MAP and --tx X,Y, or --all-tasks")
+        raise BadValue("give MAP and --tx X,Y, or --all-tasks")
     plan = load_scene(args.map)
     with tqdm(total=len(receiver_grid(plan, config)), unit="rx", desc=plan.name) as bar:
         rm = load_or_build(plan, args.tx, config, cache, progress=bar.update, rebuild=args.rebuild)
@@ -132,7 +133,7 @@ def register(groups) -> None:
     b.add_argument("--all-tasks", action="store_true", help="every target of the task file")
     b.add_argument("--maps", type=maps, default="all", help="with --all-tasks: which maps (A-O, P-U, all)")
     b.add_argument("--tasks", help="with --all-tasks: a task file of your own maps (default: the shipped one)")
-    b.add_argument("--jobs", type=positive_int, default=2,
+    b.add_argument("--jobs", type=jobs, default=2,
                    help="with --all-tasks: floor plans traced at once (processes, or Ray jobs)")
     b.add_argument("--backend", choices=BACKENDS, default="process",
                    help="with --all-tasks: local processes (default) or Ray (pip install -e '.[ray]')")
@@ -151,8 +152,8 @@ def register(groups) -> None:
     c.add_argument("--test-maps", default="P-U", help="maps of the task file whose targets it is tested on")
     c.add_argument("--tasks", help="a task file of your own maps, or one made under other radio settings "
                                    "(default: the shipped one)")
-    c.add_argument("--per-map", type=positive_int, default=500, help="estimates per radio map")
-    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--per-map", type=whole_number(1, 100_000), default=500, help="estimates per radio map")
+    c.add_argument("--seed", type=seed, default=0)
     c.add_argument("--weights", help="weights to report on (default: the shipped ones)")
     c.add_argument("--out", help="with --train: where to write (default: the package's weights)")
     c.add_argument("--json", help="also write the report as JSON")

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from piprl.cli.args import add_settings_options, pose, positive_int, settings_of
+from piprl.cli.args import add_settings_options, jobs, pose, settings_of
+from piprl.errors import BadValue
 
 
 def _entries(specs: list[str], label: str | None):
@@ -15,7 +16,7 @@ def _entries(specs: list[str], label: str | None):
 
     files = [s for s in specs if Path(s).is_file()]
     if label is not None and len(files) != 1:
-        raise ValueError("--label names the tasks of one floor-plan file")
+        raise BadValue("--label names the tasks of one floor-plan file")
     out = []
     for s in specs:
         if Path(s).is_file():
@@ -24,7 +25,7 @@ def _entries(specs: list[str], label: str | None):
             out += parse_map_range(s)
     labels = [e.label for e in out]
     if len(set(labels)) != len(labels):
-        raise ValueError(f"two maps share a label ({', '.join(labels)}); give one file with --label")
+        raise BadValue(f"two maps share a label ({', '.join(labels)}); give one file with --label")
     return out
 
 
@@ -69,7 +70,7 @@ def register(groups) -> None:
     tg.add_argument("--out", required=True, help="task file to write")
     tg.add_argument("--label", help="the maps' label in task ids (one file; default: the file's name)")
     tg.add_argument("--start", type=pose, help="fix the start: X,Y in metres and a heading in degrees")
-    tg.add_argument("--jobs", type=positive_int, default=2, help="maps generated in parallel")
+    tg.add_argument("--jobs", type=jobs, default=2, help="maps generated in parallel")
     tg.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")
     add_settings_options(tg)
     tg.set_defaults(func=_tasks_generate)

@@ -6,7 +6,7 @@ import argparse
 import shlex
 import sys
 
-from piprl.cli.args import add_settings_options, maps, nonnegative_int, positive_float, positive_int, settings_of
+from piprl.cli.args import add_settings_options, maps, minutes, positive_int, seed, settings_of, whole_number
 
 # option -> (TrainConfig or LearnerConfig field); None means "not given", so --resume can keep the stored value
 _OPTIONS = {"agent": "agent", "ablate": "ablate", "maps": "tasks", "tasks": "tasks_file",
@@ -75,6 +75,7 @@ def _table(args: argparse.Namespace) -> int:
 
 def register(groups) -> None:
     from piprl.agents.encoding import DEFAULT_ENCODING, ENCODINGS
+    from piprl.checks import MAX_ENVS, MAX_EPISODES, MAX_HORIZON
 
     r = groups.add_parser("train-table", help="episodes and seconds per task of training runs, side by side")
     r.add_argument("runs", nargs="+", help="run folders of `piprl train`")
@@ -90,23 +91,24 @@ def register(groups) -> None:
     t.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
     t.add_argument("--out", required=True, help="run folder: checkpoint, policy, training.json, tensorboard/")
     t.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
-    t.add_argument("--max-episodes", type=positive_int, help="most episodes per task (default 1000)")
-    t.add_argument("--min-episodes", type=nonnegative_int,
+    t.add_argument("--max-episodes", type=whole_number(1, MAX_EPISODES), help="most episodes per task (default 1000)")
+    t.add_argument("--min-episodes", type=whole_number(0, MAX_EPISODES),
                    help="no task ends before this many episodes, success criterion or not (default 0: the paper's "
                         "protocol; equal to --max-episodes: every task trains exactly that long)")
-    t.add_argument("--rotation-tasks", type=nonnegative_int,
+    t.add_argument("--rotation-tasks", type=whole_number(0, 1000),
                    help="NPRL: earlier tasks revisited after each task (default 2)")
-    t.add_argument("--rotation-max-episodes", type=positive_int,
+    t.add_argument("--rotation-max-episodes", type=whole_number(1, MAX_EPISODES),
                    help="NPRL: most episodes per revisit (default 100)")
     t.add_argument("--encoding", choices=list(ENCODINGS),
                    help=f"how the network reads the wireless features (default {DEFAULT_ENCODING}; see docs/api.md)")
     t.add_argument("--mode", choices=["fast", "full"], help="environment fidelity (default fast)")
-    t.add_argument("--horizon", type=positive_int, help="most low-level actions per episode (default 1000)")
-    t.add_argument("--seed", type=int, help="network and learner seed (default 0)")
-    t.add_argument("--num-envs", type=positive_int,
+    t.add_argument("--horizon", type=whole_number(1, MAX_HORIZON),
+                   help="most low-level actions per episode (default 1000)")
+    t.add_argument("--seed", type=seed, help="network and learner seed (default 0)")
+    t.add_argument("--num-envs", type=whole_number(1, MAX_ENVS),
                    help="episodes run side by side, one batched forward per decision (default 4)")
     t.add_argument("--max-tasks", type=positive_int, help="stop after this many stages (resume later)")
-    t.add_argument("--max-minutes", type=positive_float,
+    t.add_argument("--max-minutes", type=minutes,
                    help="stop after this long, once the running episodes have ended (resume later)")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     add_settings_options(t)

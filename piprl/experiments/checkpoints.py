@@ -9,10 +9,17 @@ from pathlib import Path
 
 import torch
 
+from piprl.files import InputFileError, clip, load_weights
+
 
 def _siblings(path: Path) -> tuple[Path, Path]:
     """The new file while it is written (``.tmp``), and the one it replaced (``.prev``)."""
     return path.with_name(path.name + ".tmp"), path.with_name(path.stem + ".prev" + path.suffix)
+
+
+def saved_copies(path: Path) -> list[Path]:
+    """The files of ``path`` that exist: itself, its ``.tmp`` and its ``.prev`` (what a crash may leave)."""
+    return [p for p in (path, *_siblings(path)) if p.exists()]
 
 
 def atomic_save(obj, path: Path) -> None:
@@ -50,7 +57,7 @@ def load_latest(path: Path, check: Callable[[dict], None] = lambda ck: None) -> 
     back warns once, naming what was wrong with the newer file.
 
     Raises:
-        FileNotFoundError: none of the three is readable (each one's problem is in the message).
+        InputFileError: none of the three is readable (each one's problem is in the message).
     """
     tmp, prev = _siblings(path)
     problems = []
@@ -59,14 +66,14 @@ def load_latest(path: Path, check: Callable[[dict], None] = lambda ck: None) -> 
             problems.append(f"{p.name}: missing")
             continue
         try:
-            ck = torch.load(p, weights_only=True)
+            ck = load_weights(p, "training checkpoint")
             if not isinstance(ck, dict):
                 raise ValueError(f"holds a {type(ck).__name__}, not a checkpoint")
             check(ck)
         except Exception as e:  # any unreadable or unusable file: the next older one may do
-            problems.append(f"{p.name}: {type(e).__name__}: {e}")
+            problems.append(f"{p.name}: {clip(str(e).removeprefix(str(p) + ': '), 160)}")
             continue
         if p != path:
             warnings.warn(f"{path} is not readable ({'; '.join(problems)}); resuming from {p.name}", stacklevel=2)
         return ck
-    raise FileNotFoundError(f"no readable checkpoint at {path} ({'; '.join(problems)})")
+    raise InputFileError(path, f"no readable checkpoint ({'; '.join(problems)})")

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from piprl.errors import BadValue
 from piprl.experiments.evaluate import read_episodes_csv
 from piprl.experiments.reproduce import CLASSES, npl_by_target
 from piprl.experiments.stats import per_target_means, runs_interval
@@ -16,7 +17,7 @@ def class_means(folder: str | Path, key: str = "npl") -> dict[str, dict[str, flo
     ``"oracle_npl"`` for the NPL over the known-target oracle's actions."""
     path = Path(folder) / "episodes.csv"
     if not path.is_file():
-        raise FileNotFoundError(f"{folder}: no episodes.csv (give folders that `piprl evaluate --out` wrote)")
+        raise BadValue(f"{folder}: no episodes.csv (give folders that `piprl evaluate --out` wrote)")
     return {c: per_target_means(t) for c, t in npl_by_target(read_episodes_csv(path), key).items()}
 
 
@@ -48,7 +49,7 @@ def compare(runs: list[str | Path], reference: list[str | Path], key: str = "npl
                              "difference": [round(d.estimate, 3), round(d.low, 3), round(d.high, 3)],
                              "verdict": verdict(d.low, d.high)}
     if not out["classes"]:
-        raise ValueError("the folders share no class with two or more targets: were they evaluated on the same "
+        raise BadValue("the folders share no class with two or more targets: were they evaluated on the same "
                          "maps?")
     return out
 

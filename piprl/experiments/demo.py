@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from piprl.errors import BadValue
 from piprl.experiments.evaluate import Episode, make_agent, run_episode
 from piprl.experiments.figures import LINK_STATE_COLOURS, add_scale_bar, crop_to_free, draw_floorplan
 from piprl.navigation.envs import WinOptionEnv
@@ -80,7 +81,7 @@ def one_off_task(floor_plan: str | Path, tx_xy_m: tuple[float, float], start: Po
     if start is None:
         ok = plan.traversable(gen.start_clearance_m) & np.isfinite(geo) & (geo >= gen.min_geodesic_m)
         if not ok.any():
-            raise ValueError(f"no open floor {gen.min_geodesic_m} m or more along the floor from the transmitter "
+            raise BadValue(f"no open floor {gen.min_geodesic_m} m or more along the floor from the transmitter "
                              f"({tx[0]:.2f}, {tx[1]:.2f}); give --start X,Y,HEADING")
         rows, cols = np.nonzero(ok)
         i = int(np.random.default_rng(seed).integers(len(rows)))
@@ -88,7 +89,7 @@ def one_off_task(floor_plan: str | Path, tx_xy_m: tuple[float, float], start: Po
         start = Pose(float(x), float(y), float(np.random.default_rng(seed + 1).integers(-17, 19) * 10))
     row, col = plan.world_to_cell(start.x_m, start.y_m)
     if not (plan.inside(row, col) and plan.traversable()[row, col] and np.isfinite(geo[row, col])):
-        raise ValueError(f"the start ({start.x_m:.2f}, {start.y_m:.2f}) is not open floor the robot can drive "
+        raise BadValue(f"the start ({start.x_m:.2f}, {start.y_m:.2f}) is not open floor the robot can drive "
                          f"from to the transmitter")
     state = load_or_build(plan, tx, radio, cache_dir).link_state_at(start.x_m, start.y_m)
     label = label_for(scene) if not is_bundled(scene) else map_entry(scene).label

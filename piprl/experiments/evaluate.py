@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from piprl.checks import SEED_RANGE, whole
+from piprl.errors import BadValue, UnknownName
 from piprl.experiments.parallel import Backend, one_core, run_jobs
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
@@ -39,12 +41,12 @@ def make_agent(name: str, checkpoint: str | Path | None = None):
         from piprl.agents.external import load_external_agent
 
         if checkpoint is not None:
-            raise ValueError("--checkpoint is for trained piprl and nprl policies; an outside agent loads its own")
+            raise BadValue("--checkpoint is for trained piprl and nprl policies; an outside agent loads its own")
         return load_external_agent(name)
     if name not in agents:
-        raise KeyError(f"unknown agent {name!r}; choose one of {', '.join(agents)}, or module:callable")
+        raise UnknownName(f"unknown agent {name!r}; choose one of {', '.join(agents)}, or module:callable")
     if checkpoint is not None and name not in ("piprl", "nprl"):
-        raise ValueError(f"--checkpoint is for trained agents (piprl, nprl), not {name}")
+        raise BadValue(f"--checkpoint is for trained agents (piprl, nprl), not {name}")
     return agents[name]()
 
 
@@ -158,9 +160,13 @@ def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path |
     from piprl.experiments.settings import write_settings
 
     if out.exists() and not out.is_dir():  # find out now, not after every episode has run
-        raise ValueError(f"--out {out} is a file; give a folder for the reports")
+        raise BadValue(f"--out {out} is a file; give a folder for the reports")
     config = dataclasses.replace(config or SimConfig(), mode=mode)
     who = evaluation_stamp(agent, mode, checkpoint, config)
+    unattributed = [n for n in ("episodes.jsonl", "episodes.csv", "npl.json") if (out / n).exists()]
+    if unattributed and not (out / "run.json").exists():
+        raise BadValue(f"{out} holds episodes ({', '.join(unattributed)}) but no run.json saying whose and under "
+                         "which settings; evaluate into another --out")
     if (out / "run.json").exists():
         held = read_evaluation_stamp(out)
         if held != who:
@@ -171,7 +177,7 @@ def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path |
             if other:  # say how to continue it: its settings, each as the option that gives it
                 same = ", or continue it " + (" ".join(f"--set {c}" for c in held["settings"]) if held["settings"]
                                               else "without --set and --config")
-            raise ValueError(f"{out} holds episodes of {held.get('agent')} ({held.get('mode')} mode, {policy}"
+            raise BadValue(f"{out} holds episodes of {held.get('agent')} ({held.get('mode')} mode, {policy}"
                              f"{other}); evaluate into another --out{same}")
     write_settings(config, out)  # before run.json: a folder with run.json and no settings.yaml is from before both
     (out / "run.json").write_text(json.dumps(who, indent=1) + "\n")  # names now what the old settings.yaml lacked
@@ -192,7 +198,7 @@ def sole_writer(store: Path | None):
         except BlockingIOError:
             f.seek(0)
             holder = f.read().strip() or "another process"
-            raise ValueError(f"{store.parent} is being written by {holder}; wait for it, or evaluate into another "
+            raise BadValue(f"{store.parent} is being written by {holder}; wait for it, or evaluate into another "
                              "--out") from None
         f.seek(0)
         f.truncate()
@@ -243,6 +249,9 @@ def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode | None = None,
     holds the simulator and radio settings (default: :class:`SimConfig`'s); ``mode``, when given, replaces its
     mode.
     """
+    if not (SEED_RANGE.holds(seed) and SEED_RANGE.holds(seed + repeats - 1) and whole(1, 10_000).holds(repeats)):
+        raise BadValue(f"seeds {seed} to {seed + repeats - 1}: every seed must be a whole number from 0 to "
+                         f"{SEED_RANGE.high:,} and repeats at most 10,000")
     make_agent(agent, checkpoint)  # fail here, before any worker starts, if the agent cannot be made
     ck = str(checkpoint) if checkpoint else None
     config = config or SimConfig()

@@ -19,6 +19,8 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Any
 
+from piprl.errors import BadValue
+
 BACKENDS = ("process", "ray")
 _NO_RAY = "--backend ray needs Ray: pip install -e '.[ray]'"
 
@@ -64,12 +66,12 @@ class Backend:
 
     def __post_init__(self):
         if self.kind not in BACKENDS:
-            raise ValueError(f"unknown backend {self.kind!r}; choose one of {', '.join(BACKENDS)}")
+            raise BadValue(f"unknown backend {self.kind!r}; choose one of {', '.join(BACKENDS)}")
         if self.address is not None and self.kind != "ray":
-            raise ValueError("--address joins a Ray cluster; it needs --backend ray")
+            raise BadValue("--address joins a Ray cluster; it needs --backend ray")
         if self.kind == "ray" and importlib.util.find_spec("ray") is None:
             # said here, before a command writes its folder or draws its progress bar
-            raise ImportError(_NO_RAY)
+            raise BadValue(_NO_RAY)
 
 
 class JobQueue:
@@ -93,7 +95,7 @@ class JobQueue:
             try:
                 import ray
             except ImportError:
-                raise ImportError(_NO_RAY) from None
+                raise BadValue(_NO_RAY) from None
             if not ray.is_initialized():
                 # a local Ray unless an address is given; no dashboard, and its logs stay out of the way. Ray
                 # lowers its workers' priority (nice 15) for a driver that shares the machine; here the workers

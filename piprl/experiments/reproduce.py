@@ -26,6 +26,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from piprl.agents.encoding import DEFAULT_ENCODING, DEG_SCALED
+from piprl.errors import BadValue
+from piprl.experiments.checkpoints import saved_copies
 from piprl.experiments.parallel import Backend, JobQueue, one_core
 from piprl.experiments.settings import changed_settings, settings_from_dict, settings_to_dict
 from piprl.files import read_json
@@ -53,6 +56,8 @@ class ReproduceConfig:
         sim: the simulator and radio settings of every training and evaluation (``--config``; None: the
             defaults). Its mode and horizon are the protocol's (fast mode and ``horizon`` for training,
             ``eval_mode`` for evaluation), so the settings leave them at their defaults.
+        encoding: how every trained network reads the features (:mod:`piprl.agents.encoding`); a reproduction
+            from before encodings read them ``deg-scaled``.
     """
 
     train_tasks: str = "A-O"
@@ -69,16 +74,17 @@ class ReproduceConfig:
     seed: int = 0
     seeds: int = 1
     sim: SimConfig | None = None
+    encoding: str = DEFAULT_ENCODING
 
     def __post_init__(self):
         if self.sim is not None and (self.sim.mode, self.sim.horizon) != (SimConfig.mode, SimConfig.horizon):
-            raise ValueError("the reproduction sets mode (fast for training, full for evaluation) and the horizon "
+            raise BadValue("the reproduction sets mode (fast for training, full for evaluation) and the horizon "
                              "itself; leave mode and horizon out of its settings")
         if isinstance(self.seeds, bool) or not isinstance(self.seeds, int) or self.seeds < 1:
-            raise ValueError(f"seeds must be a whole number of training runs, 1 or more, got {self.seeds!r}")
+            raise BadValue(f"seeds must be a whole number of training runs, 1 or more, got {self.seeds!r}")
         unknown = [v for v in self.variants if v not in VARIANTS] + [b for b in self.baselines if b not in BASELINES]
         if unknown:
-            raise ValueError(f"unknown agents {unknown}; trained: {', '.join(VARIANTS)}; baselines: "
+            raise BadValue(f"unknown agents {unknown}; trained: {', '.join(VARIANTS)}; baselines: "
                              f"{', '.join(BASELINES)}")
 
     @classmethod
@@ -99,8 +105,10 @@ class ReproduceConfig:
             d = {**d, "sim": None}  # a run from before settings files: the defaults
         if isinstance(d, dict) and "seeds" not in d:
             d = {**d, "seeds": 1}  # a run from before several training seeds: one
+        if isinstance(d, dict) and "encoding" not in d:
+            d = {**d, "encoding": DEG_SCALED}  # a run from before encodings
         if not isinstance(d, dict) or set(d) != names:
-            raise ValueError("not a reproduce configuration of this piprl")
+            raise BadValue("not a reproduce configuration of this piprl")
         sim = settings_from_dict(d["sim"], "the reproduction's settings") if d["sim"] is not None else None
         return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k != "sim"}, sim=sim)
 
@@ -121,7 +129,8 @@ class ReproduceConfig:
 
         agent, ablate = VARIANTS[variant]
         seed = self.seed if seed is None else seed
-        return TrainConfig(learner=LearnerConfig(agent=agent, ablate=ablate, seed=seed), tasks=self.train_tasks,
+        return TrainConfig(learner=LearnerConfig(agent=agent, ablate=ablate, seed=seed, encoding=self.encoding),
+                           tasks=self.train_tasks,
                            max_episodes=self.max_episodes, horizon=self.horizon, rotation_tasks=self.rotation_tasks,
                            rotation_max_episodes=self.rotation_max_episodes, num_envs=self.num_envs, sim=self.sim)
 
@@ -134,7 +143,7 @@ def _train(name: str, variant: str, seed: int, config: dict, out_dir: str, stop_
     one_core()
     cfg = ReproduceConfig.from_dict(config).train_config(variant, seed)
     out = Path(out_dir)
-    trainer = Trainer(cfg, out, command=train_command(cfg, out), resume=(out / "checkpoint.pt").exists())
+    trainer = Trainer(cfg, out, command=train_command(cfg, out), resume=bool(saved_copies(out / "checkpoint.pt")))
     max_seconds = None if stop_at_unix_s is None else stop_at_unix_s - time.time()
     if trainer.stage_index < len(trainer.stages) and (max_seconds is None or max_seconds > 0):
         trainer.run(progress=False, max_seconds=max_seconds)
@@ -202,7 +211,8 @@ def train_command(cfg, out: Path) -> str:
     return (f"piprl train --agent {lc.agent}" + (f" --ablate {lc.ablate}" if lc.ablate else "")
             + f" --maps {cfg.tasks} --max-episodes {cfg.max_episodes} --horizon {cfg.horizon} --rotation-tasks "
               f"{cfg.rotation_tasks} --rotation-max-episodes {cfg.rotation_max_episodes} --num-envs {cfg.num_envs} "
-              f"--seed {lc.seed}" + (f" --config {out / 'settings.yaml'}" if cfg.sim is not None else "")
+              f"--seed {lc.seed} --encoding {lc.encoding}"
+            + (f" --config {out / 'settings.yaml'}" if cfg.sim is not None else "")
             + f" --out {out}  # run by piprl reproduce")
 
 
@@ -228,7 +238,7 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
         held = ReproduceConfig.from_dict(read_json(stamp))
         if held != config:
             diff = [k for k, v in config.to_dict().items() if held.to_dict()[k] != v]
-            raise ValueError(f"{out} holds a reproduction with another configuration ({', '.join(diff)}); "
+            raise BadValue(f"{out} holds a reproduction with another configuration ({', '.join(diff)}); "
                              "run it with the same options, or choose another --out")
     else:
         out.mkdir(parents=True, exist_ok=True)
@@ -423,9 +433,9 @@ def export(out: Path, dest: Path) -> list[Path]:
 
     out, dest = Path(out), Path(dest)
     if not (out / "config.json").exists():
-        raise ValueError(f"{out} is not a piprl reproduce folder (no config.json)")
+        raise BadValue(f"{out} is not a piprl reproduce folder (no config.json)")
     if dest.resolve() == out.resolve() or out.resolve() in dest.resolve().parents:
-        raise ValueError(f"--export {dest} lies inside the run folder {out}; choose a folder outside it")
+        raise BadValue(f"--export {dest} lies inside the run folder {out}; choose a folder outside it")
     written = []
     sources = [f for pattern, names in EXPORTED.items() for f in sorted(out.glob(pattern)) if f.name in names]
     for f in sources:

@@ -17,10 +17,12 @@ from typing import Any
 import dacite
 import yaml
 
-from piprl.files import InputFileError, read_text
+from piprl.errors import BadValue
+from piprl.files import InputFileError, parse_yaml, read_yaml
 from piprl.navigation.simulator import SimConfig
 
 FILE_NAME = "settings.yaml"  # the copy every run folder keeps, loadable with --config
+MAX_SET_CHARS = 4096  # one --set value: a number, a name, a short list
 
 # Settings whose default changed how episodes run when they were added, each with the value that runs as piprl
 # did before: a stored folder whose settings.yaml lacks one ran under that value, whatever the default is now.
@@ -45,14 +47,14 @@ def settings_from_dict(data: Any, source: str = "settings") -> SimConfig:
         config = dacite.from_dict(SimConfig, data, config=dacite.Config(
             strict=True, cast=[tuple], type_hooks={float: _as_float}))
     except dacite.WrongTypeError as e:
-        raise ValueError(f"{source}: {e.field_path}: expected {_type_name(e.field_type)}, got {e.value!r}") from None
+        raise BadValue(f"{source}: {e.field_path}: expected {_type_name(e.field_type)}, got {e.value!r}") from None
     except dacite.DaciteError as e:
-        raise ValueError(f"{source}: {e}") from None
+        raise BadValue(f"{source}: {e}") from None
     except ValueError as e:  # a dataclass's own range check names its class and field
-        raise ValueError(f"{source}: {_as_key(str(e))}") from None
+        raise BadValue(f"{source}: {_as_key(str(e))}") from None
     for key, value in leaves(settings_to_dict(config)):
         if isinstance(value, float) and not math.isfinite(value):
-            raise ValueError(f"{source}: {key}: must be a finite number, got {value}")
+            raise BadValue(f"{source}: {key}: must be a finite number, got {value}")
     return config
 
 
@@ -63,33 +65,27 @@ def parse_overrides(items: Sequence[str]) -> dict:
     for item in items:
         key, eq, text = item.partition("=")
         if not eq or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", key.strip()):
-            raise ValueError(f"--set {item!r}: expected KEY=VALUE with a dotted key, e.g. radio.max_depth=3")
+            raise BadValue(f"--set {item!r}: expected KEY=VALUE with a dotted key, e.g. radio.max_depth=3")
+        if len(text) > MAX_SET_CHARS:
+            raise BadValue(f"--set {key.strip()}: the value is {len(text):,} characters; a setting's value is at "
+                             f"most {MAX_SET_CHARS:,}")
         try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError:
-            raise ValueError(f"--set {item!r}: the value is not YAML") from None
+            value = parse_yaml(text, f"--set {key.strip()}")
+        except InputFileError as e:
+            raise BadValue(f"--set {key.strip()}: the value is not YAML piprl reads ({e.detail})") from None
         *parents, leaf = key.strip().split(".")
         node = out
         for p in parents:
             node = node.setdefault(p, {})
             if not isinstance(node, dict):
-                raise ValueError(f"--set {item!r}: {p} is given a value and settings inside it")
+                raise BadValue(f"--set {item!r}: {p} is given a value and settings inside it")
         node[leaf] = value
     return out
 
 
 def read_settings_file(path: str | Path) -> dict:
     """A settings file's nested data (empty for an empty file); bad YAML is an error with its line and column."""
-    text = read_text(path)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.MarkedYAMLError as e:
-        mark = e.problem_mark or e.context_mark
-        where = f" (column {mark.column + 1})" if mark else ""
-        raise InputFileError(path, f"not YAML: {e.problem or e.context}{where}",
-                             line=mark.line + 1 if mark else None) from None
-    except yaml.YAMLError as e:
-        raise InputFileError(path, f"not YAML: {e}") from None
+    data = read_yaml(path)
     if data is not None and not isinstance(data, dict):
         raise InputFileError(path, f"expected a mapping of settings (mode: fast, radio: {{max_depth: 3}}, …), "
                                    f"got a {type(data).__name__}")
@@ -109,7 +105,7 @@ def load_settings(path: str | Path | None = None, overrides: Sequence[str] = ())
     source = f"{path} with --set" if path is not None and overrides else str(path) if path else "--set"
     config = settings_from_dict(given, source)
     if config.classifier is not None and not Path(config.classifier).is_file():
-        raise ValueError(f"{source}: classifier: no such file {config.classifier}")
+        raise BadValue(f"{source}: classifier: no such file {config.classifier}")
     return config, given
 
 
@@ -152,7 +148,7 @@ def stored_changes(folder: str | Path, changes: list[str]) -> list[str]:
     ``changes`` as they are."""
     path = Path(folder) / FILE_NAME
     try:
-        held = yaml.safe_load(read_text(path)) if path.exists() else parse_overrides(changes)
+        held = read_yaml(path) if path.exists() else parse_overrides(changes)
         old = parse_overrides([f"{k}={json.dumps(v)}" for k, v in INTRODUCED.items()])
         return changed_settings(settings_from_dict(_merge(old, held), str(path)), ignore=("mode",))
     except (InputFileError, yaml.YAMLError, ValueError, TypeError, AttributeError):
@@ -253,7 +249,7 @@ def _as_key(message: str) -> str:
 
 def _check_keys(cls, data, source: str, prefix: str) -> None:
     if not isinstance(data, dict):
-        raise ValueError(f"{source}: {prefix.rstrip('.') or 'the settings'}: expected a mapping of settings, got "
+        raise BadValue(f"{source}: {prefix.rstrip('.') or 'the settings'}: expected a mapping of settings, got "
                          f"{data!r}")
     hints = typing.get_type_hints(cls)
     for key, value in data.items():
@@ -261,7 +257,7 @@ def _check_keys(cls, data, source: str, prefix: str) -> None:
             near = difflib.get_close_matches(str(key), list(hints), n=1)
             hint = f"; did you mean {prefix}{near[0]}?" if near else f"; {prefix.rstrip('.') or 'the top level'} has " \
                                                                      f"{', '.join(hints)}"
-            raise ValueError(f"{source}: unknown setting {prefix}{key}{hint}")
+            raise BadValue(f"{source}: unknown setting {prefix}{key}{hint}")
         sub = _dataclass_of(hints[key])
         if sub is not None and value is not None:
             _check_keys(sub, value, source, f"{prefix}{key}.")

@@ -13,7 +13,9 @@ from tqdm import tqdm
 
 from piprl.agents.learner import EpisodeLog, Learner, LearnerConfig, agent_name
 from piprl.agents.policy_agent import CHECKPOINT_FORMAT, CHECKPOINT_FORMATS, POLICY_FORMAT
-from piprl.experiments.checkpoints import atomic_save, atomic_write_text, load_latest
+from piprl.checks import MAX_ENVS, MAX_EPISODES, MAX_HORIZON, check_ranges, whole
+from piprl.errors import BadValue
+from piprl.experiments.checkpoints import atomic_save, atomic_write_text, load_latest, saved_copies
 from piprl.experiments.settings import write_settings
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
@@ -65,8 +67,16 @@ class TrainConfig:
     sim: SimConfig | None = None
 
     def __post_init__(self):
+        check_ranges(self, {"max_episodes": whole(1, MAX_EPISODES), "window": whole(1, 1000),
+                            "min_successes": whole(1, 1000), "min_episodes": whole(0, MAX_EPISODES),
+                            "rotation_tasks": whole(0, 1000), "rotation_max_episodes": whole(1, MAX_EPISODES),
+                            "horizon": whole(1, MAX_HORIZON), "checkpoint_every": whole(1, MAX_EPISODES),
+                            "num_envs": whole(1, MAX_ENVS)})
+        if self.min_successes > self.window:
+            raise BadValue(f"TrainConfig.min_successes: must be at most window = {self.window}, "
+                             f"got {self.min_successes}")
         if not 0 <= self.min_episodes <= self.max_episodes:
-            raise ValueError(f"min_episodes must lie in [0, max_episodes = {self.max_episodes}], "
+            raise BadValue(f"min_episodes must lie in [0, max_episodes = {self.max_episodes}], "
                              f"got {self.min_episodes}")
         if self.sim is not None and (self.sim.mode, self.sim.horizon) != (self.mode, self.horizon):
             object.__setattr__(self, "sim", replace(self.sim, mode=self.mode, horizon=self.horizon))
@@ -142,7 +152,7 @@ def load_checkpoint(path: Path) -> dict:
 
     def check(ck: dict) -> None:
         if ck.get("format") not in CHECKPOINT_FORMATS:
-            raise ValueError(f"format {ck.get('format')!r} is not one of {', '.join(CHECKPOINT_FORMATS)}")
+            raise BadValue(f"format {ck.get('format')!r} is not one of {', '.join(CHECKPOINT_FORMATS)}")
         try:
             TrainConfig.from_dict(ck["train_config"])
             Learner.from_state_dict(ck["learner"])
@@ -150,7 +160,7 @@ def load_checkpoint(path: Path) -> dict:
             [StageRecord(**r) for r in ck["records"]]
         except (KeyError, TypeError, AttributeError, RuntimeError, ValueError) as e:
             first = str(e).strip().splitlines()[-1].strip() if str(e).strip() else ""
-            raise ValueError(f"not a checkpoint this piprl can resume ({type(e).__name__}: {first})") from None
+            raise BadValue(f"not a checkpoint this piprl can resume ({type(e).__name__}: {first})") from None
 
     return load_latest(path, check)
 
@@ -170,21 +180,28 @@ class Trainer:
             stored = TrainConfig.from_dict(ck["train_config"])  # load_checkpoint checked that it reads
             if stored != config:
                 diff = [k for k in asdict(config) if asdict(config)[k] != asdict(stored)[k]]
-                raise ValueError(f"{self.out} holds a run with a different configuration ({', '.join(diff)}); "
+                raise BadValue(f"{self.out} holds a run with a different configuration ({', '.join(diff)}); "
                                  "resume it with the same options, or train into another --out")
             self.learner = Learner.from_state_dict(ck["learner"])
             self.stage_index, self.episode = int(ck["stage"]), int(ck["episode"])
             self.records = [StageRecord(**r) for r in ck["records"]]
             self.command = ck["command"]
         else:
-            if self.checkpoint_path.exists():
-                raise FileExistsError(f"{self.out} already holds a training run; pass --resume to continue it, "
-                                      "or choose another --out")
+            held = saved_copies(self.checkpoint_path)
+            if held:  # also what a crash leaves (only .prev, or .tmp and .prev): a run to resume, not to overwrite
+                raise BadValue(f"{self.out} already holds a training run ({', '.join(p.name for p in held)});"
+                                      " pass --resume to continue it, or choose another --out")
+            others = [n for n in ("training.json", "policy.pt") if (self.out / n).exists()]
+            if others:
+                raise BadValue(f"{self.out} holds the files of a training run ({', '.join(others)}) but no "
+                                      "checkpoint to resume it from; choose another --out")
             self.learner = Learner(config.learner)
             self.stage_index, self.episode, self.records, self.command = 0, 0, [], command
         self.config = config
         self.stages = plan_stages(config)
         write_settings(config.sim_config, self.out)
+        if resume:  # a crash after the last checkpoint and before training.json may have left it behind
+            self._write_training_json()
 
     def run(self, progress: bool = True, max_stages: int | None = None, max_episodes: int | None = None,
             max_seconds: float | None = None) -> list[StageRecord]:
@@ -318,6 +335,10 @@ class Trainer:
                       "learner": self.learner.state_dict(), "stage": self.stage_index, "episode": self.episode,
                       "records": [asdict(r) for r in self.records], "command": self.command},
                      self.checkpoint_path)
+        self._write_training_json()
+
+    def _write_training_json(self) -> None:
+        """``training.json``: what the checkpoint holds, for people and reports."""
         atomic_write_text(json.dumps(
             {"command": self.command, "config": self.config.to_dict(), "stages_done": self.stage_index,
              "stages": len(self.stages), "records": [asdict(r) for r in self.records]}, indent=1),

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from piprl.errors import BadValue
 from piprl.world.floorplan import ROBOT_RADIUS_M, FloorPlan
 from piprl.world.robot import Pose
 
@@ -45,7 +46,7 @@ def fewest_actions(plan: FloorPlan, start: Pose, target_xy: tuple[float, float],
     free, goal = free[r_lo:r_hi, c_lo:c_hi], goal[r_lo:r_hi, c_lo:c_hi]
     r0, c0 = int(r0) - r_lo, int(c0) - c_lo
     if not (0 <= r0 < free.shape[0] and 0 <= c0 < free.shape[1]) or not free[r0, c0]:
-        raise ValueError(f"start ({start.x_m:.2f}, {start.y_m:.2f}) is not traversable")
+        raise BadValue(f"start ({start.x_m:.2f}, {start.y_m:.2f}) is not traversable")
 
     n_sub = max(1, round(step_m / res))
     moves, can_move = [], []

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import skfmm
 
-from piprl.checks import check_ranges
+from piprl.checks import Range, check_ranges, positive, whole
 from piprl.navigation.inflation import InflatedMap, box_round, inflated_at
 from piprl.navigation.kernels import (
     cells_in_view,
@@ -88,12 +88,14 @@ class PlannerConfig:
     replan_on_berth: bool = True
 
     def __post_init__(self):
-        check_ranges(self, positive=("squeeze_speed", "unknown_speed"),
-                     nonnegative=("unknown_free_m", "turn_commit_deg", "berth_m"))
-        if self.window_growth <= 1:
-            raise ValueError(f"PlannerConfig.window_growth: must be more than 1, got {self.window_growth!r}")
-        if self.unknown_speed > 1:
-            raise ValueError(f"PlannerConfig.unknown_speed: must be 1 or less (1: as free), got {self.unknown_speed!r}")
+        check_ranges(self, {
+            "radius_m": positive(2), "stg_cells": whole(1, 100), "lookahead_cells": whole(1, 10_000),
+            "aim_slack_m": Range(0, 10), "turn_threshold_deg": Range(0, 180), "lateral_tolerance_m": Range(0, 10),
+            "blocked_move_m": Range(0, 10), "margin_m": Range(0, 1000),
+            "window_growth": Range(1, 100, low_open=True),  # 1 would never grow the box: an endless loop
+            "forward_m": positive(5), "squeeze_m": Range(0, self.radius_m if positive(2).holds(self.radius_m) else 2),
+            "squeeze_speed": positive(1), "berth_m": Range(0, 2), "unknown_speed": positive(1),
+            "unknown_free_m": Range(0, 100), "turn_commit_deg": Range(0, 360)})
 
 
 def distance_field(blocked: np.ndarray, goal_rc: tuple[int, int], resolution_m: float,

@@ -11,7 +11,8 @@ from typing import Literal
 import numpy as np
 from scipy import ndimage
 
-from piprl.checks import check_ranges
+from piprl.checks import MAX_HORIZON, Range, check_ranges, positive, whole
+from piprl.errors import BadValue
 from piprl.navigation.inflation import InflatedMap, disc_offsets
 from piprl.navigation.kernels import clear_run_m
 from piprl.navigation.npl import fewest_actions
@@ -100,14 +101,13 @@ class SimConfig:
     link_state_bias: float = 2.0
 
     def __post_init__(self):
-        check_ranges(self, positive=("success_radius_m", "horizon", "option_steps", "arrive_m"))
-        if isinstance(self.link_state_bias, bool) or not isinstance(self.link_state_bias, int | float) \
-                or not math.isfinite(self.link_state_bias):
-            raise ValueError(f"SimConfig.link_state_bias: must be a finite number, got {self.link_state_bias!r}")
+        check_ranges(self, {"success_radius_m": positive(10), "horizon": whole(1, MAX_HORIZON),
+                            "option_steps": whole(1, 10_000), "arrive_m": positive(10),
+                            "link_state_bias": Range(-100, 100)})
         if self.mode not in ("full", "fast"):
-            raise ValueError(f"SimConfig.mode: must be 'full' or 'fast', got {self.mode!r}")
+            raise BadValue(f"SimConfig.mode: must be 'full' or 'fast', got {self.mode!r}")
         if self.fast_readings not in ("exact", "measured"):
-            raise ValueError(f"SimConfig.fast_readings: must be 'exact' or 'measured', got {self.fast_readings!r}")
+            raise BadValue(f"SimConfig.fast_readings: must be 'exact' or 'measured', got {self.fast_readings!r}")
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
+from piprl.errors import BadValue, UnknownName
 from piprl.files import InputFileError, read_json
 from piprl.radio.cache import load_or_build
 from piprl.radio.config import RadioConfig
@@ -35,7 +36,7 @@ def check_label(label: str) -> str:
     """A map label of a task file: letters, digits, ``_`` and ``-``, not ending in a digit (task ids are the
     label followed by the target's number: ``willow7``)."""
     if not isinstance(label, str) or not _LABEL.fullmatch(label) or len(label) > 40:
-        raise ValueError(f"map label {label!r}: use up to 40 letters, digits, '_' or '-', not ending in a digit")
+        raise BadValue(f"map label {label!r}: use up to 40 letters, digits, '_' or '-', not ending in a digit")
     return label
 
 
@@ -156,12 +157,12 @@ def generate_map_tasks(plan: FloorPlan, entry: MapEntry, radio: RadioConfig = Ra
     clearance = plan.clearance_m[rows, cols]
     starts = np.flatnonzero(region & (clearance >= gen.start_clearance_m))
     if not len(starts):
-        raise RuntimeError(f"{entry.scene}: no open floor with {gen.start_clearance_m} m of clearance for a start")
+        raise BadValue(f"{entry.scene}: no open floor with {gen.start_clearance_m} m of clearance for a start")
     candidates = rng.permutation(starts)[: gen.candidate_starts]
     if start is not None:
         nearest = starts[np.argmin(np.hypot(*(lattice[starts] - (start.x_m, start.y_m)).T))]
         if np.hypot(*(lattice[nearest] - (start.x_m, start.y_m))) > 0.5:
-            raise ValueError(f"{entry.scene}: the start ({start.x_m:.2f}, {start.y_m:.2f}) is not on open floor "
+            raise BadValue(f"{entry.scene}: the start ({start.x_m:.2f}, {start.y_m:.2f}) is not on open floor "
                              f"with {gen.start_clearance_m} m of clearance (nearest such point "
                              f"({lattice[nearest][0]:.2f}, {lattice[nearest][1]:.2f}))")
         candidates = np.array([nearest])
@@ -205,7 +206,7 @@ def generate_map_tasks(plan: FloorPlan, entry: MapEntry, radio: RadioConfig = Ra
         heading = float(rng.integers(-17, 19) * 10) if start is None else float(start.heading_deg)
         return MapTasks(entry.label, entry.scene, Pose(*map(float, start_xy), heading), tuple(targets))
     tried = "the given start" if start is not None else f"no start among {len(candidates)} candidates"
-    raise RuntimeError(f"{entry.scene}: {tried} has enough targets of every link state (3 LOS, 3 first-order, "
+    raise BadValue(f"{entry.scene}: {tried} has enough targets of every link state (3 LOS, 3 first-order, "
                        f"4 higher-order NLOS) at {gen.min_geodesic_m} m or more along the floor")
 
 
@@ -275,7 +276,19 @@ def load_tasks(path: str | Path | None = None) -> dict[str, MapTasks]:
         raise InputFileError(path, f"not a version-{TASKS_VERSION} task file (version {found!r}){hint}")
     if not isinstance(doc.get("maps"), dict) or not doc["maps"]:
         raise InputFileError(path, "'maps' must be an object of map label: tasks")
-    return {str(label): _map_tasks(path, str(label), m) for label, m in doc["maps"].items()}
+    maps = {str(label): _map_tasks(path, str(label), m) for label, m in doc["maps"].items()}
+    seen: dict[str, str] = {}  # task ids are looked up in any case, so two that differ only in case collide too
+    for label, m in maps.items():
+        for i, t in enumerate(m.targets):
+            key = f"maps.{label}.targets[{i}].id"
+            if re.fullmatch(rf"{re.escape(label)}(\d+)", t.id, flags=re.IGNORECASE) is None:
+                raise InputFileError(path, f"{key} {t.id!r} is not its map's label followed by a number "
+                                           f"({label}1, {label}2, …)")
+            if t.id.upper() in seen:
+                raise InputFileError(path, f"{key} {t.id!r} is given twice (first at {seen[t.id.upper()]}): every "
+                                           "target needs an id of its own")
+            seen[t.id.upper()] = key
+    return maps
 
 
 def check_task_radio(path: str | Path | None, radio: RadioConfig) -> bool:
@@ -344,10 +357,10 @@ def split_task_id(task_id: str, labels) -> tuple[str, int]:
     """``("willow", 7)`` for ``"willow7"``: the longest known label (any case) followed by a number."""
     m = re.fullmatch(r"(.+?)(\d+)", task_id.strip())
     if m is None:
-        raise KeyError(f"{task_id!r} is not a task id (a map label and a number: 'A1' … 'U10', 'willow7')")
+        raise UnknownName(f"{task_id!r} is not a task id (a map label and a number: 'A1' … 'U10', 'willow7')")
     by_case = {str(label).upper(): label for label in labels}
     if m.group(1).upper() not in by_case:
-        raise KeyError(f"no tasks for map {m.group(1)!r} in this task file (maps: {', '.join(labels)})")
+        raise UnknownName(f"no tasks for map {m.group(1)!r} in this task file (maps: {', '.join(labels)})")
     return by_case[m.group(1).upper()], int(m.group(2))
 
 
@@ -360,13 +373,13 @@ def task_by_id(task_id: str, path: str | Path | None = None) -> Task:
 def find_task(task_id: str, maps: dict[str, MapTasks]) -> Task:
     """A task by id among the maps of a loaded task file."""
     if Path(task_id).suffix or "/" in task_id:
-        raise KeyError(f"{task_id!r} is a file name, not a task id: make tasks for a floor plan with "
+        raise UnknownName(f"{task_id!r} is a file name, not a task id: make tasks for a floor plan with "
                        "'piprl tasks generate FILE --out tasks.json', then pass --tasks tasks.json")
     label, _ = split_task_id(task_id, list(maps))
     for t in maps[label].tasks():
         if t.id.upper() == task_id.strip().upper():
             return t
-    raise KeyError(f"no task {task_id!r}; map {label} has {', '.join(t.id for t in maps[label].tasks())}")
+    raise UnknownName(f"no task {task_id!r}; map {label} has {', '.join(t.id for t in maps[label].tasks())}")
 
 
 def select_map_tasks(spec: str, maps: dict[str, MapTasks]) -> list[Task]:
@@ -390,7 +403,7 @@ def select_map_tasks(spec: str, maps: dict[str, MapTasks]) -> list[Task]:
                     raise
                 out += span
     if not out:
-        raise KeyError(f"{spec!r} names no task")
+        raise UnknownName(f"{spec!r} names no task")
     return list(dict.fromkeys(out))
 
 
@@ -413,15 +426,15 @@ def task_range(part: str, maps: dict[str, MapTasks]) -> list[Task] | None:
             continue
         if end_label != label:
             first, last = maps[end_label].tasks()[0].id, maps[label].tasks()[-1].id
-            raise KeyError(f"task range {part!r} runs from map {label} into map {end_label}: give each map's "
+            raise UnknownName(f"task range {part!r} runs from map {label} into map {end_label}: give each map's "
                            f"tasks on their own ('{left}-{last},{first}-{right}')")
         if lo > hi:
-            raise KeyError(f"empty task range {part!r}: {label}{lo} comes after {label}{hi}")
+            raise UnknownName(f"empty task range {part!r}: {label}{lo} comes after {label}{hi}")
         for end in (lo, hi):
             find_task(f"{label}{end}", maps)  # an end the map lacks is named, with the tasks it has
         return [t for t in maps[label].tasks() if lo <= split_task_id(t.id, [label])[1] <= hi]
     if bad_end is not None:
-        raise KeyError(f"task range {part!r} ends in no task: {bad_end.args[0]}")
+        raise UnknownName(f"task range {part!r} ends in no task: {bad_end.args[0]}")
     return None
 
 
@@ -444,8 +457,8 @@ def select_maps(spec: str, maps: dict[str, MapTasks]) -> list[MapTasks]:
             entries = []
         missing = [e.label for e in entries if e.label not in maps]
         if not entries or missing:
-            raise KeyError(f"no map {part!r} in this task file (maps: {', '.join(maps)})")
+            raise UnknownName(f"no map {part!r} in this task file (maps: {', '.join(maps)})")
         out += [maps[e.label] for e in entries]
     if not out:
-        raise KeyError(f"{spec!r} names no map")
+        raise UnknownName(f"{spec!r} names no map")
     return list(dict.fromkeys(out))

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from piprl.checks import Range, check_ranges, positive
 from piprl.world.floorplan import FloorPlan
 from piprl.world.robot import Pose
 
@@ -27,6 +28,9 @@ class DetectorConfig:
     range_m: float = 6.0
     fov_deg: float = 90.0
     miss_probability: float = 0.1
+
+    def __post_init__(self):
+        check_ranges(self, {"range_m": positive(100), "fov_deg": positive(360), "miss_probability": Range(0, 1)})
 
 
 class Detector:

@@ -7,11 +7,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from piprl.checks import Range, check_ranges, positive, whole
+from piprl.errors import BadValue
 from piprl.world.depth import DepthSensorConfig
 from piprl.world.floorplan import FloorPlan
 from piprl.world.noise import ODOMETRY_NOISE
 from piprl.world.raycast import integrate_scan
 from piprl.world.robot import Action, Pose
+
+MAX_MATCH_POSES = 100_000  # poses the scan matcher scores per step
 
 
 @dataclass(frozen=True)
@@ -61,6 +65,19 @@ class SlamConfig:
     obstacle_logodds: float = 0.0
     collision_logodds: float = 2.0
     known_map: bool = False
+
+    def __post_init__(self):
+        check_ranges(self, {
+            "hit_logodds": positive(50), "miss_logodds": Range(-50, 0, high_open=True), "clamp_logodds": positive(100),
+            "search_xy_m": Range(0, 1), "step_xy_m": positive(1), "search_deg": Range(0, 45), "step_deg": positive(45),
+            "sigma_m": positive(10), "odometry_sigma_m": positive(10), "odometry_sigma_deg": positive(180),
+            "min_points": whole(0, 100_000), "min_gain": Range(0, 100), "obstacle_logodds": Range(-100, 100),
+            "collision_logodds": Range(0, 100)})
+        # the scan matcher scores every pose of its window: keep the window's poses countable
+        poses = (2 * self.search_xy_m / self.step_xy_m + 1) ** 2 * (2 * self.search_deg / self.step_deg + 1)
+        if poses > MAX_MATCH_POSES:
+            raise BadValue(f"SlamConfig.step_xy_m: the scan matcher's window (search_xy_m, step_xy_m, search_deg, "
+                             f"step_deg) holds {poses:,.0f} poses; at most {MAX_MATCH_POSES:,}")
 
 
 # the odometry sensor's mean error per action: what calibration removes (the random part stays)

@@ -5,8 +5,10 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 
+from piprl.errors import InputError
 
-class ProgramError(Exception):
+
+class ProgramError(InputError):
     """A program that cannot be parsed, grounded or evaluated.
 
     Attributes:

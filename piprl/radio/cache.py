@@ -14,6 +14,7 @@ from typing import BinaryIO
 
 import numpy as np
 
+from piprl.errors import BadValue
 from piprl.radio.config import RadioConfig
 from piprl.radio.radiomap import RadioMap
 from piprl.radio.tracer import TracedPaths, receiver_grid, trace
@@ -135,15 +136,15 @@ def check_transmitter(plan: FloorPlan, tx_xy_m: tuple[float, float]) -> tuple[fl
     try:
         x, y = (float(v) for v in tx_xy_m)
     except (TypeError, ValueError):
-        raise ValueError(f"a transmitter position is two numbers (x, y) in metres, got {tx_xy_m!r}") from None
+        raise BadValue(f"a transmitter position is two numbers (x, y) in metres, got {tx_xy_m!r}") from None
     if not (np.isfinite(x) and np.isfinite(y)):
-        raise ValueError(f"transmitter ({x}, {y}) is not a finite position")
+        raise BadValue(f"transmitter ({x}, {y}) is not a finite position")
     x0, x1, y0, y1 = plan.extent_m
     if not (x0 <= x <= x1 and y0 <= y <= y1):
-        raise ValueError(f"transmitter ({x:.2f}, {y:.2f}) lies outside {plan.name or 'the floor plan'} "
+        raise BadValue(f"transmitter ({x:.2f}, {y:.2f}) lies outside {plan.name or 'the floor plan'} "
                          f"(x {x0:.2f} to {x1:.2f}, y {y0:.2f} to {y1:.2f} m)")
     if not bool(plan.is_free(x, y)):
-        raise ValueError(f"transmitter ({x:.2f}, {y:.2f}) lies inside a wall or furniture of "
+        raise BadValue(f"transmitter ({x:.2f}, {y:.2f}) lies inside a wall or furniture of "
                          f"{plan.name or 'the floor plan'}; put it on open floor")
     return x, y
 

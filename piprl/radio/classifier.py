@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from piprl.files import InputFileError, clip, load_weights
 from piprl.radio.measurement import PathEstimate
 from piprl.radio.radiomap import LinkState
 
@@ -104,23 +105,28 @@ class LinkStateClassifier:
     @classmethod
     def load(cls, path: str | Path | None = None) -> LinkStateClassifier:
         """Load a checkpoint; without ``path``, the weights shipped with piprl."""
-        import torch
 
         if path is None:
             with resources.as_file(resources.files("piprl.radio") / "data" / _DEFAULT) as p:
                 return cls.load(p)
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        ckpt = load_weights(path, "link-state classifier", max_bytes=1024 * 1024)  # the shipped one is 5 kB
         n = len(LAYER_SIZES) - 1
         try:
             weights = tuple((ckpt["state"][f"layer{i}.weight"].numpy(), ckpt["state"][f"layer{i}.bias"].numpy())
                             for i in range(n))
             info = json.loads(ckpt["info"])
-        except (KeyError, TypeError, AttributeError, ValueError) as e:
-            raise ValueError(f"{path} is not a link-state classifier checkpoint ({e})") from None
-        shapes = tuple(w.shape for w, _ in weights)
-        if shapes != tuple((b, a) for a, b in pairwise(LAYER_SIZES)):
-            raise ValueError(f"{path} holds a classifier for {shapes[0][1]} inputs; this piprl's has "
-                             f"{LAYER_SIZES[0]} (retrain it: piprl radio classifier --train)")
+            if not isinstance(info, dict):
+                raise TypeError(f"its info is a {type(info).__name__}")
+        except (KeyError, TypeError, AttributeError, ValueError, RecursionError) as e:
+            raise InputFileError(path, f"not a link-state classifier ({type(e).__name__}: {clip(str(e), 80)})"
+                                 ) from None
+        shapes = tuple(w.shape for w, _ in weights) + tuple(b.shape for _, b in weights)
+        if shapes != tuple((b, a) for a, b in pairwise(LAYER_SIZES)) + tuple((b,) for b in LAYER_SIZES[1:]):
+            raise InputFileError(path, f"holds a classifier for {weights[0][0].shape[-1]} inputs (layers "
+                                       f"{[tuple(w.shape) for w, _ in weights]}); this piprl's has {LAYER_SIZES[0]} "
+                                       f"(layers {LAYER_SIZES}; retrain it: piprl radio classifier --train)")
+        if not all(np.isfinite(a).all() for w in weights for a in w):
+            raise InputFileError(path, "holds weights that are not finite")
         return cls(weights, info)
 
 

@@ -8,11 +8,28 @@ import json
 import math
 from dataclasses import dataclass
 
-from piprl.checks import check_ranges
+from piprl.checks import Range, check_ranges, positive, whole
+from piprl.errors import BadValue
 
 CROSSING_ORDERS = ("second", "one", "none")
 BOLTZMANN_NOISE_DBM_PER_HZ = -174.0
 SPEED_OF_LIGHT_M_S = 299_792_458.0
+
+
+# Sionna's memory in one solver call grows with rays × receivers (100,000 × 1,000 passed 18.8 GB on a 24 GiB
+# machine; 100,000 × 100 took 7.2 GB): their product is capped so that a call stays near 11 GB
+MAX_RAY_RECEIVERS = 15_000_000
+RADIO_RANGES = {
+    "frequency_hz": Range(1e8, 3e11), "bandwidth_hz": Range(1e6, 1e10), "tx_power_dbm": Range(-50, 60),
+    "noise_figure_db": Range(0, 30), "tx_height_m": positive(20), "rx_height_m": positive(20),
+    "ceiling_height_m": positive(20), "wall_overhang_m": Range(0, 5), "wall_thickness_m": positive(1),
+    "furniture_thickness_m": positive(1), "polygon_tolerance_m": Range(0, 1),
+    "max_depth": whole(0, 10),  # each interaction multiplies the paths the solver keeps
+    "wall_core_db_per_m": Range(0, 10_000), "samples_per_src": whole(1, 10_000_000),
+    "rx_spacing_cells": whole(1, 100), "rx_chunk": whole(1, 1_000_000),
+    "max_paths": whole(1, 100),  # the arrays of a radio map hold max_paths per receiver
+    "outage_snr_db": Range(-100, 100),
+}
 
 
 @dataclass(frozen=True)
@@ -100,19 +117,21 @@ class RadioConfig:
     outage_snr_db: float = -10.0
 
     def __post_init__(self):
-        check_ranges(self, positive=("frequency_hz", "bandwidth_hz", "tx_height_m", "rx_height_m", "ceiling_height_m",
-                                     "wall_thickness_m", "furniture_thickness_m", "samples_per_src",
-                                     "rx_spacing_cells", "rx_chunk", "max_paths"),
-                     nonnegative=("wall_overhang_m", "polygon_tolerance_m", "max_depth", "wall_core_db_per_m"))
+        check_ranges(self, RADIO_RANGES)
+        if self.samples_per_src * self.rx_chunk > MAX_RAY_RECEIVERS:
+            raise BadValue(f"RadioConfig.rx_chunk: {self.samples_per_src:,} rays × {self.rx_chunk:,} receivers per "
+                             f"solver call is more than {MAX_RAY_RECEIVERS:,} (the solver's memory grows with both: "
+                             f"about 0.7 GB per million); at {self.samples_per_src:,} rays use rx_chunk of at most "
+                             f"{max(1, MAX_RAY_RECEIVERS // self.samples_per_src):,}")
         for name in ("tx_height_m", "rx_height_m"):
             if getattr(self, name) >= self.ceiling_height_m:
-                raise ValueError(f"RadioConfig.{name}: must be below the ceiling ({self.ceiling_height_m} m), "
+                raise BadValue(f"RadioConfig.{name}: must be below the ceiling ({self.ceiling_height_m} m), "
                                  f"got {getattr(self, name)}")
         if self.crossing_order not in CROSSING_ORDERS:
-            raise ValueError(f"RadioConfig.crossing_order: one of {', '.join(CROSSING_ORDERS)}, got "
+            raise BadValue(f"RadioConfig.crossing_order: one of {', '.join(CROSSING_ORDERS)}, got "
                              f"{self.crossing_order!r}")
-        if len(self.rx_offset_cells) != 2 or min(self.rx_offset_cells) < 0:
-            raise ValueError(f"RadioConfig.rx_offset_cells: must be two cell counts of 0 or more, got "
+        if len(self.rx_offset_cells) != 2 or not all(whole(0, 99).holds(v) for v in self.rx_offset_cells):
+            raise BadValue(f"RadioConfig.rx_offset_cells: must be two cell counts of 0 or more, got "
                              f"{self.rx_offset_cells!r}")
 
     @property

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from piprl.errors import BadValue
 from piprl.radio.config import CROSSING_ORDERS, RadioConfig
 from piprl.radio.llvm import import_sionna
 from piprl.radio.scene import sionna_scene
@@ -117,7 +118,7 @@ def path_order(interactions: np.ndarray, crossing_order: str = "second") -> np.n
         return np.where(refractions > 0, np.maximum(bounces, 2), bounces)
     if crossing_order == "none":
         return bounces
-    raise ValueError(f"crossing_order: one of {', '.join(CROSSING_ORDERS)}, got {crossing_order!r}")
+    raise BadValue(f"crossing_order: one of {', '.join(CROSSING_ORDERS)}, got {crossing_order!r}")
 
 
 def inside_wall_m(inter: np.ndarray, objects: np.ndarray, vertices: np.ndarray, tx_xyz, rx_xyz: np.ndarray,

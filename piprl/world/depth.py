@@ -7,6 +7,7 @@ from functools import cached_property
 
 import numpy as np
 
+from piprl.checks import Range, check_ranges, positive, whole
 from piprl.world.floorplan import FloorPlan
 from piprl.world.raycast import first_hits
 from piprl.world.robot import Pose
@@ -32,8 +33,9 @@ class DepthSensorConfig:
     step_fraction: float = 0.25
 
     def __post_init__(self) -> None:
-        if not 0 < self.fov_deg < 360 or self.num_rays < 1 or self.max_range_m <= 0:
-            raise ValueError(f"invalid depth sensor configuration {self}")
+        check_ranges(self, {"fov_deg": Range(0, 360, low_open=True, high_open=True), "num_rays": whole(1, 3600),
+                            "max_range_m": positive(100),
+                            "step_fraction": Range(0.01, 1)})  # rays march max_range / (step × cell) steps
 
     @cached_property
     def ray_offsets_deg(self) -> np.ndarray:

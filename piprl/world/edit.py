@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from piprl.errors import BadValue
 from piprl.world.floorplan import CellClass, FloorPlan, classify_obstacles
 
 
@@ -32,7 +33,7 @@ def crop(plan: FloorPlan, x0_m: float, y0_m: float, x1_m: float, y1_m: float) ->
     inside = (X >= xa) & (X <= xb) & (Y >= ya) & (Y <= yb)
     if not inside.any():
         x_lo, x_hi, y_lo, y_hi = plan.extent_m
-        raise ValueError(f"the crop {xa:g},{ya:g},{xb:g},{yb:g} holds no cell of {plan.name or 'the plan'} "
+        raise BadValue(f"the crop {xa:g},{ya:g},{xb:g},{yb:g} holds no cell of {plan.name or 'the plan'} "
                          f"(it spans x {x_lo:.2f} to {x_hi:.2f} m, y {y_lo:.2f} to {y_hi:.2f} m)")
     rows, cols = np.flatnonzero(inside.any(axis=1)), np.flatnonzero(inside.any(axis=0))
     r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
@@ -44,7 +45,7 @@ def close_gaps(plan: FloorPlan, gap_m: float) -> FloorPlan:
     """Fill gaps up to ``gap_m`` wide between obstacle cells (a morphological closing with a disc of that
     diameter), so that the dotted walls of a laser map become solid walls for the robot and the radio."""
     if not np.isfinite(gap_m) or gap_m <= 0:
-        raise ValueError(f"gap_m must be a finite number above 0, got {gap_m}")
+        raise BadValue(f"gap_m must be a finite number above 0, got {gap_m}")
     radius = max(1, int(np.ceil(gap_m / plan.resolution_m / 2)))
     yy, xx = np.mgrid[-radius:radius + 1, -radius:radius + 1]
     disc = xx**2 + yy**2 <= radius**2 + radius  # the digital disc that keeps its diagonals (3 × 3 for radius 1)

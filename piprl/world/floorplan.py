@@ -15,6 +15,8 @@ import shapely
 import skfmm
 from scipy import ndimage
 
+from piprl.errors import BadValue
+
 ROBOT_RADIUS_M = 0.10
 
 
@@ -61,13 +63,13 @@ class FloorPlan:
     def __post_init__(self) -> None:
         cells = np.asarray(self.cells)
         if cells.ndim != 2 or min(cells.shape) == 0:
-            raise ValueError(f"floor plan grid must be a non-empty 2-D array, got shape {cells.shape}")
+            raise BadValue(f"floor plan grid must be a non-empty 2-D array, got shape {cells.shape}")
         bad = ~np.isin(cells, [c.value for c in CellClass])
         if bad.any():
             r, c = np.argwhere(bad)[0]
-            raise ValueError(f"unknown cell value {cells[r, c]} at row {r}, column {c}")
+            raise BadValue(f"unknown cell value {cells[r, c]} at row {r}, column {c}")
         if not np.isfinite(self.resolution_m) or self.resolution_m <= 0:
-            raise ValueError(f"resolution_m must be > 0, got {self.resolution_m}")
+            raise BadValue(f"resolution_m must be > 0, got {self.resolution_m}")
         cells = cells.astype(np.int8)
         cells.setflags(write=False)
         object.__setattr__(self, "cells", cells)
@@ -157,7 +159,7 @@ class FloorPlan:
             return self.cells == CellClass.FURNITURE
         if kind == "obstacle":
             return ~self.free
-        raise ValueError(f"unknown obstacle kind {kind!r}; expected 'wall', 'furniture' or 'obstacle'")
+        raise BadValue(f"unknown obstacle kind {kind!r}; expected 'wall', 'furniture' or 'obstacle'")
 
     def is_free(self, x_m, y_m) -> np.ndarray:
         """Whether world points lie on free cells; points off the grid are not free."""
@@ -202,7 +204,7 @@ class FloorPlan:
         row, col = self.world_to_cell(x_m, y_m)
         ok = self.traversable(radius_m)
         if not (self.inside(row, col) and ok[row, col]):
-            raise ValueError(
+            raise BadValue(
                 f"({x_m:.2f}, {y_m:.2f}) m is not traversable for a robot of radius {radius_m} m "
                 f"in floor plan {self.name or '<unnamed>'}"
             )

@@ -11,7 +11,7 @@ import yaml
 from PIL import Image, UnidentifiedImageError
 from skimage.draw import polygon as raster_polygon
 
-from piprl.files import MAX_TEXT_BYTES, InputFileError, parse_json, read_text
+from piprl.files import MAX_TEXT_BYTES, InputFileError, parse_json, read_text, read_yaml
 from piprl.world.edit import reclassify
 from piprl.world.floorplan import CellClass, FloorPlan, classify_obstacles
 
@@ -96,11 +96,9 @@ def load_ros_map(yaml_path: str | Path, name: str | None = None) -> FloorPlan:
     """
     yaml_path = Path(yaml_path)
     try:
-        meta = yaml.safe_load(read_text(yaml_path, 1024 * 1024))
+        meta = read_yaml(yaml_path)
     except InputFileError as e:
-        raise MapFormatError(yaml_path, e.detail) from None
-    except (yaml.YAMLError, RecursionError) as e:
-        raise MapFormatError(yaml_path, f"not valid YAML ({e})") from None
+        raise MapFormatError(yaml_path, e.detail, line=e.line) from None
     if not isinstance(meta, dict):
         raise MapFormatError(yaml_path, "expected a YAML mapping with keys image, resolution, origin, ...")
     required = ("image", "resolution", "origin", "occupied_thresh", "free_thresh")

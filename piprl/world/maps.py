@@ -9,6 +9,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Literal
 
+from piprl.errors import UnknownName
 from piprl.world.floorplan import FloorPlan
 from piprl.world.io import load_floorplan, load_gibson_grid
 
@@ -45,7 +46,7 @@ def map_entry(name: str) -> MapEntry:
     names = [e.scene for e in BUNDLED_MAPS]
     close = difflib.get_close_matches(name.capitalize(), names, n=1)
     hint = f"; did you mean {close[0]!r}?" if close else ""
-    raise KeyError(f"no bundled map {name!r}{hint} (labels A–U or scene names: {', '.join(names)})")
+    raise UnknownName(f"no bundled map {name!r}{hint} (labels A–U or scene names: {', '.join(names)})")
 
 
 def parse_map_range(spec: str) -> list[MapEntry]:
@@ -58,12 +59,12 @@ def parse_map_range(spec: str) -> list[MapEntry]:
         if len(part) == 3 and part[1] in "-–" and part[0].isupper() and part[2].isupper():
             lo, hi = map_entry(part[0]).label, map_entry(part[2]).label
             if lo > hi:
-                raise KeyError(f"empty map range {part!r}")
+                raise UnknownName(f"empty map range {part!r}")
             out += [e for e in BUNDLED_MAPS if lo <= e.label <= hi]
         elif part:
             out.append(map_entry(part))
     if not out:
-        raise KeyError(f"{spec!r} names no map")
+        raise UnknownName(f"{spec!r} names no map")
     return list(dict.fromkeys(out))
 
 

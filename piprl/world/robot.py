@@ -9,6 +9,7 @@ from functools import cached_property
 
 import numpy as np
 
+from piprl.errors import BadValue
 from piprl.world.floorplan import ROBOT_RADIUS_M, FloorPlan
 from piprl.world.noise import ACTUATION_NOISE, ODOMETRY_NOISE
 from piprl.world.raycast import first_contact
@@ -122,7 +123,7 @@ class Robot:
                  config: RobotConfig = RobotConfig()):
         self.plan, self.config, self.rng = plan, config, rng
         if not self.clear(pose.x_m, pose.y_m):
-            raise ValueError(f"start pose ({pose.x_m:.2f}, {pose.y_m:.2f}) collides with an obstacle "
+            raise BadValue(f"start pose ({pose.x_m:.2f}, {pose.y_m:.2f}) collides with an obstacle "
                              f"in {plan.name or 'the floor plan'}")
         self.pose = replace(pose, heading_deg=wrap_deg(pose.heading_deg))
 

@@ -10,6 +10,7 @@ import textwrap
 import pytest
 import torch
 
+from piprl.errors import InputError
 from piprl.experiments.checkpoints import atomic_save, load_latest
 
 TRAIN = ["train", "--agent", "nprl", "--maps", "U1,U7", "--max-episodes", "2", "--horizon", "30",
@@ -79,11 +80,11 @@ def test_only_a_previous_copy_is_enough(tmp_path):
     with pytest.warns(UserWarning, match="c.pt: missing"):
         assert load_latest(tmp_path / "c.pt")["n"] == 1
     (tmp_path / "c.prev.pt").write_bytes(b"\x00" * 10)
-    with pytest.raises(FileNotFoundError, match=r"c\.pt: missing; c\.pt\.tmp: missing; c\.prev\.pt: "):
+    with pytest.raises(InputError, match=r"c\.pt: missing; c\.pt\.tmp: missing; c\.prev\.pt: "):
         load_latest(tmp_path / "c.pt")
 
 
 def test_a_checkpoint_that_is_not_a_dict_is_unreadable(tmp_path):
     torch.save([1, 2, 3], tmp_path / "c.pt")
-    with pytest.raises(FileNotFoundError, match="holds a list"):
+    with pytest.raises(InputError, match="holds a list"):
         load_latest(tmp_path / "c.pt")

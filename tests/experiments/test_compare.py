@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from piprl.cli import main
+from piprl.errors import InputError
 from piprl.experiments.compare import compare
 from piprl.experiments.stats import difference_interval, runs_difference_interval, runs_interval
 
@@ -60,7 +61,7 @@ def test_compare_reads_each_class_over_the_targets_every_folder_holds(tmp_path):
     assert far["verdict"] == "higher" and far["difference"][0] == pytest.approx(3.005, abs=1e-3)
     assert los["verdict"] == "not told apart" and los["per_run"] == [pytest.approx(1.3), pytest.approx(1.31)]
     assert compare([ref], runs, resamples=999)["classes"]["2+-NLOS"]["verdict"] == "lower"
-    with pytest.raises(FileNotFoundError, match=r"no episodes\.csv"):
+    with pytest.raises(InputError, match=r"no episodes\.csv"):
         compare([tmp_path / "missing"], [ref])
     other = evaluation(tmp_path / "other", {"X1": [1.0], "X4": [1.0], "X7": [1.0]})
     with pytest.raises(ValueError, match="share no class"):

@@ -7,6 +7,7 @@ import importlib.util
 
 import pytest
 
+from piprl.errors import InputError
 from piprl.experiments.parallel import Backend, JobQueue, one_core, run_jobs
 
 
@@ -128,7 +129,7 @@ def test_without_ray_the_command_stops_before_writing_anything(tmp_path, monkeyp
 
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "ray" else real(name, *a))
-    with pytest.raises(ImportError, match=r"pip install -e '\.\[ray\]'"):
+    with pytest.raises(InputError, match=r"pip install -e '\.\[ray\]'"):
         Backend("ray")
     out = tmp_path / "eval"
     assert main(["evaluate", "--agent", "wan", "--maps", "U", "--backend", "ray", "--out", str(out)]) == 2

@@ -55,13 +55,13 @@ def test_an_integer_for_a_float_names_the_same_radio_maps():
     ({"radioo": {}}, "unknown setting radioo; did you mean radio?"),
     ({"planner": {"nosuch": 1}}, "unknown setting planner.nosuch; planner has radius_m, stg_cells,"),
     ({"radio": {"max_depth": "x"}}, "radio.max_depth: expected a whole number, got 'x'"),
-    ({"radio": {"max_depth": -1}}, "radio.max_depth: must be a finite number of 0 or more, got -1"),
+    ({"radio": {"max_depth": -1}}, "radio.max_depth: must be a whole number in [0, 10], got -1"),
     ({"radio": {"tx_height_m": 3.5}}, "radio.tx_height_m: must be below the ceiling"),
     ({"radio": {"rx_offset_cells": [1, 2, 3]}}, "radio.rx_offset_cells: expected a list of 2 whole numbers"),
     ({"radio": 3}, "radio: expected a mapping of settings, got 3"),
     ({"mode": "slow"}, "mode: expected one of 'full', 'fast', got 'slow'"),
-    ({"horizon": 0}, "horizon: must be a finite number above 0, got 0"),
-    ({"planner": {"radius_m": float("inf")}}, "planner.radius_m: must be a finite number, got inf"),
+    ({"horizon": 0}, "horizon: must be a whole number in [1, 100,000], got 0"),
+    ({"planner": {"radius_m": float("inf")}}, "planner.radius_m: must be a number in (0, 2], got inf"),
     ({"slam": {"scan_matching": "yes"}}, "slam.scan_matching: expected true or false, got 'yes'"),
 ])
 def test_a_wrong_setting_is_named_as_the_file_spells_it(data, message):
@@ -73,7 +73,7 @@ def test_a_wrong_setting_is_named_as_the_file_spells_it(data, message):
 def test_a_malformed_file_says_where(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("radio:\n  max_depth: [3\n")
-    with pytest.raises(InputFileError, match=r"bad\.yaml:3: not YAML: expected ',' or ']'"):
+    with pytest.raises(InputFileError, match=r"bad\.yaml:3: not YAML piprl reads: expected ',' or ']'"):
         load_settings(bad)
     bad.write_text("- mode: fast\n")
     with pytest.raises(InputFileError, match="expected a mapping of settings"):
@@ -146,7 +146,7 @@ def test_radio_settings_reach_the_radio_commands(tmp_path, capsys):
     assert len(list((cache / "radio").glob("*.npz"))) == 2  # one radio map per radio configuration
     capsys.readouterr()
     assert main(["radio", "build", str(plan), "--tx", "1.0,1.5", "--set", "radio.samples_per_src=0"]) == 2
-    assert "radio.samples_per_src: must be a finite number above 0, got 0" in capsys.readouterr().err
+    assert "radio.samples_per_src: must be a whole number in [1, 10,000,000], got 0" in capsys.readouterr().err
 
 
 def test_a_classifier_of_ones_own_is_a_setting(tmp_path, caplog):

@@ -9,6 +9,7 @@ import torch
 
 from piprl.agents.learner import LearnerConfig
 from piprl.agents.policy_agent import PolicyAgent, load_policy
+from piprl.errors import InputError
 from piprl.experiments.evaluate import run_episode
 from piprl.experiments.train import Stage, TrainConfig, Trainer, episodes_table, plan_stages, select_tasks
 from piprl.navigation.envs import WinOptionEnv
@@ -83,7 +84,7 @@ def test_policy_file_loads_safely_and_drives(tmp_path):
 
 def test_nothing_is_overwritten_and_a_different_config_does_not_resume(tmp_path):
     Trainer(SMALL, tmp_path).run(progress=False, max_episodes=1)
-    with pytest.raises(FileExistsError, match="--resume"):
+    with pytest.raises(InputError, match="--resume"):
         Trainer(SMALL, tmp_path)
     with pytest.raises(ValueError, match="max_episodes"):
         Trainer(TrainConfig(**{**SMALL.__dict__, "max_episodes": 5}), tmp_path, resume=True)
@@ -96,7 +97,7 @@ def test_a_corrupt_checkpoint_falls_back_to_the_previous_one(tmp_path):
         t = Trainer(SMALL, tmp_path, resume=True)
     assert t.episode == 1
     (tmp_path / "checkpoint.prev.pt").write_bytes(b"")
-    with pytest.raises(FileNotFoundError, match="no readable checkpoint"):
+    with pytest.raises(InputError, match="no readable checkpoint"):
         Trainer(SMALL, tmp_path, resume=True)
 
 

@@ -134,7 +134,7 @@ def test_ros_errors(tmp_path, change, message):
 
 def test_ros_bad_yaml(tmp_path):
     write(tmp_path / "m.yaml", "image: [unclosed\n")
-    with pytest.raises(MapFormatError, match="not valid YAML"):
+    with pytest.raises(MapFormatError, match="not YAML piprl reads"):
         load_ros_map(tmp_path / "m.yaml")
     write(tmp_path / "m.yaml", "- just\n- a list\n")
     with pytest.raises(MapFormatError, match="expected a YAML mapping"):
