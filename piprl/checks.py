@@ -22,6 +22,7 @@ class Range:
     low_open: bool = False
     high_open: bool = False
     integer: bool = False
+    why: str = ""  # what the range protects, where it is more than "a value that means something"
 
     def holds(self, v) -> bool:
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
@@ -39,17 +40,19 @@ class Range:
 
 
 def _num(v: float) -> str:
+    if abs(v) >= 1e9:
+        return f"{v:.0e}".replace("e+0", "e").replace("e+", "e")
     return f"{v:,.0f}" if float(v).is_integer() and abs(v) >= 10_000 else f"{v:g}"
 
 
-def positive(high: float, integer: bool = False) -> Range:
+def positive(high: float, integer: bool = False, why: str = "") -> Range:
     """Above 0, at most ``high``."""
-    return Range(0, high, low_open=True, integer=integer)
+    return Range(0, high, low_open=True, integer=integer, why=why)
 
 
-def whole(low: int, high: int) -> Range:
+def whole(low: int, high: int, why: str = "") -> Range:
     """A whole number from ``low`` to ``high``."""
-    return Range(low, high, integer=True)
+    return Range(low, high, integer=True, why=why)
 
 
 SEED_RANGE = whole(0, 2**31 - 1)  # every seed piprl takes; seeds counted up from one (repeats) stay within too

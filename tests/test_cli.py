@@ -40,8 +40,8 @@ def test_program_check_and_explain(tmp_path, capsys):
     bad = tmp_path / "bad.rlang"
     bad.write_text("Policy main:\n    Execute mvoe_forward\n")
     assert main(["program", "check", str(bad)]) == 1
-    out = capsys.readouterr().out
-    assert f"{bad}:2:13: error: unknown name 'mvoe_forward'" in out and "^" in out
+    err = capsys.readouterr().err
+    assert f"{bad}:2:13: error: unknown name 'mvoe_forward'" in err and "^" in err
     state = tmp_path / "state.json"
     state.write_text('{"snr": 12.0, "last_snr": 11.0, "movement_angle": 30.0, "pose_estimate": [1.0, 1.0, 30.0], '
                      '"last_pose_estimate": [0.0, 0.4, 30.0], "link_state_estimate": 3, '

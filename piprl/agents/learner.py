@@ -22,6 +22,7 @@ from __future__ import annotations
 import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import torch
@@ -29,7 +30,7 @@ import torch
 from piprl.agents.decision import Decider
 from piprl.agents.encoding import DEFAULT_ENCODING, DEG_SCALE, DEG_SCALED, Encoding, encoding
 from piprl.agents.ppo import PPOConfig, RecurrentActorCritic, Rollout, update, value_of
-from piprl.checks import SEED_RANGE, check_ranges, whole
+from piprl.checks import SEED_RANGE, Range, check_ranges, whole
 from piprl.errors import BadValue
 from piprl.files import brief
 from piprl.navigation.envs import WinOptionEnv
@@ -122,12 +123,15 @@ class LearnerConfig:
     program: ProgramFiles | None = None
     encoding: str = DEFAULT_ENCODING
 
+    RANGES: ClassVar[dict[str, Range]] = {"rollout_steps": whole(1, 1_000_000), "seq_len": whole(1, 10_000),
+                                          "seed": SEED_RANGE}
+
     def __post_init__(self):
         meta_program_file(self.agent, self.ablate)  # refuses unknown agents and ablations, and NPRL's ablations
         encoding(self.encoding)  # refuses an unknown one
         if not isinstance(self.ppo, PPOConfig):
             raise BadValue(f"LearnerConfig.ppo: must be PPO settings, got {brief(self.ppo)}")
-        check_ranges(self, {"rollout_steps": whole(1, 1_000_000), "seq_len": whole(1, 10_000), "seed": SEED_RANGE})
+        check_ranges(self, self.RANGES)
         if self.program is not None:
             if self.agent != "piprl":
                 raise BadValue("LearnerConfig.program: a meta-program guides PiPRL; NPRL runs without one")

@@ -12,6 +12,7 @@ learning rate 3e-4, batch 64, ε-greedy 0.1. How two of them apply here:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 import torch
@@ -20,7 +21,7 @@ from torch.distributions import Categorical
 
 from piprl.checks import Range, check_ranges, positive, whole
 
-MAX_HIDDEN = 4096  # units per layer: 4096 is about 200 million weights in the GRU and layers, 0.8 GB
+MAX_HIDDEN = 1024  # units per layer: 1024 is about 8 million weights (the paper's network has 64)
 
 
 @dataclass(frozen=True)
@@ -58,13 +59,15 @@ class PPOConfig:
     hidden: int = 64
     reward_scale: float = 1.0
 
+    RANGES: ClassVar[dict[str, Range]] = {
+        "gamma": Range(0, 1), "gae_lambda": Range(0, 1), "clip_coef": positive(10), "vf_coef": Range(0, 1000),
+        "ent_coef": Range(0, 1000), "learning_rate": Range(0, 10), "minibatch_size": whole(1, 1_000_000),
+        "update_epochs": whole(0, 1000), "epsilon": Range(0, 1), "max_grad_norm": positive(1e6),
+        "hidden": whole(1, MAX_HIDDEN, why="the network's weights grow with its square"),
+        "reward_scale": positive(1e6)}
+
     def __post_init__(self):
-        check_ranges(self, {
-            "gamma": Range(0, 1), "gae_lambda": Range(0, 1), "clip_coef": positive(10), "vf_coef": Range(0, 1000),
-            "ent_coef": Range(0, 1000), "learning_rate": Range(0, 10), "minibatch_size": whole(1, 1_000_000),
-            "update_epochs": whole(0, 1000), "epsilon": Range(0, 1), "max_grad_norm": positive(1e6),
-            "hidden": whole(1, MAX_HIDDEN),  # the network's size grows with its square
-            "reward_scale": positive(1e6)})
+        check_ranges(self, self.RANGES)
 
 
 class RecurrentActorCritic(nn.Module):

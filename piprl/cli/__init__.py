@@ -7,10 +7,17 @@ import sys
 from collections.abc import Callable, Sequence
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a wrong option reported in one line (the option, what is wrong, where the help is)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from piprl.cli import config, experiments, maps, program, radio, tasks, train
 
-    parser = argparse.ArgumentParser(prog="piprl", description=__doc__)
+    parser = _Parser(prog="piprl", description=__doc__)
     groups = parser.add_subparsers(dest="group", required=True, metavar="COMMAND")
     for module in (maps, radio, tasks, program, train, experiments, config):
         module.register(groups)

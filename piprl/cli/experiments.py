@@ -47,10 +47,18 @@ def _settings(args: argparse.Namespace):
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from piprl.experiments.evaluate import evaluate, evaluation_folder, evaluation_stamp, make_agent, write_reports
+    from piprl.experiments.evaluate import (
+        check_seeds,
+        evaluate,
+        evaluation_folder,
+        evaluation_stamp,
+        make_agent,
+        write_reports,
+    )
     from piprl.experiments.parallel import Backend
     from piprl.navigation.tasks import load_tasks, select_map_tasks
 
+    check_seeds(args.seed, args.repeats)
     make_agent(args.agent, args.checkpoint)  # a command that cannot run leaves no folder stamped as its own
     config = _settings(args)
     args.mode = config.mode

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 import numpy as np
 
@@ -19,7 +20,7 @@ def _check(args: argparse.Namespace) -> int:
         try:
             program = load_program(f)
         except ProgramError as e:
-            print(e)
+            print(e, file=sys.stderr)  # a compiler's errors: the report of what passed stays on stdout
             failed += 1
             continue
         counts = {}
@@ -40,6 +41,8 @@ def _explain(args: argparse.Namespace) -> int:
     if not isinstance(state, dict):
         raise BadValue(f"{args.state}: the state must be a JSON object of name: value")
     state.setdefault("Pi", WAYPOINT_ANGLES_DEG)  # values are checked as the program reads them
+    if not program.declarations:
+        raise BadValue(f"{args.file} declares nothing to explain (it holds no declaration)")
     name = args.name or ("main" if "main" in program.declarations else next(iter(program.declarations)))
     decl = program.get(name)
     if decl.kind in ("policy", "option"):

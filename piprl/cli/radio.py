@@ -82,6 +82,7 @@ def _classifier(args: argparse.Namespace) -> int:
         return [load_or_build(load_scene(scene), tx, config, cache)
                 for scene, txs in _task_jobs(maps, args.tasks).items() for tx in txs]
 
+    clf = None if args.train else LinkStateClassifier.load(args.weights)  # a bad file fails before any tracing
     test = sample_estimates(radio_maps(args.test_maps), args.per_map, seed=args.seed + 1, desc="test estimates")
     if args.train:
         train = sample_estimates(radio_maps(args.train_maps), args.per_map, seed=args.seed, desc="train estimates")
@@ -95,8 +96,6 @@ def _classifier(args: argparse.Namespace) -> int:
         out.parent.mkdir(parents=True, exist_ok=True)
         clf.save(out)
         print(f"wrote {out}")
-    else:
-        clf = LinkStateClassifier.load(args.weights)
     report = {**evaluate(clf, test, sim.link_state_bias), "link_state_bias": sim.link_state_bias}
     argmax = "" if sim.link_state_bias == 0 else \
         f" with link_state_bias {sim.link_state_bias:g} (the argmax: {evaluate(clf, test)['accuracy']:.3f})"

@@ -6,6 +6,7 @@ import csv
 import dataclasses
 import fcntl
 import json
+import math
 import os
 import time
 from collections.abc import Callable
@@ -70,6 +71,31 @@ class Episode:
     seconds: float
     oracle_actions: int | None = None
     oracle_npl: float | None = None
+
+    @classmethod
+    def checked(cls, d: dict) -> Episode:
+        """An episode from a stored record, every field's type and range checked (``ValueError`` otherwise): a
+        store is input when a run resumes or is compared."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        if not isinstance(d, dict) or set(d) - names or {"task", "map", "link_state", "seed", "success", "actions",
+                                                          "fewest_actions", "npl", "seconds"} - set(d):
+            raise ValueError("not an episode record")
+
+        def whole(v, optional=False):
+            return (optional and v is None) or (isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**31)
+
+        def number(v, optional=False):
+            return (optional and v is None) or (isinstance(v, int | float) and not isinstance(v, bool)
+                                                and math.isfinite(v) and v >= 0)
+
+        ok = (isinstance(d["task"], str) and isinstance(d["map"], str) and len(d["task"]) <= 100
+              and len(d["map"]) <= 100 and d["link_state"] in (0, 1, 2, 3) and whole(d["link_state"])
+              and whole(d["seed"]) and isinstance(d["success"], bool) and whole(d["actions"])
+              and whole(d["fewest_actions"]) and number(d["npl"]) and number(d["seconds"])
+              and whole(d.get("oracle_actions"), True) and number(d.get("oracle_npl"), True))
+        if not ok:
+            raise ValueError("an episode record with a field of the wrong type or out of range")
+        return cls(**d)
 
 
 def run_episode(env: WinOptionEnv, agent, seed: int, record: list | None = None,
@@ -146,9 +172,15 @@ def read_evaluation_stamp(folder: Path) -> dict:
     """An evaluation folder's ``run.json``; a folder from before settings files holds the defaults, and one from
     before a setting that changed episodes ran under its old value (:data:`~piprl.experiments.settings.INTRODUCED`)."""
     from piprl.experiments.settings import stored_changes
-    from piprl.files import read_json
+    from piprl.files import InputFileError, read_json
 
-    held = {"settings": [], **read_json(folder / "run.json")}
+    doc = read_json(folder / "run.json", max_bytes=1024 * 1024)
+    if not (isinstance(doc, dict) and isinstance(doc.get("agent"), str) and isinstance(doc.get("mode"), str)
+            and isinstance(doc.get("checkpoint"), str | type(None)) and isinstance(doc.get("settings", []), list)
+            and all(isinstance(c, str) for c in doc.get("settings", []))):
+        raise InputFileError(folder / "run.json", "not the run.json of a piprl evaluation (agent, mode, checkpoint, "
+                                                  "settings)")
+    held = {"settings": [], **doc}
     return {**held, "settings": stored_changes(folder, held["settings"])}
 
 
@@ -179,6 +211,7 @@ def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path |
                                               else "without --set and --config")
             raise BadValue(f"{out} holds episodes of {held.get('agent')} ({held.get('mode')} mode, {policy}"
                              f"{other}); evaluate into another --out{same}")
+    read_store(out / "episodes.jsonl")  # a store that cannot be read fails before the folder is stamped again
     write_settings(config, out)  # before run.json: a folder with run.json and no settings.yaml is from before both
     (out / "run.json").write_text(json.dumps(who, indent=1) + "\n")  # names now what the old settings.yaml lacked
     return out / "episodes.jsonl"
@@ -225,12 +258,19 @@ def read_store(path: Path) -> list[Episode]:
             d = json.loads(line)
             if not isinstance(d, dict) or set(d) != names:
                 raise ValueError("not an episode record")
-            out.append(Episode(**d))
-        except (ValueError, TypeError):
+            out.append(Episode.checked(d))
+        except (ValueError, TypeError, RecursionError):
             if i == len(lines):
                 break
             raise InputFileError(path, f"line {i} is not an episode record of this piprl") from None
     return out
+
+
+def check_seeds(seed: int, repeats: int) -> None:
+    """An evaluation's seeds, ``seed … seed + repeats - 1``, must each be a seed piprl takes (docs/limits.md)."""
+    if not (SEED_RANGE.holds(seed) and whole(1, 10_000).holds(repeats) and SEED_RANGE.holds(seed + repeats - 1)):
+        raise BadValue(f"seeds {seed} to {seed + repeats - 1}: every seed must be a whole number from 0 to "
+                       f"{SEED_RANGE.high:,} and repeats from 1 to 10,000")
 
 
 def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode | None = None, seed: int = 0,
@@ -249,9 +289,7 @@ def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode | None = None,
     holds the simulator and radio settings (default: :class:`SimConfig`'s); ``mode``, when given, replaces its
     mode.
     """
-    if not (SEED_RANGE.holds(seed) and SEED_RANGE.holds(seed + repeats - 1) and whole(1, 10_000).holds(repeats)):
-        raise BadValue(f"seeds {seed} to {seed + repeats - 1}: every seed must be a whole number from 0 to "
-                         f"{SEED_RANGE.high:,} and repeats at most 10,000")
+    check_seeds(seed, repeats)
     make_agent(agent, checkpoint)  # fail here, before any worker starts, if the agent cannot be made
     ck = str(checkpoint) if checkpoint else None
     config = config or SimConfig()
@@ -331,8 +369,8 @@ def read_episodes_csv(path: Path) -> list[Episode]:
     out = []
     for i, row in enumerate(csv.DictReader(read_text(path).splitlines()), 2):
         try:
-            out.append(Episode(**{k: None if v == "" else v == "True" if k == "success" else int(v) if k in ints
-                                  else v if k in ("task", "map") else float(v) for k, v in row.items()}))
+            out.append(Episode.checked({k: None if v == "" else v == "True" if k == "success" else int(v) if k in ints
+                                        else v if k in ("task", "map") else float(v) for k, v in row.items()}))
         except (TypeError, ValueError):
             raise InputFileError(path, f"line {i} is not an episode of this piprl") from None
     return out

@@ -225,8 +225,10 @@ def _status(out: Path, variant: str) -> tuple[int, int] | None:
     doc = out / "train" / variant / "training.json"
     if not doc.exists():
         return None
-    d = read_json(doc)
-    return int(d["stages_done"]), int(d["stages"])
+    from piprl.experiments.train import read_training_json
+
+    d = read_training_json(doc)
+    return d["stages_done"], d["stages"]
 
 
 def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), max_minutes: float | None = None,
@@ -463,6 +465,7 @@ def collect_results(config: ReproduceConfig, out: Path) -> dict:
     """Everything the report shows, from the run folders as they are (a partial run gives a partial report)."""
     from piprl.experiments.evaluate import summarise
     from piprl.experiments.stats import Interval, mean_interval, per_target_means, runs_interval
+    from piprl.experiments.train import read_training_json
 
     res: dict = {"config": config.to_dict(), "training": {}, "evaluation": {}, "orderings": [], "missing": [],
                  "log": [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines() if line.strip()]
@@ -472,7 +475,7 @@ def collect_results(config: ReproduceConfig, out: Path) -> dict:
         if not doc.exists():
             res["missing"].append(f"training of {v}")
             continue
-        d = read_json(doc)
+        d = read_training_json(doc)
         res["training"][v] = {"stages_done": d["stages_done"], "stages": d["stages"], "records": d["records"]}
         if d["stages_done"] < d["stages"]:
             res["missing"].append(f"training of {v} ({d['stages_done']}/{d['stages']} stages)")

@@ -144,14 +144,15 @@ def stored_changes(folder: str | Path, changes: list[str]) -> list[str]:
     """The settings a stored run folder ran under that differ from today's defaults, as :func:`changed_settings`
     gives them (``mode`` left out): read from its ``settings.yaml``, which holds every setting, so that a default
     changed since still shows (a folder without one has its ``run.json``'s list, ``changes``); a setting of
-    :data:`INTRODUCED` the folder does not name ran at its old value. A file this piprl cannot read leaves
-    ``changes`` as they are."""
+    :data:`INTRODUCED` the folder does not name ran at its old value. Settings this piprl does not know leave
+    ``changes`` as they are; a file that is not YAML piprl reads is an ``InputFileError`` naming it."""
     path = Path(folder) / FILE_NAME
+    held = read_yaml(path) if path.exists() else None  # an unreadable file is an error naming it, not a guess
     try:
-        held = read_yaml(path) if path.exists() else parse_overrides(changes)
+        held = held if held is not None or path.exists() else parse_overrides(changes)
         old = parse_overrides([f"{k}={json.dumps(v)}" for k, v in INTRODUCED.items()])
         return changed_settings(settings_from_dict(_merge(old, held), str(path)), ignore=("mode",))
-    except (InputFileError, yaml.YAMLError, ValueError, TypeError, AttributeError):
+    except (ValueError, TypeError, AttributeError):  # settings of another piprl's: the folder's list stands
         return list(changes)
 
 
@@ -300,3 +301,22 @@ def _field_docs(cls, prefix: str) -> dict[str, str]:
         if (sub := _dataclass_of(tp)) is not None:
             out.update(_field_docs(sub, f"{prefix}{f}."))
     return out
+
+
+def setting_ranges(cls=SimConfig, prefix: str = "") -> dict[str, Any]:
+    """Dotted key → the :class:`~piprl.checks.Range` of every numeric setting below ``cls`` (docs/limits.md)."""
+    out: dict[str, Any] = {}
+    ranges = getattr(cls, "RANGES", {})
+    for f in dataclasses.fields(cls):
+        if f.name in ranges:
+            out[f"{prefix}{f.name}"] = ranges[f.name]
+        if (sub := _dataclass_of(typing.get_type_hints(cls)[f.name])) is not None:
+            out.update(setting_ranges(sub, f"{prefix}{f.name}."))
+    return out
+
+
+def ranges_table() -> str:
+    """The Markdown table of every setting's range that docs/limits.md holds."""
+    rows = ["| setting | range | why |", "|---|---|---|"]
+    rows += [f"| `{key}` | {r} | {r.why} |" for key, r in setting_ranges().items()]
+    return "\n".join(rows)

@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections import deque
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 from tqdm import tqdm
 
 from piprl.agents.learner import EpisodeLog, Learner, LearnerConfig, agent_name
 from piprl.agents.policy_agent import CHECKPOINT_FORMAT, CHECKPOINT_FORMATS, POLICY_FORMAT
-from piprl.checks import MAX_ENVS, MAX_EPISODES, MAX_HORIZON, check_ranges, whole
+from piprl.checks import MAX_ENVS, MAX_EPISODES, MAX_HORIZON, Range, check_ranges, whole
 from piprl.errors import BadValue
 from piprl.experiments.checkpoints import atomic_save, atomic_write_text, load_latest, saved_copies
 from piprl.experiments.settings import write_settings
@@ -66,12 +68,15 @@ class TrainConfig:
     num_envs: int = 4
     sim: SimConfig | None = None
 
+    RANGES: ClassVar[dict[str, Range]] = {
+        "max_episodes": whole(1, MAX_EPISODES), "window": whole(1, 1000), "min_successes": whole(1, 1000),
+        "min_episodes": whole(0, MAX_EPISODES), "rotation_tasks": whole(0, 1000),
+        "rotation_max_episodes": whole(1, MAX_EPISODES), "horizon": whole(1, MAX_HORIZON),
+        "checkpoint_every": whole(1, MAX_EPISODES),
+        "num_envs": whole(1, MAX_ENVS, why="each environment keeps its own maps in memory")}
+
     def __post_init__(self):
-        check_ranges(self, {"max_episodes": whole(1, MAX_EPISODES), "window": whole(1, 1000),
-                            "min_successes": whole(1, 1000), "min_episodes": whole(0, MAX_EPISODES),
-                            "rotation_tasks": whole(0, 1000), "rotation_max_episodes": whole(1, MAX_EPISODES),
-                            "horizon": whole(1, MAX_HORIZON), "checkpoint_every": whole(1, MAX_EPISODES),
-                            "num_envs": whole(1, MAX_ENVS)})
+        check_ranges(self, self.RANGES)
         if self.min_successes > self.window:
             raise BadValue(f"TrainConfig.min_successes: must be at most window = {self.window}, "
                              f"got {self.min_successes}")
@@ -359,6 +364,30 @@ def config_with(base: TrainConfig, **changes) -> TrainConfig:
     return replace(base, learner=replace(base.learner, **learner_fields), **changes)
 
 
+def read_training_json(path: str | Path) -> dict:
+    """A run's ``training.json``, its schema checked (an ``InputFileError`` naming the file otherwise): it is
+    input when a reproduction reports, or ``train-table`` compares, runs."""
+    from piprl.files import InputFileError, read_json
+
+    doc = read_json(path)
+
+    def count(v) -> bool:
+        return isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**31
+
+    def record(r) -> bool:
+        return (isinstance(r, dict) and isinstance(r.get("task"), str) and r.get("kind") in ("task", "rotation")
+                and count(r.get("episodes")) and (r.get("criterion_episodes") is None or count(r["criterion_episodes"]))
+                and isinstance(r.get("solved"), bool) and isinstance(r.get("seconds"), int | float)
+                and not isinstance(r.get("seconds"), bool) and math.isfinite(r["seconds"]))
+
+    if not (isinstance(doc, dict) and count(doc.get("stages_done")) and count(doc.get("stages"))
+            and isinstance(doc.get("records"), list) and all(record(r) for r in doc["records"])
+            and isinstance(doc.get("config"), dict) and isinstance(doc["config"].get("learner"), dict)):
+        raise InputFileError(path, "not the training.json of a piprl training run (stages_done, stages, config, "
+                                   "records of task, kind, episodes, criterion_episodes, solved, seconds)")
+    return doc
+
+
 def episodes_table(run_dirs: list[str | Path]) -> str:
     """A Markdown table of episodes and seconds per task for training runs side by side (from ``training.json``).
 
@@ -367,8 +396,12 @@ def episodes_table(run_dirs: list[str | Path]) -> str:
     """
     runs = []
     for d in run_dirs:
-        doc = json.loads((Path(d) / "training.json").read_text())
-        name = agent_name(LearnerConfig.from_dict(doc["config"]["learner"]))
+        doc = read_training_json(Path(d) / "training.json")
+        try:
+            name = agent_name(LearnerConfig.from_dict(doc["config"]["learner"]))
+        except (KeyError, TypeError, ValueError) as e:
+            raise BadValue(f"{Path(d) / 'training.json'}: its learner configuration is not this piprl's "
+                           f"({type(e).__name__})") from None
         runs.append((name, doc["records"]))
     tasks = list(dict.fromkeys(r["task"] for _, recs in runs for r in recs if r["kind"] == "task"))
     head = "| task | " + " | ".join(f"{n} episodes | {n} s" for n, _ in runs) + " |"

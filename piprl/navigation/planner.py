@@ -7,11 +7,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import skfmm
 
 from piprl.checks import Range, check_ranges, positive, whole
+from piprl.errors import BadValue
 from piprl.navigation.inflation import InflatedMap, box_round, inflated_at
 from piprl.navigation.kernels import (
     cells_in_view,
@@ -87,15 +89,18 @@ class PlannerConfig:
     turn_commit_deg: float = 45.0
     replan_on_berth: bool = True
 
+    RANGES: ClassVar[dict[str, Range]] = {
+        "radius_m": positive(2), "stg_cells": whole(1, 100), "lookahead_cells": whole(1, 10_000),
+        "aim_slack_m": Range(0, 10), "turn_threshold_deg": Range(0, 180), "lateral_tolerance_m": Range(0, 10),
+        "blocked_move_m": Range(0, 10), "margin_m": Range(0, 1000),
+        "window_growth": Range(1, 100, low_open=True),  # 1 would never grow the box: an endless loop
+        "forward_m": positive(5), "squeeze_m": Range(0, 2), "squeeze_speed": positive(1), "berth_m": Range(0, 2),
+        "unknown_speed": positive(1), "unknown_free_m": Range(0, 100), "turn_commit_deg": Range(0, 360)}
+
     def __post_init__(self):
-        check_ranges(self, {
-            "radius_m": positive(2), "stg_cells": whole(1, 100), "lookahead_cells": whole(1, 10_000),
-            "aim_slack_m": Range(0, 10), "turn_threshold_deg": Range(0, 180), "lateral_tolerance_m": Range(0, 10),
-            "blocked_move_m": Range(0, 10), "margin_m": Range(0, 1000),
-            "window_growth": Range(1, 100, low_open=True),  # 1 would never grow the box: an endless loop
-            "forward_m": positive(5), "squeeze_m": Range(0, self.radius_m if positive(2).holds(self.radius_m) else 2),
-            "squeeze_speed": positive(1), "berth_m": Range(0, 2), "unknown_speed": positive(1),
-            "unknown_free_m": Range(0, 100), "turn_commit_deg": Range(0, 360)})
+        check_ranges(self, self.RANGES)
+        if self.squeeze_m > self.radius_m:
+            raise BadValue(f"PlannerConfig.squeeze_m: must be at most radius_m = {self.radius_m}, got {self.squeeze_m}")
 
 
 def distance_field(blocked: np.ndarray, goal_rc: tuple[int, int], resolution_m: float,

@@ -6,7 +6,7 @@ import math
 import zlib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from scipy import ndimage
@@ -100,10 +100,12 @@ class SimConfig:
     classifier: str | None = None
     link_state_bias: float = 2.0
 
+    RANGES: ClassVar[dict[str, Range]] = {
+        "success_radius_m": positive(10), "horizon": whole(1, MAX_HORIZON, why="an episode's records grow with it"),
+        "option_steps": whole(1, 10_000), "arrive_m": positive(10), "link_state_bias": Range(-100, 100)}
+
     def __post_init__(self):
-        check_ranges(self, {"success_radius_m": positive(10), "horizon": whole(1, MAX_HORIZON),
-                            "option_steps": whole(1, 10_000), "arrive_m": positive(10),
-                            "link_state_bias": Range(-100, 100)})
+        check_ranges(self, self.RANGES)
         if self.mode not in ("full", "fast"):
             raise BadValue(f"SimConfig.mode: must be 'full' or 'fast', got {self.mode!r}")
         if self.fast_readings not in ("exact", "measured"):

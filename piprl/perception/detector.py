@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -29,8 +30,11 @@ class DetectorConfig:
     fov_deg: float = 90.0
     miss_probability: float = 0.1
 
+    RANGES: ClassVar[dict[str, Range]] = {"range_m": positive(100), "fov_deg": positive(360),
+                                          "miss_probability": Range(0, 1)}
+
     def __post_init__(self):
-        check_ranges(self, {"range_m": positive(100), "fov_deg": positive(360), "miss_probability": Range(0, 1)})
+        check_ranges(self, self.RANGES)
 
 
 class Detector:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -66,13 +67,16 @@ class SlamConfig:
     collision_logodds: float = 2.0
     known_map: bool = False
 
+    RANGES: ClassVar[dict[str, Range]] = {
+        "hit_logodds": positive(50), "miss_logodds": Range(-50, 0, high_open=True), "clamp_logodds": positive(100),
+        "search_xy_m": Range(0, 1), "step_xy_m": positive(1, why="the matcher window is also capped at 100,000 poses"),
+        "search_deg": Range(0, 45), "step_deg": positive(45),
+        "sigma_m": positive(10), "odometry_sigma_m": positive(10), "odometry_sigma_deg": positive(180),
+        "min_points": whole(0, 100_000), "min_gain": Range(0, 100), "obstacle_logodds": Range(-100, 100),
+        "collision_logodds": Range(0, 100)}
+
     def __post_init__(self):
-        check_ranges(self, {
-            "hit_logodds": positive(50), "miss_logodds": Range(-50, 0, high_open=True), "clamp_logodds": positive(100),
-            "search_xy_m": Range(0, 1), "step_xy_m": positive(1), "search_deg": Range(0, 45), "step_deg": positive(45),
-            "sigma_m": positive(10), "odometry_sigma_m": positive(10), "odometry_sigma_deg": positive(180),
-            "min_points": whole(0, 100_000), "min_gain": Range(0, 100), "obstacle_logodds": Range(-100, 100),
-            "collision_logodds": Range(0, 100)})
+        check_ranges(self, self.RANGES)
         # the scan matcher scores every pose of its window: keep the window's poses countable
         poses = (2 * self.search_xy_m / self.step_xy_m + 1) ** 2 * (2 * self.search_deg / self.step_deg + 1)
         if poses > MAX_MATCH_POSES:

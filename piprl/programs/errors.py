@@ -7,6 +7,8 @@ from collections.abc import Iterable
 
 from piprl.errors import InputError
 
+SHOWN_CHARS = 100  # of the offending line
+
 
 class ProgramError(InputError):
     """A program that cannot be parsed, grounded or evaluated.
@@ -28,8 +30,12 @@ class ProgramError(InputError):
         where = self.file if self.line is None else f"{self.file}:{self.line}:{self.column or 1}"
         text = f"{where}: error: {self.message}"
         if self.source_line is not None and self.line is not None:
-            caret = " " * max(0, (self.column or 1) - 1) + "^"
-            text += f"\n    {self.source_line.rstrip()}\n    {caret}"
+            line, at = self.source_line.rstrip(), max(0, (self.column or 1) - 1)
+            if len(line) > SHOWN_CHARS:  # a window around the column, so a huge line never floods the terminal
+                start = max(0, min(at - SHOWN_CHARS // 2, len(line) - SHOWN_CHARS))
+                line, at = ("…" if start else "") + line[start:start + SHOWN_CHARS] + "…", at - start + (1 if start
+                                                                                                       else 0)
+            text += f"\n    {line}\n    {' ' * at}^"
         return text
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from functools import cache
 from importlib import resources
 
@@ -86,7 +87,26 @@ def parse(text: str, file: str = "<string>") -> Tree:
         raise fail(f"cannot parse: {e}", None, None) from None
     _refuse_deep_nesting(tree, fail)
     _refuse_ambiguous_not(tree, text, fail)
+    _refuse_unreadable_numbers(tree, fail)
     return tree
+
+
+MAX_NUMBER_CHARS = 40  # a literal of more digits is no measurement; one of 401 digits reads as infinity
+
+
+def _refuse_unreadable_numbers(tree: Tree, fail) -> None:
+    """Every number written in a program must be finite as a float: infinity and NaN never enter a decision."""
+    for node in tree.iter_subtrees():
+        if node.data != "number":
+            continue
+        tok = node.children[0]
+        text = str(tok)
+        value = float(text)
+        if len(text) > MAX_NUMBER_CHARS or not math.isfinite(value) or (value != 0 and abs(value) < 1e-300):
+            shown = text if len(text) <= 20 else f"{text[:12]}… ({len(text)} characters)"
+            raise fail(f"the number {shown} is not a finite number piprl computes with (at most "
+                       f"{MAX_NUMBER_CHARS} characters, magnitudes from 1e-300 to 1e300)",
+                       getattr(tok, "line", None), getattr(tok, "column", None))
 
 
 MAX_DEPTH = 150

@@ -157,7 +157,7 @@ def _import(node: Tree, file: str, lines, base_dir, out, files, seen, vocabulary
         raise here.error("imports need a program loaded from a file", tok)
     path = (base_dir / pure).resolve()  # a symlink is followed to where it really points
     if path.parent != base_dir.resolve():
-        raise here.error(f"cannot import {target!r}: it leads outside the program's folder (to {path})", tok)
+        raise here.error(f"cannot import {target!r}: it is a link leading outside the program's folder", tok)
     if path in seen:
         return
     seen.add(path)

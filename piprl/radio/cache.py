@@ -15,6 +15,7 @@ from typing import BinaryIO
 import numpy as np
 
 from piprl.errors import BadValue
+from piprl.files import clip
 from piprl.radio.config import RadioConfig
 from piprl.radio.radiomap import RadioMap
 from piprl.radio.tracer import TracedPaths, receiver_grid, trace
@@ -84,22 +85,100 @@ _DTYPE_KINDS = {"rx_xy_m": "f", "power_dbm": "f", "phase_rad": "f", "delay_s": "
                 "nlos_order": "i", "interactions": "u", "objects": "u"}
 
 
-def read_radio_map(path: Path, key: str, config: RadioConfig) -> RadioMap:
+MAX_CACHE_BYTES = 4 * 1024 ** 3  # what one radio map may hold decompressed (a 200 m plan at 0.15 m and 25 paths: 2 GB)
+_SIONNA_INTERACTIONS = (0, 1, 2, 4, 8)  # none, specular, diffuse, refraction, diffraction
+
+
+def _headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """Each array's shape and dtype from its ``.npy`` header alone: nothing is decompressed beyond the header, so
+    a small file that would inflate to gigabytes is refused before it costs memory."""
+    import zipfile
+
+    out = {}
+    with zipfile.ZipFile(path) as zf:
+        for info in zf.infolist():
+            if not info.filename.endswith(".npy") or info.filename.count("/"):
+                raise ValueError(f"member {info.filename!r} is not an array")
+            with zf.open(info) as member:
+                version = np.lib.format.read_magic(member)
+                read = np.lib.format.read_array_header_1_0 if version == (1, 0) else \
+                    np.lib.format.read_array_header_2_0
+                shape, _, dtype = read(member)
+            out[info.filename[:-4]] = (tuple(shape), dtype)
+    return out
+
+
+def _check_layout(headers: dict, config: RadioConfig, receivers: int | None) -> None:
+    """The arrays a radio map of ``config`` holds, with their dtypes and shapes (``receivers`` of them when known),
+    within :data:`MAX_CACHE_BYTES`."""
+    names = {f.name for f in dataclasses.fields(TracedPaths)} | {"meta"}
+    if set(headers) != names:
+        raise ValueError(f"holds arrays {sorted(headers)}, not {sorted(names)}")
+    shape, dtype = headers["meta"]
+    if shape != () or dtype.kind != "U" or dtype.itemsize > 4 * 1024 * 1024:
+        raise ValueError("its metadata is not one short text")
+    n, p = headers["power_dbm"][0] if len(headers["power_dbm"][0]) == 2 else (-1, -1)
+    if n < 0 or not 1 <= p <= config.max_paths or (receivers is not None and n != receivers):
+        raise ValueError(f"power_dbm has shape {headers['power_dbm'][0]}, not ({receivers or 'N'}, "
+                         f"up to {config.max_paths})")
+    total = 0
+    for name, (shape, dtype) in headers.items():
+        if name == "meta":
+            continue
+        ok = (shape == (n, 2) if name == "rx_xy_m" else
+              len(shape) == 3 and shape[:2] == (n, p) and shape[2] <= max(config.max_depth, 1)
+              if name in ("interactions", "objects") else shape == (n, p))
+        if not ok or dtype.kind != _DTYPE_KINDS[name] or dtype.itemsize > 8:
+            raise ValueError(f"{name} has shape {shape} and dtype {dtype}")
+        total += int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+    if total > MAX_CACHE_BYTES:
+        raise ValueError(f"its arrays would take {total / 1024 ** 3:.1f} GiB")
+
+
+def _check_values(fields: dict[str, np.ndarray], config: RadioConfig, receivers: np.ndarray | None) -> None:
+    """Values a traced radio map of ``config`` can hold: the plan's own receiver lattice, powers below the
+    transmitted power, angles, phases and delays in range where a path is, Sionna's interaction codes."""
+    if receivers is not None and not np.array_equal(fields["rx_xy_m"], receivers):
+        raise ValueError("its receivers are not this plan's receiver lattice")
+    if not np.isfinite(fields["rx_xy_m"]).all():
+        raise ValueError("receiver positions are not finite")
+    power = fields["power_dbm"]
+    path = np.isfinite(power)
+    if np.isinf(power).any() or (power[path] > config.tx_power_dbm + 1e-3).any() or (power[path] < -1000).any():
+        raise ValueError("it holds powers no path can have (above the transmitted power, or infinite)")
+    for name, low, high in (("aoa_deg", -180, 180), ("aod_deg", -180, 180), ("phase_rad", -np.pi - 1e-3, np.pi + 1e-3),
+                            ("delay_s", 0, 1e-3)):
+        v = fields[name][path]
+        if not (np.isfinite(v).all() and (v >= low).all() and (v <= high).all()):
+            raise ValueError(f"{name} is out of range where a path is")
+    order = fields["nlos_order"]
+    if (order < -1).any() or (order > 2 * max(config.max_depth, 1)).any():
+        raise ValueError("nlos_order is out of range")
+    if not np.isin(fields["interactions"], _SIONNA_INTERACTIONS).all() or (fields["objects"] > 3).any():
+        raise ValueError("interactions or objects hold codes the tracer never writes")
+
+
+def read_radio_map(path: Path, key: str, config: RadioConfig, receivers: np.ndarray | None = None) -> RadioMap:
     """Read a cached radio map, refusing anything that is not exactly the one asked for.
 
-    Any failure to read or to validate (bad zip, failed CRC, a damaged stream or array header, metadata of
-    the wrong shape or type, missing or mistyped arrays, inconsistent shapes) means "corrupt"; a different key
-    or format version means "stale". Either way the caller rebuilds; nothing in the file is trusted first.
+    Nothing in the file is trusted first: it must be a regular file; every array's header is checked (names,
+    dtypes, shapes against ``config`` and the ``(N, 2)`` ``receivers`` of the plan's lattice, the total size)
+    before any array is decompressed; then the metadata (format version and content key) and every value
+    (:func:`_check_values`). Any failure means "corrupt" (or "stale": another key or format version), and the
+    caller rebuilds.
 
     Raises:
         ValueError: the file is corrupt or stale.
     """
     try:
+        if not path.is_file():
+            raise ValueError("not a regular file")
+        _check_layout(_headers(path), config, None if receivers is None else len(receivers))
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"][()]))
             fields = {f.name: np.asarray(z[f.name]) for f in dataclasses.fields(TracedPaths)}
     except Exception as e:  # zlib, zip, npy-header and JSON errors alike: the file cannot be read
-        raise ValueError(f"corrupt radio map {path}: {type(e).__name__}: {e}") from e
+        raise ValueError(f"corrupt radio map {path}: {type(e).__name__}: {clip(str(e), 160)}") from e
     if not isinstance(meta, dict):
         raise ValueError(f"corrupt radio map {path}: metadata is a {type(meta).__name__}, not an object")
     if meta.get("format") != FORMAT_VERSION or meta.get("key") != key:
@@ -108,20 +187,10 @@ def read_radio_map(path: Path, key: str, config: RadioConfig) -> RadioMap:
     if not (isinstance(meta.get("plan"), str) and isinstance(tx, list) and len(tx) == 2
             and all(isinstance(v, int | float) and np.isfinite(v) for v in tx)):
         raise ValueError(f"corrupt radio map {path}: metadata 'plan' or 'tx_xy_m' is missing or malformed")
-    for name, arr in fields.items():
-        if arr.dtype.kind != _DTYPE_KINDS[name]:
-            raise ValueError(f"corrupt radio map {path}: {name} has dtype {arr.dtype}")
-    if fields["power_dbm"].ndim != 2:
-        raise ValueError(f"corrupt radio map {path}: power_dbm has shape {fields['power_dbm'].shape}")
-    n, p = fields["power_dbm"].shape
-    for name, arr in fields.items():
-        ok = (arr.shape == (n, 2) if name == "rx_xy_m" else
-              arr.ndim == 3 and arr.shape[:2] == (n, p) if name in ("interactions", "objects") else
-              arr.shape == (n, p))
-        if not ok:
-            raise ValueError(f"corrupt radio map {path}: {name} has shape {arr.shape}")
-    if not np.isfinite(fields["rx_xy_m"]).all():
-        raise ValueError(f"corrupt radio map {path}: receiver positions are not finite")
+    try:
+        _check_values(fields, config, receivers)
+    except ValueError as e:
+        raise ValueError(f"corrupt radio map {path}: {e}") from None
     paths = TracedPaths(**{k: v.astype(np.float64) if v.dtype == np.float32 else v
                            for k, v in fields.items()})
     return RadioMap(meta["plan"], (float(tx[0]), float(tx[1])), config, paths)
@@ -168,9 +237,10 @@ def load_or_build(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioCo
     tx_xy_m = check_transmitter(plan, tx_xy_m)
     key = radio_map_key(plan, tx_xy_m, config)
     path = radio_map_path(plan, tx_xy_m, config, cache_dir)
+    receivers = receiver_grid(plan, config)
     if path.exists() and not rebuild:
         try:
-            return read_radio_map(path, key, config)
+            return read_radio_map(path, key, config, receivers)
         except ValueError as e:
             log.warning("%s; rebuilding it", e)
     # the first run of any command traces its radio maps: say so, rather than sit silent for seconds
@@ -184,4 +254,4 @@ def load_or_build(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioCo
         return _as_cached(radio_map)
     # the cache stores float32: hand back what a later load will see, so a run never depends on whether the
     # map was traced or read (a resumed training run found the difference)
-    return read_radio_map(path, key, config)
+    return read_radio_map(path, key, config, receivers)

@@ -7,6 +7,7 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 from piprl.checks import Range, check_ranges, positive, whole
 from piprl.errors import BadValue
@@ -24,10 +25,12 @@ RADIO_RANGES = {
     "noise_figure_db": Range(0, 30), "tx_height_m": positive(20), "rx_height_m": positive(20),
     "ceiling_height_m": positive(20), "wall_overhang_m": Range(0, 5), "wall_thickness_m": positive(1),
     "furniture_thickness_m": positive(1), "polygon_tolerance_m": Range(0, 1),
-    "max_depth": whole(0, 10),  # each interaction multiplies the paths the solver keeps
-    "wall_core_db_per_m": Range(0, 10_000), "samples_per_src": whole(1, 10_000_000),
-    "rx_spacing_cells": whole(1, 100), "rx_chunk": whole(1, 1_000_000),
-    "max_paths": whole(1, 100),  # the arrays of a radio map hold max_paths per receiver
+    "max_depth": whole(0, 10, why="each interaction multiplies the paths the solver follows"),
+    "wall_core_db_per_m": Range(0, 10_000),
+    "samples_per_src": whole(1, 10_000_000, why="the solver's time and memory grow with the rays"),
+    "rx_spacing_cells": whole(1, 100),
+    "rx_chunk": whole(1, 1_000_000, why="rays × rx_chunk is also capped at 15,000,000 (about 11 GB)"),
+    "max_paths": whole(1, 100, why="a radio map holds max_paths slots per receiver"),
     "outage_snr_db": Range(-100, 100),
 }
 
@@ -116,8 +119,10 @@ class RadioConfig:
     max_paths: int = 25
     outage_snr_db: float = -10.0
 
+    RANGES: ClassVar[dict[str, Range]] = RADIO_RANGES
+
     def __post_init__(self):
-        check_ranges(self, RADIO_RANGES)
+        check_ranges(self, self.RANGES)
         if self.samples_per_src * self.rx_chunk > MAX_RAY_RECEIVERS:
             raise BadValue(f"RadioConfig.rx_chunk: {self.samples_per_src:,} rays × {self.rx_chunk:,} receivers per "
                              f"solver call is more than {MAX_RAY_RECEIVERS:,} (the solver's memory grows with both: "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import ClassVar
 
 import numpy as np
 
@@ -32,10 +33,13 @@ class DepthSensorConfig:
     max_range_m: float = 3.2
     step_fraction: float = 0.25
 
+    RANGES: ClassVar[dict[str, Range]] = {
+        "fov_deg": Range(0, 360, low_open=True, high_open=True),
+        "num_rays": whole(1, 3600, why="every step casts each ray"), "max_range_m": positive(100),
+        "step_fraction": Range(0.01, 1, why="a ray marches max_range_m / (step_fraction × cell) steps")}
+
     def __post_init__(self) -> None:
-        check_ranges(self, {"fov_deg": Range(0, 360, low_open=True, high_open=True), "num_rays": whole(1, 3600),
-                            "max_range_m": positive(100),
-                            "step_fraction": Range(0.01, 1)})  # rays march max_range / (step × cell) steps
+        check_ranges(self, self.RANGES)
 
     @cached_property
     def ray_offsets_deg(self) -> np.ndarray:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gzip
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,7 @@ import yaml
 from PIL import Image, UnidentifiedImageError
 from skimage.draw import polygon as raster_polygon
 
-from piprl.files import MAX_TEXT_BYTES, InputFileError, parse_json, read_text, read_yaml
+from piprl.files import MAX_TEXT_BYTES, InputFileError, brief, clip, parse_json, read_text, read_yaml, regular_file
 from piprl.world.edit import reclassify
 from piprl.world.floorplan import CellClass, FloorPlan, classify_obstacles
 
@@ -41,6 +42,10 @@ def load_gibson_grid(path: str | Path, name: str | None = None) -> FloorPlan:
     """
     path = Path(path)
     try:
+        regular_file(path)
+    except InputFileError as e:
+        raise MapFormatError(path, e.detail) from None
+    try:
         with (gzip.open(path) if path.suffix == ".gz" else open(path, "rb")) as f:
             raw = f.read(MAX_TEXT_BYTES + 1)  # a capped read: a small .gz can inflate to gigabytes
     except (OSError, EOFError) as e:
@@ -51,6 +56,8 @@ def load_gibson_grid(path: str | Path, name: str | None = None) -> FloorPlan:
         text = raw.decode("ascii")
     except UnicodeDecodeError as e:
         raise MapFormatError(path, "not a text grid of comma-separated integers") from e
+    first = next((line for line in text.splitlines() if line.strip()), "")
+    _check_size(path, text.count("\n") + 1, first.count(",") + 1)  # before a row is parsed: rows cost memory
     rows = []
     for i, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
@@ -59,8 +66,8 @@ def load_gibson_grid(path: str | Path, name: str | None = None) -> FloorPlan:
         try:
             rows.append(np.array([int(f) for f in fields], dtype=np.int16))
         except ValueError:
-            bad = next(f for f in fields if not f.strip().lstrip("-").isdigit())
-            raise MapFormatError(path, f"{bad!r} is not an integer cell value", line=i) from None
+            bad = next((f for f in fields if re.fullmatch(r"\s*-?\d+\s*", f) is None), fields[0])
+            raise MapFormatError(path, f"{brief(bad)} is not an integer cell value", line=i) from None
         except OverflowError:
             bad = next(f for f in fields if abs(int(f)) > 32767)
             raise MapFormatError(path, f"cell value {bad} is not 0, 1 or 2", line=i) from None
@@ -109,7 +116,7 @@ def load_ros_map(yaml_path: str | Path, name: str | None = None) -> FloorPlan:
     def number(key: str) -> float:
         v = meta[key]
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise MapFormatError(yaml_path, f"{key} must be a finite number, got {v!r}")
+            raise MapFormatError(yaml_path, f"{key} must be a finite number, got {brief(v)}")
         return float(v)
 
     resolution = number("resolution")
@@ -124,24 +131,26 @@ def load_ros_map(yaml_path: str | Path, name: str | None = None) -> FloorPlan:
             or not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in origin)
             or max(abs(v) for v in origin[:2]) > 1e6):
         raise MapFormatError(yaml_path, f"origin must be a list [x, y, yaw] of finite numbers (|x|, |y| <= 1e6 m), "
-                             f"got {origin!r}")
+                             f"got {brief(origin)}")
     if abs(origin[2]) > 1e-9:
         raise MapFormatError(yaml_path, f"rotated maps are not supported (origin yaw {origin[2]})")
     negate = meta.get("negate", 0)
     if negate not in (0, 1):
-        raise MapFormatError(yaml_path, f"negate must be 0 or 1, got {negate!r}")
+        raise MapFormatError(yaml_path, f"negate must be 0 or 1, got {brief(negate)}")
     mode = meta.get("mode", "trinary")
     if mode not in ("trinary", "scale"):
-        raise MapFormatError(yaml_path, f"mode {mode!r} is not supported (use trinary or scale)")
+        raise MapFormatError(yaml_path, f"mode {brief(mode)} is not supported (use trinary or scale)")
     if not isinstance(meta["image"], str):
-        raise MapFormatError(yaml_path, f"image must be a file name, got {meta['image']!r}")
+        raise MapFormatError(yaml_path, f"image must be a file name, got {brief(meta['image'])}")
     image_path = (yaml_path.parent / meta["image"]).resolve()
+    if image_path.exists() and not image_path.is_file():
+        raise MapFormatError(yaml_path, f"image {brief(meta['image'])} is not a regular file")
     try:
         with Image.open(image_path) as im:
             _check_size(image_path, im.size[1], im.size[0])  # before decoding: a small file can be huge
             pixels = np.asarray(im.convert("L"), dtype=float)
     except FileNotFoundError:
-        raise MapFormatError(yaml_path, f"image {meta['image']!r} not found at {image_path}") from None
+        raise MapFormatError(yaml_path, f"image {brief(meta['image'])} not found at {image_path}") from None
     except Image.DecompressionBombError:
         raise MapFormatError(image_path, f"the image has more than {MAX_CELLS:,} pixels") from None
     except (UnidentifiedImageError, OSError) as e:
@@ -222,12 +231,13 @@ def load_wall_json(path: str | Path, name: str | None = None) -> FloorPlan:
         raise MapFormatError(path, "expected a JSON object with a 'walls' list of polygons")
     unknown_keys = set(doc) - {"resolution_m", "bounds_m", "walls", "furniture", "name"}
     if unknown_keys:
-        raise MapFormatError(path, f"unknown key(s): {', '.join(sorted(unknown_keys))}")
+        raise MapFormatError(path, f"unknown key(s): {clip(', '.join(sorted(unknown_keys)))}")
+    _plan_name(path, doc)
     res = doc.get("resolution_m", GIBSON_RESOLUTION_M)
     if (isinstance(res, bool) or not isinstance(res, int | float) or not math.isfinite(res)
             or not MIN_RESOLUTION_M <= res <= MAX_RESOLUTION_M):
         raise MapFormatError(path, f"resolution_m must be a number from {MIN_RESOLUTION_M} to {MAX_RESOLUTION_M} "
-                             f"m, got {res!r}")
+                             f"m, got {brief(res)}")
 
     def polygons(key: str) -> list[np.ndarray]:
         value = doc.get(key, [])
@@ -252,7 +262,7 @@ def load_wall_json(path: str | Path, name: str | None = None) -> FloorPlan:
         if (not isinstance(b, list) or len(b) != 4
                 or not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in b)
                 or not (b[0] < b[2] and b[1] < b[3])):
-            raise MapFormatError(path, f"bounds_m must be [x_min, y_min, x_max, y_max], got {b!r}")
+            raise MapFormatError(path, f"bounds_m must be [x_min, y_min, x_max, y_max], got {brief(b)}")
         x_min, y_min, x_max, y_max = map(float, b)
     else:
         allv = np.concatenate(walls + furniture)
@@ -269,6 +279,13 @@ def load_wall_json(path: str | Path, name: str | None = None) -> FloorPlan:
             rr, cc = raster_polygon(rows, cols, shape=(h, w))
             cells[rr, cc] = kind
     return FloorPlan(cells, float(res), origin, name or doc.get("name") or path.stem)
+
+
+def _plan_name(path: Path, doc: dict) -> str | None:
+    named = doc.get("name")
+    if named is not None and (not isinstance(named, str) or len(named) > 200):
+        raise MapFormatError(path, f"name must be a text of at most 200 characters, got {brief(named)}")
+    return named
 
 
 def load_floorplan(path: str | Path, name: str | None = None) -> FloorPlan:

@@ -88,3 +88,22 @@ def test_a_checkpoint_that_is_not_a_dict_is_unreadable(tmp_path):
     torch.save([1, 2, 3], tmp_path / "c.pt")
     with pytest.raises(InputError, match="holds a list"):
         load_latest(tmp_path / "c.pt")
+
+
+def test_a_kill_after_the_last_checkpoint_and_before_training_json_leaves_it_right_on_resume(tmp_path):
+    """``kill -9`` between the final checkpoint and the rename of ``training.json``: the checkpoint is complete, but
+    ``training.json`` still says one stage less and its ``.tmp`` lies beside it. Resuming writes it from the
+    checkpoint, and the ``.tmp`` is gone."""
+    out = tmp_path / "run"
+    assert _piprl(*TRAIN, "--out", str(out), "--max-tasks", "1").returncode == 0
+    stale = (out / "training.json").read_text()
+    assert _piprl("train", "--out", str(out), "--resume", "--quiet").returncode == 0
+    (out / "training.json").write_text(stale)  # what the kill left
+    (out / "training.json.tmp").write_text(stale[: len(stale) // 2])
+    resumed = _piprl("train", "--out", str(out), "--resume", "--quiet")
+    assert resumed.returncode == 0, resumed.stderr
+    import json
+
+    doc = json.loads((out / "training.json").read_text())
+    assert doc["stages_done"] == doc["stages"] == 2 and sum(r["episodes"] for r in doc["records"]) == 4
+    assert not (out / "training.json.tmp").exists()

@@ -11,6 +11,7 @@ from piprl.cli import main
 from piprl.experiments.reproduce import ReproduceConfig
 from piprl.experiments.settings import (
     changed_settings,
+    leaves,
     load_settings,
     parse_overrides,
     settings_from_dict,
@@ -171,3 +172,20 @@ def test_a_classifier_of_ones_own_is_a_setting(tmp_path, caplog):
     run.write_text("classifier: models/none.pt\n")
     with pytest.raises(ValueError, match="classifier: no such file"):
         load_settings(run)
+
+
+def test_every_numeric_setting_has_a_range_and_the_docs_list_it():
+    """Each int or float setting below SimConfig is in its class's RANGES, and docs/limits.md holds the table."""
+    import typing
+    from pathlib import Path
+
+    from piprl.experiments.settings import ranges_table, setting_ranges
+
+    numeric = [k for k, v in leaves(settings_to_dict(SimConfig())) if isinstance(v, int | float)
+               and not isinstance(v, bool)]
+    missing = [k for k in numeric if k not in setting_ranges()
+               and not k.startswith("radio.rx_offset_cells")]  # a pair, checked on its own
+    assert not missing, missing
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "limits.md").read_text()
+    assert ranges_table() in docs, "docs/limits.md: paste the table of piprl.experiments.settings.ranges_table()"
+    assert typing.get_type_hints(SimConfig)  # the walk above reads the annotations

@@ -72,10 +72,13 @@ def test_imports_must_be_regular_files_beside_the_program(tmp_path):
     outside.mkdir()
     (outside / "secret.rlang").write_text("Constant secret := 42\n")
     (tmp_path / "x.rlang").symlink_to(outside / "secret.rlang")  # a symlink that leads out of the folder
-    refused(lambda: load_program(tmp_path / "main.rlang"), "leads outside the program's folder")
+    refused(lambda: load_program(tmp_path / "main.rlang"), "a link leading outside the program's folder")
+    with pytest.raises(ProgramError) as e:
+        load_program(tmp_path / "main.rlang")
+    assert "elsewhere" not in str(e.value) and "secret" not in str(e.value)  # the target is never shown
     (tmp_path / "x.rlang").unlink()
     (tmp_path / "x.rlang").symlink_to("/dev/zero")
-    refused(lambda: load_program(tmp_path / "main.rlang"), "leads outside")
+    refused(lambda: load_program(tmp_path / "main.rlang"), "leading outside")
     (tmp_path / "x.rlang").unlink()
     os.mkfifo(tmp_path / "x.rlang")  # reading a FIFO would block for ever
     refused(lambda: load_program(tmp_path / "main.rlang"), "not a regular file")

@@ -73,7 +73,7 @@ def test_string_arrays_are_corrupt(cached, tmp_path):
         arrays = {k: z[k] for k in z.files}
     arrays["power_dbm"] = np.full(arrays["power_dbm"].shape, "x")
     np.savez(tmp_path / "s.npz", **arrays)
-    with pytest.raises(ValueError, match="power_dbm has dtype"):
+    with pytest.raises(ValueError, match=r"power_dbm has shape .* and dtype <U1"):
         read_radio_map(tmp_path / "s.npz", key, CONFIG)
 
 
@@ -116,3 +116,68 @@ def test_save_then_read_round_trip(cached, tmp_path):
     key = radio_map_key(plan, tx, CONFIG)
     save_radio_map(rm, tmp_path / "m.npz", key)
     assert _same(read_radio_map(tmp_path / "m.npz", key, CONFIG), rm)
+
+
+def _crafted(cached, tmp_path, name, **changes):
+    """The cached map saved again with some arrays replaced, under the right key and format."""
+    plan, tx, _, rm, _ = cached
+    paths = dataclasses.replace(rm.paths, **changes)
+    f = tmp_path / f"{name}.npz"
+    save_radio_map(dataclasses.replace(rm, paths=paths), f, radio_map_key(plan, tx, CONFIG))
+    return f
+
+
+def test_a_small_file_that_would_inflate_to_gigabytes_is_refused_from_its_headers(cached, tmp_path):
+    import resource
+    import time
+    import zipfile
+
+    plan, tx, _, rm, path = cached
+    f = tmp_path / "bomb.npz"
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            if info.filename == "power_dbm.npy":  # 4 GiB of zeros, a few MB compressed
+                with dst.open("power_dbm.npy", "w", force_zip64=True) as out:
+                    n = 1024 ** 3
+                    np.lib.format.write_array_header_1_0(out, {"descr": "<f4", "fortran_order": False,
+                                                               "shape": (n // 25, 25)})
+                    block = bytes(64 * 1024 * 1024)
+                    for _ in range(4 * n // len(block)):
+                        out.write(block)
+            else:
+                dst.writestr(info, src.read(info))
+    assert f.stat().st_size < 16 * 1024 * 1024
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match=r"corrupt radio map .*power_dbm has shape"):
+        read_radio_map(f, radio_map_key(plan, tx, CONFIG), CONFIG, rm.paths.rx_xy_m)
+    assert time.perf_counter() - t0 < 5
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 200 * 1024  # kB: nothing was inflated
+
+
+@pytest.mark.parametrize("what, change, match", [
+    ("one receiver far away", lambda p: {"rx_xy_m": np.where(np.arange(len(p.rx_xy_m))[:, None] == 0,
+                                                            [1e6, -1e6], p.rx_xy_m)}, "receiver lattice"),
+    ("500 dBm", lambda p: {"power_dbm": np.where(np.isfinite(p.power_dbm), 500.0, np.nan)}, "powers no path"),
+    ("NaN angles where paths are", lambda p: {"aoa_deg": np.full_like(p.aoa_deg, np.nan)}, "aoa_deg is out of range"),
+    ("an unknown interaction", lambda p: {"interactions": np.full_like(p.interactions, 77)}, "codes the tracer"),
+])
+def test_crafted_values_with_the_right_key_are_not_trusted(cached, tmp_path, what, change, match):
+    """Right key, types and shapes, values no traced map has: the receivers are not this plan's lattice, or
+    powers, angles or codes are out of range. The cache refuses them, and load_or_build traces the map again."""
+    plan, tx, _, rm, _ = cached
+    f = _crafted(cached, tmp_path, what.replace(" ", "_"), **change(rm.paths))
+    with pytest.raises(ValueError, match=match):
+        read_radio_map(f, radio_map_key(plan, tx, CONFIG), CONFIG, rm.paths.rx_xy_m)
+
+
+def test_a_cache_file_that_is_a_fifo_is_rebuilt_without_blocking(tmp_path, caplog):
+    import os
+
+    plan = box_room(41, 31)
+    path = radio_map_path(plan, (0.5, -0.5), CONFIG, tmp_path)
+    path.parent.mkdir(parents=True)
+    os.mkfifo(path)
+    with caplog.at_level(logging.WARNING, logger="piprl"):
+        rm = load_or_build(plan, (0.5, -0.5), CONFIG, cache_dir=tmp_path)
+    assert "not a regular file" in caplog.text and path.is_file() and len(rm.paths.rx_xy_m)
