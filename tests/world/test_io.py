@@ -55,7 +55,7 @@ def test_gibson_grid_unreadable(tmp_path):
     (tmp_path / "b.out.gz").write_bytes(b"not gzip at all")
     with pytest.raises(MapFormatError, match="cannot read the file"):
         load_gibson_grid(tmp_path / "b.out.gz")
-    with pytest.raises(MapFormatError, match="missing.out: no such file"):
+    with pytest.raises(MapFormatError, match=r"missing\.out: no such file"):
         load_gibson_grid(tmp_path / "missing.out")
 
 
