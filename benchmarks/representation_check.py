@@ -56,7 +56,7 @@ def evaluate_los(agent: str, checkpoint: Path | None, repeats: int, out: Path, j
 
     store = evaluation_folder(out, agent, "full", checkpoint)
     return evaluate(agent, los_tasks(TEST_MAPS), repeats=repeats, mode="full", checkpoint=checkpoint, store=store,
-                    oracle=oracle, backend=Backend(jobs=jobs))
+                    oracle=oracle, backend=Backend(workers=jobs))
 
 
 def npl_by_task(episodes: list) -> dict[str, float]:
