@@ -53,7 +53,8 @@ def digest(rows) -> str:
 
 def random_hash(tasks: list[str], mode: str, jobs: int) -> tuple[str, int]:
     chunks = [tasks[i::jobs * 4] for i in range(jobs * 4) if tasks[i::jobs * 4]]
-    rows = sorted(r for _, part in run_jobs(_random_job, [(c, mode) for c in chunks], Backend(workers=jobs)) for r in part)
+    jobs_args = [(c, mode) for c in chunks]
+    rows = sorted(r for _, part in run_jobs(_random_job, jobs_args, Backend(workers=jobs)) for r in part)
     return digest(rows), sum(len(a) for _, a in rows)
 
 
