@@ -16,8 +16,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from piprl.experiments.parallel import one_core
 from piprl.experiments.settings import load_settings
+from piprl.jobs import one_core
 from piprl.navigation.envs import WinLowLevelEnv, WinWaypointEnv
 
 

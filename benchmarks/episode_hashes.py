@@ -21,14 +21,14 @@ import json
 
 import numpy as np
 
-from piprl.experiments.parallel import Backend, run_jobs
+from piprl.jobs import Backend, run_jobs
 
 FULL_TASKS = "A1,A8,P2,P9,Q3,Q7,R4,R10,S5,S8,T1,T9,U6,U10"
 
 
 def random_episode(task: str, mode: str, seed: int) -> list[str]:
     """The low-level actions of one episode whose every decision is a seeded uniform draw of an angle."""
-    from piprl.experiments.parallel import one_core
+    from piprl.jobs import one_core
     from piprl.navigation.envs import WinOptionEnv
 
     one_core()

@@ -11,8 +11,9 @@ import json
 import statistics
 import time
 
-from piprl.experiments.evaluate import make_agent, run_episode
-from piprl.experiments.parallel import one_core
+from piprl.agents.registry import make_agent
+from piprl.experiments.evaluate import run_episode
+from piprl.jobs import one_core
 from piprl.navigation.envs import WinOptionEnv
 
 

@@ -82,12 +82,12 @@ def main() -> None:
         ap.error("--per-map must be 1 or more")
 
     from piprl.cli.radio import _task_jobs
-    from piprl.experiments.parallel import one_core
-    from piprl.experiments.wan_reference import WAN_TX3_XY_M, read_wan_csv, receivers_on_lattice
+    from piprl.jobs import one_core
     from piprl.radio.cache import load_or_build
     from piprl.radio.classifier import LinkStateClassifier, confusion, train
     from piprl.radio.config import RadioConfig
     from piprl.radio.training import sample_estimates
+    from piprl.radio.wan_reference import WAN_TX3_XY_M, read_wan_csv, receivers_on_lattice
     from piprl.world import load_bundled
 
     one_core()

@@ -23,8 +23,8 @@ import numpy as np
 
 def _task(agent_name: str, task_id: str, seeds: list[int]) -> list[tuple[list[int], list[int]]]:
     """(estimates, true states) at the start and after each decision, per episode."""
-    from piprl.experiments.evaluate import make_agent
-    from piprl.experiments.parallel import one_core
+    from piprl.agents.registry import make_agent
+    from piprl.jobs import one_core
     from piprl.navigation.envs import WinOptionEnv
     from piprl.radio.features import LINK_STATE
 

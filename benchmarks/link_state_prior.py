@@ -23,7 +23,7 @@ from collections import Counter
 import numpy as np
 import torch
 
-from piprl.experiments.parallel import one_core
+from piprl.jobs import one_core
 
 RULES = {"outage worst": lambda a, b: (4 if b == 0 else b) > (4 if a == 0 else a),
          "outage ignored": lambda a, b: a != 0 and b != 0 and b > a,

@@ -26,7 +26,7 @@ def _episodes(task_id: str, mode: str, slide: bool, seeds: list[int], planner: d
               known_map: bool = False) -> list[tuple]:
     from piprl.agents.baselines import OracleAgent
     from piprl.experiments.evaluate import run_episode
-    from piprl.experiments.parallel import one_core
+    from piprl.jobs import one_core
     from piprl.navigation.envs import WinOptionEnv
     from piprl.navigation.simulator import SimConfig
 

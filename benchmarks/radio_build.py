@@ -11,10 +11,10 @@ import dataclasses
 import statistics
 import time
 
-from piprl.experiments.wan_reference import WAN_TX3_XY_M
 from piprl.radio.config import RadioConfig
 from piprl.radio.scene import sionna_scene
 from piprl.radio.tracer import receiver_grid, trace
+from piprl.radio.wan_reference import WAN_TX3_XY_M
 from piprl.world import load_bundled
 
 SETTINGS = {  # the default first, then one change each

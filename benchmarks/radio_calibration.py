@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from piprl.experiments.parallel import Backend, run_jobs
+from piprl.jobs import Backend, run_jobs
 from piprl.radio.config import RadioConfig
 
 WAN_CSV = Path(__file__).resolve().parents[2] / "shared" / "data" / "wan_bowlus" / "Bowlus_Tx_3_beam_search.csv.gz"
@@ -36,7 +36,7 @@ def _config(settings: dict) -> RadioConfig:
 
 
 def _compare(csv: str, settings: dict, cache_dir: str | None) -> dict:
-    from piprl.experiments.wan_reference import WAN_TX3_XY_M, compare_with_wan
+    from piprl.radio.wan_reference import WAN_TX3_XY_M, compare_with_wan
 
     r = compare_with_wan(Path(csv), WAN_TX3_XY_M, Path(cache_dir) if cache_dir else None, _config(settings))
     recall = r["recall"]

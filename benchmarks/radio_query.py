@@ -1,7 +1,7 @@
 """Per-query cost of the mmWave observation: channel lookup + beam-sweep synthesis + WAN estimation.
 
 Runs alternate between the BLAS library's own thread count and one thread (what piprl's jobs use,
-:func:`piprl.experiments.parallel.one_core`). ``--busy N`` keeps N other processes spinning meanwhile, as the
+:func:`piprl.jobs.one_core`). ``--busy N`` keeps N other processes spinning meanwhile, as the
 other jobs of a parallel run keep the cores busy. The last line is JSON.
 """
 

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from piprl.experiments.parallel import one_core
+from piprl.jobs import one_core
 from piprl.navigation.simulator import SimConfig, WinSimulator
 from piprl.navigation.tasks import task_by_id
 

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from piprl.experiments.parallel import Backend
 from piprl.experiments.stats import difference_interval, mean_interval, per_target_means
+from piprl.jobs import Backend
 
 TRAIN_MAPS, TEST_MAPS = "ABCDEFGHIJKLMNO", "PQRSTU"
 

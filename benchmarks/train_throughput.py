@@ -12,7 +12,7 @@ import statistics
 import time
 
 from piprl.agents.learner import Learner, LearnerConfig
-from piprl.experiments.parallel import one_core
+from piprl.jobs import one_core
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import SimConfig
 

@@ -32,8 +32,9 @@ def _attribute(task_id: str, agent_name: str, checkpoint: str | None, mode: str,
     """Actions by ``(why, estimate, truth)`` over ``seeds`` of one task, with the episodes' totals."""
     import math
 
-    from piprl.experiments.evaluate import make_agent, run_episode
-    from piprl.experiments.parallel import one_core
+    from piprl.agents.registry import make_agent
+    from piprl.experiments.evaluate import run_episode
+    from piprl.jobs import one_core
     from piprl.navigation.envs import WinOptionEnv
     from piprl.world.robot import wrap_deg
 

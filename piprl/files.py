@@ -1,11 +1,14 @@
-"""Reading files that come from outside: a size cap, UTF-8, JSON that cannot nest the reader to death, and the
-file named in every error."""
+"""Files in and out: reading what comes from outside (a size cap, regular files only, UTF-8, bounded JSON and YAML,
+weights that run no code, the file named in every error) and writing so that no crash leaves half a file."""
 
 from __future__ import annotations
 
 import json
+import os
+import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 from piprl.errors import BadValue
 
@@ -158,6 +161,51 @@ def clip(text: str, limit: int = 120) -> str:
     """``text`` on one line, cut to about ``limit`` characters."""
     text = " ".join(str(text).split())
     return text if len(text) <= limit else f"{text[:limit]}… ({len(text):,} characters)"
+
+
+def write_atomically(path: str | Path, write: Callable[[BinaryIO], None], keep_previous: bool = False) -> None:
+    """``write(f)`` into a temporary file beside ``path``, synced, then renamed over it: a crash at any point
+    leaves the old file or the new one whole, never a part of one.
+
+    By default the temporary file has a name of its own, so processes writing one path at once never mix their
+    bytes, and it is removed if writing fails. With ``keep_previous`` (checkpoints) it is ``NAME.tmp``, and the
+    old file is renamed ``NAME.prev.SUFFIX`` before the new one takes its name; a crash between those two
+    renames leaves ``.tmp`` complete and ``.prev`` the old file, which
+    :func:`piprl.experiments.checkpoints.load_latest` reads back.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if keep_previous:
+        tmp = path.with_name(path.name + ".tmp")
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    else:
+        fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        tmp = Path(name)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        if keep_previous and path.exists():
+            os.replace(path, path.with_name(path.stem + ".prev" + path.suffix))
+        os.replace(tmp, path)
+    except BaseException:
+        if not keep_previous:
+            tmp.unlink(missing_ok=True)
+        raise
+
+
+def remove_stale_temporaries(path: str | Path) -> None:
+    """Delete the temporary files an interrupted :func:`write_atomically` of ``path`` left (not the ``.tmp`` of a
+    ``keep_previous`` write, which may hold the newest checkpoint). Only for a file no other process is writing."""
+    path = Path(path)
+    for p in (path.with_name(path.name + ".tmp"), *path.parent.glob(f".{path.name}.*.tmp")):
+        p.unlink(missing_ok=True)
+
+
+def write_text_atomically(path: str | Path, text: str) -> None:
+    """A UTF-8 text file written by :func:`write_atomically`."""
+    write_atomically(path, lambda f: f.write(text.encode("utf-8")))
 
 
 def read_json(path: str | Path, max_bytes: int = MAX_TEXT_BYTES) -> Any:

@@ -22,7 +22,7 @@ from piprl.cli.args import (
     xy,
 )
 from piprl.errors import BadValue
-from piprl.experiments.parallel import BACKENDS
+from piprl.jobs import BACKENDS
 
 AGENT_NAMES = ("piprl", "nprl", "wan", "wan-arrival", "vslam", "oracle")
 
@@ -47,15 +47,15 @@ def _settings(args: argparse.Namespace):
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    from piprl.agents.registry import make_agent
     from piprl.experiments.evaluate import (
         check_seeds,
         evaluate,
         evaluation_folder,
         evaluation_stamp,
-        make_agent,
         write_reports,
     )
-    from piprl.experiments.parallel import Backend
+    from piprl.jobs import Backend
     from piprl.navigation.tasks import load_tasks, select_map_tasks
 
     check_seeds(args.seed, args.repeats)
@@ -126,8 +126,8 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from piprl.experiments.parallel import Backend, one_core
     from piprl.experiments.reproduce import ReproduceConfig, export, reproduce
+    from piprl.jobs import Backend, one_core
 
     one_core()
     config = ReproduceConfig.quick() if args.quick else ReproduceConfig()

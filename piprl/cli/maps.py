@@ -22,8 +22,8 @@ def _maps_list(args: argparse.Namespace) -> int:
 
 
 def _maps_show(args: argparse.Namespace) -> int:
-    from piprl.experiments.figures import save_map_figure
     from piprl.world import load_bundled, load_floorplan, map_entry
+    from piprl.world.figures import save_map_figure
 
     source = Path(args.name)
     if source.exists():

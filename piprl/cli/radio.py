@@ -8,7 +8,7 @@ from pathlib import Path
 
 from piprl.cli.args import add_settings_options, jobs, maps, seed, settings_command, settings_of, whole_number, xy
 from piprl.errors import BadValue
-from piprl.experiments.parallel import BACKENDS
+from piprl.jobs import BACKENDS
 
 
 def _task_jobs(maps: str, tasks_file: str | None = None) -> dict[str, list[tuple[float, float]]]:
@@ -20,7 +20,7 @@ def _task_jobs(maps: str, tasks_file: str | None = None) -> dict[str, list[tuple
 def _build(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from piprl.experiments.parallel import Backend
+    from piprl.jobs import Backend
     from piprl.radio.batch import build_many, outage_by_scene
     from piprl.radio.cache import load_or_build, radio_map_path
     from piprl.radio.tracer import receiver_grid
@@ -57,8 +57,8 @@ def _build(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
-    from piprl.experiments.figures import save_radio_figure
     from piprl.radio.cache import load_or_build
+    from piprl.radio.figures import save_radio_figure
     from piprl.world import load_scene
 
     plan = load_scene(args.map)
@@ -112,10 +112,11 @@ def _classifier(args: argparse.Namespace) -> int:
 
 
 def _compare_wan(args: argparse.Namespace) -> int:
-    from piprl.experiments.wan_reference import compare_with_wan, report_markdown
+    from piprl.radio.wan_reference import bundled_wan_csv, compare_with_wan, report_markdown
 
-    result = compare_with_wan(Path(args.csv), args.tx, Path(args.cache_dir) if args.cache_dir else None,
-                              settings_of(args)[0].radio)
+    csv = Path(args.csv) if args.csv else bundled_wan_csv()
+    cache = Path(args.cache_dir) if args.cache_dir else None
+    result = compare_with_wan(csv, args.tx, cache, settings_of(args)[0].radio)
     print(report_markdown(result))
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=1))
@@ -158,7 +159,8 @@ def register(groups) -> None:
     c.add_argument("--json", help="also write the report as JSON")
     c.set_defaults(func=_classifier)
     w = radio.add_parser("compare-wan", help="our Bowlus radio map against WAN's reference CSV")
-    w.add_argument("csv", help="WAN's Bowlus_Tx_3_beam_search.csv.gz")
+    w.add_argument("csv", nargs="?", help="WAN's Bowlus_Tx_3_beam_search.csv.gz (default: the copy piprl ships, "
+                                          "piprl/radio/data/wan_bowlus/)")
     w.add_argument("--tx", type=xy, default=(7.3, -9.3), help="transmitter (WAN's Tx 3: 7.3,-9.3)")
     w.add_argument("--json", help="also write the figures as JSON")
     w.set_defaults(func=_compare_wan)

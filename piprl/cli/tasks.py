@@ -30,7 +30,7 @@ def _entries(specs: list[str], label: str | None):
 
 
 def _tasks_generate(args: argparse.Namespace) -> int:
-    from piprl.navigation.tasks import TaskGenerator, generate_tasks, save_tasks
+    from piprl.navigation.task_generator import TaskGenerator, generate_tasks, save_tasks
 
     entries = _entries(args.maps or ["all"], args.label)
     radio, gen = settings_of(args)[0].radio, TaskGenerator()

@@ -16,8 +16,8 @@ _OPTIONS = {"agent": "agent", "ablate": "ablate", "maps": "tasks", "tasks": "tas
 
 
 def _train(args: argparse.Namespace) -> int:
-    from piprl.experiments.parallel import one_core
     from piprl.experiments.train import TrainConfig, Trainer, config_with, load_checkpoint
+    from piprl.jobs import one_core
 
     one_core()
     if args.tasks is not None:

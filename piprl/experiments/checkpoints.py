@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import os
 import warnings
 from collections.abc import Callable
 from pathlib import Path
 
 import torch
 
-from piprl.files import InputFileError, clip, load_weights
+from piprl.files import InputFileError, clip, load_weights, write_atomically
 
 
 def _siblings(path: Path) -> tuple[Path, Path]:
@@ -23,30 +22,9 @@ def saved_copies(path: Path) -> list[Path]:
 
 
 def atomic_save(obj, path: Path) -> None:
-    """``torch.save`` so that a crash at any point leaves a readable file for :func:`load_latest`.
-
-    The new file is written and synced as ``.tmp`` before anything else moves; then the old file becomes
-    ``.prev`` and the new one takes its name. A crash while writing leaves the old file in place; between the
-    two renames, ``.tmp`` holds the new file complete and ``.prev`` the old one.
-    """
-    tmp, prev = _siblings(path)
-    with open(tmp, "wb") as f:
-        torch.save(obj, f)
-        f.flush()
-        os.fsync(f.fileno())
-    if path.exists():
-        os.replace(path, prev)
-    os.replace(tmp, path)
-
-
-def atomic_write_text(text: str, path: Path) -> None:
-    """Write a text file by renaming a complete, synced temporary file over it."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    """``torch.save`` so that a crash at any point leaves a readable file for :func:`load_latest`
+    (:func:`piprl.files.write_atomically` keeping the previous copy)."""
+    write_atomically(path, lambda f: torch.save(obj, f), keep_previous=True)
 
 
 def load_latest(path: Path, check: Callable[[dict], None] = lambda ck: None) -> dict:

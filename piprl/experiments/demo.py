@@ -11,14 +11,16 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from piprl.agents.registry import make_agent
 from piprl.errors import BadValue
-from piprl.experiments.evaluate import Episode, make_agent, run_episode
-from piprl.experiments.figures import LINK_STATE_COLOURS, add_scale_bar, crop_to_free, draw_floorplan
+from piprl.experiments.evaluate import Episode, run_episode
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import Task, check_task_radio, task_by_id
 from piprl.radio.classifier import CLASS_NAMES
 from piprl.radio.config import RadioConfig
+from piprl.radio.figures import LINK_STATE_COLOURS
+from piprl.world.figures import add_scale_bar, crop_to_free, draw_floorplan
 from piprl.world.robot import Pose
 
 AGENT_TITLES = {"piprl": "PiPRL", "nprl": "NPRL", "wan": "WAN", "wan-arrival": "WAN (goal at each arrival)",
@@ -69,7 +71,8 @@ def one_off_task(floor_plan: str | Path, tx_xy_m: tuple[float, float], start: Po
     """A task without a task file: a transmitter on a floor plan (a file, or a bundled map's name), and a start
     (given, or drawn with ``seed`` among open-floor points at least 3 m along the floor from it). The link state
     seen from the start is read off the transmitter's radio map, traced here if it is not cached."""
-    from piprl.navigation.tasks import Target, TaskGenerator, label_for
+    from piprl.navigation.task_generator import TaskGenerator
+    from piprl.navigation.tasks import Target, label_for
     from piprl.radio.cache import check_transmitter, load_or_build
     from piprl.world.maps import is_bundled, load_scene, map_entry
 

@@ -9,7 +9,6 @@ import json
 import math
 import os
 import time
-from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,38 +16,15 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from piprl.agents.registry import make_agent
 from piprl.checks import SEED_RANGE, whole
-from piprl.errors import BadValue, UnknownName
-from piprl.experiments.parallel import Backend, one_core, run_jobs
+from piprl.errors import BadValue
+from piprl.jobs import Backend, one_core, run_jobs
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import Task, check_task_radio, load_tasks, select_map_tasks, split_task_id
 from piprl.radio.classifier import CLASS_NAMES
 from piprl.radio.features import AOA, LINK_STATE, MISSING_SNR_DB, PATH_SNR
-
-
-def make_agent(name: str, checkpoint: str | Path | None = None):
-    """An agent by name: ``piprl`` or ``nprl`` (the shipped policy, or ``checkpoint``), ``wan`` (as its code
-    runs it), ``wan-arrival`` (goals re-set at each Option's end), ``vslam``, ``oracle``, or ``module:callable``
-    for an agent or policy of the user's (:func:`~piprl.agents.external.load_external_agent`)."""
-    from piprl.agents.baselines import OracleAgent, VSlamAgent, WanAgent, WanConfig
-    from piprl.agents.policy_agent import PolicyAgent, shipped_policy
-
-    agents: dict[str, Callable] = {"wan": WanAgent, "wan-arrival": lambda: WanAgent(WanConfig(replan_actions=None)),
-                                   "vslam": VSlamAgent, "oracle": OracleAgent,
-                                   "piprl": lambda: PolicyAgent(checkpoint or shipped_policy("piprl")),
-                                   "nprl": lambda: PolicyAgent(checkpoint or shipped_policy("nprl"))}
-    if ":" in name:
-        from piprl.agents.external import load_external_agent
-
-        if checkpoint is not None:
-            raise BadValue("--checkpoint is for trained piprl and nprl policies; an outside agent loads its own")
-        return load_external_agent(name)
-    if name not in agents:
-        raise UnknownName(f"unknown agent {name!r}; choose one of {', '.join(agents)}, or module:callable")
-    if checkpoint is not None and name not in ("piprl", "nprl"):
-        raise BadValue(f"--checkpoint is for trained agents (piprl, nprl), not {name}")
-    return agents[name]()
 
 
 @dataclass(frozen=True)

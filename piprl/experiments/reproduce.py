@@ -29,9 +29,9 @@ from tqdm import tqdm
 from piprl.agents.encoding import DEFAULT_ENCODING, DEG_SCALED
 from piprl.errors import BadValue
 from piprl.experiments.checkpoints import saved_copies
-from piprl.experiments.parallel import Backend, JobQueue, one_core
 from piprl.experiments.settings import changed_settings, settings_from_dict, settings_to_dict
 from piprl.files import read_json
+from piprl.jobs import Backend, JobQueue, one_core
 from piprl.navigation.simulator import SimConfig
 
 VARIANTS = {"piprl": ("piprl", None), "nprl": ("nprl", None), "piprl-no-snr": ("piprl", "snr"),
@@ -361,7 +361,8 @@ class Schedule:
     def _open_evaluations(self) -> None:
         """Open the folder of each evaluation that can start (the oracle's at once, a trained agent's once its
         training is done), and make ready each task whose oracle episodes are in."""
-        from piprl.experiments.evaluate import evaluation_folder, make_agent, sole_writer
+        from piprl.agents.registry import make_agent
+        from piprl.experiments.evaluate import evaluation_folder, sole_writer
 
         for name in list(self.closed):
             if not self._time_left() or name in self.untrained or (name != "oracle" and "oracle" in self.closed):

@@ -17,8 +17,9 @@ from piprl.agents.learner import EpisodeLog, Learner, LearnerConfig, agent_name
 from piprl.agents.policy_agent import CHECKPOINT_FORMAT, CHECKPOINT_FORMATS, POLICY_FORMAT
 from piprl.checks import MAX_ENVS, MAX_EPISODES, MAX_HORIZON, Range, check_ranges, whole
 from piprl.errors import BadValue
-from piprl.experiments.checkpoints import atomic_save, atomic_write_text, load_latest, saved_copies
+from piprl.experiments.checkpoints import atomic_save, load_latest, saved_copies
 from piprl.experiments.settings import write_settings
+from piprl.files import remove_stale_temporaries, write_text_atomically
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import load_tasks, select_map_tasks
@@ -206,6 +207,8 @@ class Trainer:
         self.stages = plan_stages(config)
         write_settings(config.sim_config, self.out)
         if resume:  # a crash after the last checkpoint and before training.json may have left it behind
+            for name in ("training.json", "policy.json"):
+                remove_stale_temporaries(self.out / name)
             self._write_training_json()
 
     def run(self, progress: bool = True, max_stages: int | None = None, max_episodes: int | None = None,
@@ -344,10 +347,9 @@ class Trainer:
 
     def _write_training_json(self) -> None:
         """``training.json``: what the checkpoint holds, for people and reports."""
-        atomic_write_text(json.dumps(
+        write_text_atomically(self.out / "training.json", json.dumps(
             {"command": self.command, "config": self.config.to_dict(), "stages_done": self.stage_index,
-             "stages": len(self.stages), "records": [asdict(r) for r in self.records]}, indent=1),
-            self.out / "training.json")
+             "stages": len(self.stages), "records": [asdict(r) for r in self.records]}, indent=1))
 
     def _write_policy(self) -> None:
         """The policy so far alone, for evaluation, with the command, configuration and progress beside it."""
@@ -355,7 +357,7 @@ class Trainer:
                 "episodes": self.episode, "stages_done": self.stage_index, "stages": len(self.stages),
                 "complete": self.stage_index == len(self.stages)}
         atomic_save({**meta, "model": self.learner.model.state_dict()}, self.out / "policy.pt")
-        atomic_write_text(json.dumps(meta, indent=1), self.out / "policy.json")
+        write_text_atomically(self.out / "policy.json", json.dumps(meta, indent=1))
 
 
 def config_with(base: TrainConfig, **changes) -> TrainConfig:

@@ -54,7 +54,7 @@ class _WinEnv(gym.Env):
         true path, robot, start, transmitter, the last waypoint; actions and link-state estimate above)."""
         if self.render_mode != "rgb_array":
             return None
-        from piprl.experiments.figures import episode_frame
+        from piprl.navigation.render import episode_frame
 
         return episode_frame(self.sim, getattr(self, "_state", 0), getattr(self, "_last_waypoint", None))
 

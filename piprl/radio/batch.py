@@ -10,8 +10,9 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from piprl.experiments.parallel import Backend, run_jobs
-from piprl.radio.cache import default_cache_dir, load_or_build, radio_map_path, write_atomically
+from piprl.files import write_atomically
+from piprl.jobs import Backend, run_jobs
+from piprl.radio.cache import default_cache_dir, load_or_build, radio_map_path
 from piprl.radio.config import RadioConfig
 
 

@@ -7,15 +7,13 @@ import hashlib
 import json
 import logging
 import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import BinaryIO
 
 import numpy as np
 
 from piprl.errors import BadValue
-from piprl.files import clip
+from piprl.files import clip, write_atomically
 from piprl.radio.config import RadioConfig
 from piprl.radio.radiomap import RadioMap
 from piprl.radio.tracer import TracedPaths, receiver_grid, trace
@@ -59,22 +57,8 @@ def _as_cached(radio_map: RadioMap) -> RadioMap:
     return dataclasses.replace(radio_map, paths=paths)
 
 
-def write_atomically(path: Path, write: Callable[[BinaryIO], None]) -> None:
-    """``write(f)`` into a temporary file of its own beside ``path``, renamed into place when complete: an
-    interrupted write leaves no file, and processes writing the same path at once never mix their bytes."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def save_radio_map(radio_map: RadioMap, path: Path, key: str) -> None:
-    """Write atomically (:func:`write_atomically`)."""
+    """Write atomically (:func:`piprl.files.write_atomically`)."""
     arrays = _stored(radio_map.paths)
     meta = {"key": key, "format": FORMAT_VERSION, "plan": radio_map.plan_name,
             "tx_xy_m": list(radio_map.tx_xy_m), "config": dataclasses.asdict(radio_map.config)}

@@ -7,8 +7,8 @@ import textwrap
 
 import pytest
 
+from piprl.agents.registry import make_agent
 from piprl.cli import main
-from piprl.experiments.evaluate import make_agent
 
 AGENTS = textwrap.dedent('''
     import numpy as np
@@ -36,7 +36,8 @@ def agents_module(tmp_path, monkeypatch):
     """A folder with the agents and a task file of two shipped targets (U1 LOS, U7 higher-order NLOS)."""
     from dataclasses import replace
 
-    from piprl.navigation.tasks import TaskGenerator, load_tasks, save_tasks
+    from piprl.navigation.task_generator import TaskGenerator, save_tasks
+    from piprl.navigation.tasks import load_tasks
     from piprl.radio.config import RadioConfig
 
     u = load_tasks()["U"]

@@ -22,7 +22,7 @@ TRAIN = ["train", "--agent", "nprl", "--maps", "U1,U7", "--max-episodes", "2", "
 # two renames, "after" both (the first save has nothing to rename: it is the second that can die)
 CRASHER = textwrap.dedent("""
     import os, sys
-    import piprl.experiments.checkpoints as ck
+    import piprl.files as ck
     point, nth, argv = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
     real, saves = os.replace, [0]
     def replace(src, dst):
@@ -99,11 +99,12 @@ def test_a_kill_after_the_last_checkpoint_and_before_training_json_leaves_it_rig
     stale = (out / "training.json").read_text()
     assert _piprl("train", "--out", str(out), "--resume", "--quiet").returncode == 0
     (out / "training.json").write_text(stale)  # what the kill left
-    (out / "training.json.tmp").write_text(stale[: len(stale) // 2])
+    (out / "training.json.tmp").write_text(stale[: len(stale) // 2])  # as piprl before one writer named it
+    (out / ".training.json.x1y2.tmp").write_text(stale[: len(stale) // 3])  # as it names it now
     resumed = _piprl("train", "--out", str(out), "--resume", "--quiet")
     assert resumed.returncode == 0, resumed.stderr
     import json
 
     doc = json.loads((out / "training.json").read_text())
     assert doc["stages_done"] == doc["stages"] == 2 and sum(r["episodes"] for r in doc["records"]) == 4
-    assert not (out / "training.json.tmp").exists()
+    assert not (out / "training.json.tmp").exists() and not list(out.glob(".training.json.*.tmp"))

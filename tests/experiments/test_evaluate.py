@@ -41,8 +41,8 @@ def test_shipped_policies_drive_the_default_agents():
     import json
 
     from piprl.agents.policy_agent import PolicyAgent, shipped_policy
+    from piprl.agents.registry import make_agent
     from piprl.experiments.demo import best_agent
-    from piprl.experiments.evaluate import make_agent
 
     assert best_agent() == "piprl"
     for name in ("piprl", "nprl"):
@@ -56,8 +56,8 @@ def test_a_stored_evaluation_continues_where_it_stopped(tmp_path):
     import pytest
 
     from piprl.experiments.evaluate import evaluate, evaluation_folder, read_store
-    from piprl.experiments.parallel import Backend
     from piprl.files import InputFileError
+    from piprl.jobs import Backend
 
     store = evaluation_folder(tmp_path, "wan", "fast", None)
     one = Backend(workers=1)

@@ -103,8 +103,8 @@ def test_several_training_seeds_are_trained_evaluated_and_resampled(tmp_path):
 
 def test_evaluations_do_not_wait_for_every_training(tmp_path):
     from piprl.experiments.evaluate import _run_task
-    from piprl.experiments.parallel import Backend
     from piprl.experiments.reproduce import Schedule
+    from piprl.jobs import Backend
 
     with Schedule(TINY, tmp_path, Backend(workers=1), None, False, lambda s: None) as schedule:
         schedule._open_evaluations()

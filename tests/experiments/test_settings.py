@@ -21,7 +21,8 @@ from piprl.experiments.settings import (
 from piprl.experiments.train import TrainConfig
 from piprl.files import InputFileError
 from piprl.navigation.simulator import SimConfig
-from piprl.navigation.tasks import MapTasks, TaskGenerator, check_task_radio, save_tasks
+from piprl.navigation.task_generator import TaskGenerator, save_tasks
+from piprl.navigation.tasks import MapTasks, check_task_radio
 from piprl.radio.config import RadioConfig
 from tests.navigation.test_own_maps import START, TARGETS
 

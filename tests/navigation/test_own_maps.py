@@ -10,14 +10,13 @@ import pytest
 
 from piprl.cli import main
 from piprl.files import InputFileError
+from piprl.navigation.task_generator import TaskGenerator, save_tasks
 from piprl.navigation.tasks import (
     MapTasks,
     Target,
-    TaskGenerator,
     check_label,
     label_for,
     load_tasks,
-    save_tasks,
     select_maps,
     split_task_id,
     task_by_id,

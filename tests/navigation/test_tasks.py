@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from piprl.navigation.tasks import CLASS_QUOTA, TaskGenerator, load_tasks, select_map_tasks, task_by_id
+from piprl.navigation.task_generator import CLASS_QUOTA, TaskGenerator
+from piprl.navigation.tasks import load_tasks, select_map_tasks, task_by_id
 from piprl.radio.radiomap import LinkState
 from piprl.world import BUNDLED_MAPS, load_bundled
 

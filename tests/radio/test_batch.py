@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from piprl.experiments.parallel import Backend
+from piprl.jobs import Backend
 from piprl.radio.batch import BuildResult, _keep, build_many, outage_by_scene
 from piprl.radio.cache import load_or_build, radio_map_path
 from piprl.radio.config import RadioConfig

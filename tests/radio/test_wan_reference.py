@@ -6,7 +6,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from piprl.experiments.wan_reference import receivers_on_lattice
+from piprl.radio.wan_reference import receivers_on_lattice
 
 
 def test_wan_receivers_are_matched_to_the_lattice_to_the_centimetre():

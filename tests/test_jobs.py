@@ -8,7 +8,7 @@ import importlib.util
 import pytest
 
 from piprl.errors import InputError
-from piprl.experiments.parallel import Backend, JobQueue, one_core, run_jobs
+from piprl.jobs import Backend, JobQueue, one_core, run_jobs
 
 
 def square_plus(x: int, y: int) -> int:
@@ -79,7 +79,7 @@ def test_workers_end_with_a_parent_that_was_killed():
     # a parent that starts two workers on long jobs, says their process ids, and is then killed outright
     parent = subprocess.Popen([sys.executable, "-c", (
         "import multiprocessing, time\n"
-        "from piprl.experiments.parallel import Backend, JobQueue\n"
+        "from piprl.jobs import Backend, JobQueue\n"
         "with JobQueue(Backend(workers=2)) as q:\n"
         "    q.submit(0, time.sleep, 0.1)\n"
         "    q.submit(1, time.sleep, 300)\n"

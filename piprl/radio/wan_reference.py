@@ -5,10 +5,12 @@ from __future__ import annotations
 import csv
 import dataclasses
 import gzip
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from piprl.files import MAX_TEXT_BYTES, InputFileError, regular_file
 from piprl.radio.cache import load_or_build
 from piprl.radio.classifier import CLASS_NAMES, confusion
 from piprl.radio.config import RadioConfig
@@ -16,15 +18,31 @@ from piprl.radio.measurement import BeamSweep
 from piprl.world.maps import load_bundled
 
 
+def bundled_wan_csv() -> Path:
+    """The copy of WAN's Bowlus transmitter-3 output that piprl ships (with its NOTICE beside it)."""
+    return Path(str(resources.files("piprl.radio") / "data" / "wan_bowlus" / "Bowlus_Tx_3_beam_search.csv.gz"))
+
+
 def read_wan_csv(path: Path) -> dict[str, np.ndarray]:
-    """WAN's beam-search CSV: receiver x, y (m), link state, and the 5 estimated paths."""
+    """WAN's beam-search CSV: receiver x, y (m), link state, and the 5 estimated paths (an ``InputFileError``
+    naming the file when it is not one)."""
+    path = regular_file(path)
     opener = gzip.open if path.suffix == ".gz" else open
-    with opener(path, "rt") as f:
-        rows = list(csv.DictReader(f))
-    col = lambda k: np.array([float(r[k]) for r in rows])  # noqa: E731
-    return {"xy": np.c_[col("rxPos_1"), col("rxPos_2")], "link_state": col("linkState").astype(int),
-            "snr_db": np.stack([col(f"snrResult_{k}") for k in range(1, 6)], axis=1),
-            "aoa_deg": np.stack([col(f"aoaAzResult_{k}") for k in range(1, 6)], axis=1)}
+    try:
+        with opener(path, "rt") as f:
+            text = f.read(MAX_TEXT_BYTES + 1)
+        if len(text) > MAX_TEXT_BYTES:
+            raise InputFileError(path, "larger than 64 MiB of text")
+        rows = list(csv.DictReader(text.splitlines()))
+        col = lambda k: np.array([float(r[k]) for r in rows])  # noqa: E731
+        return {"xy": np.c_[col("rxPos_1"), col("rxPos_2")], "link_state": col("linkState").astype(int),
+                "snr_db": np.stack([col(f"snrResult_{k}") for k in range(1, 6)], axis=1),
+                "aoa_deg": np.stack([col(f"aoaAzResult_{k}") for k in range(1, 6)], axis=1)}
+    except (OSError, EOFError, UnicodeDecodeError, KeyError, TypeError, ValueError, csv.Error) as e:
+        if isinstance(e, InputFileError):
+            raise
+        raise InputFileError(path, f"not WAN's beam-search CSV (rxPos_1, rxPos_2, linkState, snrResult_k, "
+                                   f"aoaAzResult_k: {type(e).__name__})") from None
 
 
 WAN_TX3_XY_M = (7.3, -9.3)  # WAN's "Tx 3": the third row of its position file (README, "The radio")

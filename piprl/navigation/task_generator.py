@@ -1,0 +1,202 @@
+"""Making a task file: a start pose and 10 targets per floor plan (3 LOS, 3 first-order NLOS, 4 higher-order),
+chosen by ray tracing and confirmed with the waypoint Option."""
+
+from __future__ import annotations
+
+import json
+import os
+import zlib
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+
+from piprl.errors import BadValue
+from piprl.navigation.simulator import SimConfig, WinSimulator
+from piprl.navigation.tasks import TASKS_VERSION, MapTasks, Target, Task, check_label
+from piprl.radio.cache import load_or_build
+from piprl.radio.config import RadioConfig
+from piprl.radio.radiomap import LinkState, true_link_state
+from piprl.radio.tracer import receiver_grid, trace
+from piprl.world.floorplan import FloorPlan
+from piprl.world.maps import MapEntry, is_bundled, load_scene
+from piprl.world.robot import Pose
+
+CLASS_QUOTA = {LinkState.LOS: 3, LinkState.NLOS1: 3, LinkState.NLOS2: 4}  # targets 1-3, 4-6, 7-10
+
+
+@dataclass(frozen=True)
+class TaskGenerator:
+    """How targets are chosen; stored in the task file.
+
+    Attributes:
+        min_geodesic_m: every target is at least this far from the start along the floor.
+        start_clearance_m: the start keeps this much room around the robot.
+        target_clearance_m: targets keep this much clearance (the transmitter stands in the open).
+        candidate_starts: start positions tried, in a seeded order, until all classes can be filled.
+        max_tries_per_class: candidates confirmed on their own radio map before a start is given up.
+        seed: base seed; each map adds a number derived from its label (CRC-32).
+    """
+
+    min_geodesic_m: float = 3.0
+    start_clearance_m: float = 0.4
+    target_clearance_m: float = 0.25
+    candidate_starts: int = 12
+    max_tries_per_class: int = 12
+    seed: int = 2024
+
+
+def _spread(points: np.ndarray, k: int, rng: np.random.Generator) -> list[int]:
+    """Up to ``k`` indices of well-spread points: a random first one, then farthest-point sampling."""
+    chosen = [int(rng.integers(len(points)))]
+    d = np.hypot(*(points - points[chosen[0]]).T)
+    while len(chosen) < min(k, len(points)):
+        i = int(np.argmax(d))
+        chosen.append(i)
+        d = np.minimum(d, np.hypot(*(points - points[i]).T))
+    return chosen
+
+
+def _option_reaches(plan: FloorPlan, entry: MapEntry, start_xy: tuple[float, float], target_xy: tuple[float, float]
+                    ) -> bool:
+    """Whether the waypoint Option, sent straight to the target on the true map with exact motion (the
+    known-target oracle in fast mode), reaches it within the horizon from each of four start headings (the
+    start's own is drawn later): a target a robot of steps and turns cannot get to dependably (behind a
+    squeeze its moves enter only from some directions) is no task."""
+    for heading in (0.0, 90.0, 180.0, -90.0):
+        task = Task(entry.label, entry.scene, Pose(*start_xy, heading), Target("check", *target_xy, 0, 0.0))
+        sim = WinSimulator(task, SimConfig(mode="fast"), plan=plan)
+        sim.reset(np.random.default_rng(0))
+        while not sim.done:
+            sim.drive_to(target_xy, max_steps=sim.config.horizon)
+        if not sim.success:
+            return False
+    return True
+
+
+def generate_map_tasks(plan: FloorPlan, entry: MapEntry, radio: RadioConfig = RadioConfig(),
+                       gen: TaskGenerator = TaskGenerator(), cache_dir: Path | None = None,
+                       log: Callable[[str], None] = lambda s: None, start: Pose | None = None) -> MapTasks:
+    """Choose a start and 10 targets for one map, reproducibly.
+
+    Start and targets sit on the radio receiver lattice, in the largest region the robot can reach.
+    Candidates are found with one trace from the start (propagation is reciprocal and both antennas are
+    1.5 m high); each chosen target is then confirmed on its own radio map (transmitter at the target,
+    cached for the environments), because shooting rays from either end finds slightly different paths.
+    A candidate whose radio map disagrees is skipped for the next well-spread one, and so is one the
+    waypoint Option cannot reach. ``start`` fixes the start pose (moved to the nearest receiver lattice point
+    of the largest open region); otherwise starts are drawn until every class can be filled.
+    """
+    rng = np.random.default_rng(gen.seed + zlib.crc32(entry.label.encode()))
+    lattice = receiver_grid(plan, radio)
+    rows, cols = plan.world_to_cell(lattice[:, 0], lattice[:, 1])
+    labels, _ = ndimage.label(plan.traversable())
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    region = labels[rows, cols] == np.argmax(sizes)
+    clearance = plan.clearance_m[rows, cols]
+    starts = np.flatnonzero(region & (clearance >= gen.start_clearance_m))
+    if not len(starts):
+        raise BadValue(f"{entry.scene}: no open floor with {gen.start_clearance_m} m of clearance for a start")
+    candidates = rng.permutation(starts)[: gen.candidate_starts]
+    if start is not None:
+        nearest = starts[np.argmin(np.hypot(*(lattice[starts] - (start.x_m, start.y_m)).T))]
+        if np.hypot(*(lattice[nearest] - (start.x_m, start.y_m))) > 0.5:
+            raise BadValue(f"{entry.scene}: the start ({start.x_m:.2f}, {start.y_m:.2f}) is not on open floor "
+                             f"with {gen.start_clearance_m} m of clearance (nearest such point "
+                             f"({lattice[nearest][0]:.2f}, {lattice[nearest][1]:.2f}))")
+        candidates = np.array([nearest])
+    for attempt, s in enumerate(candidates):
+        start_xy = tuple(lattice[s])
+        geo = plan.geodesic_distance_m(*start_xy)[rows, cols]
+        ok = region & (clearance >= gen.target_clearance_m) & (geo >= gen.min_geodesic_m) & np.isfinite(geo)
+        paths = trace(plan, start_xy, lattice[ok], radio)
+        state = true_link_state(paths, radio)
+        counts = {c: int((state == c).sum()) for c in CLASS_QUOTA}
+        log(f"{entry.label} {entry.scene}: start {attempt + 1} at ({start_xy[0]:.2f}, {start_xy[1]:.2f}): "
+            f"candidates LOS {counts[LinkState.LOS]}, 1-NLOS {counts[LinkState.NLOS1]}, "
+            f"2+-NLOS {counts[LinkState.NLOS2]}")
+        if any(counts[c] < q for c, q in CLASS_QUOTA.items()):
+            continue
+        idx = np.flatnonzero(ok)
+        targets: list[Target] = []
+        for cls, quota in CLASS_QUOTA.items():
+            members = idx[state == cls]
+            found = 0
+            for j in _spread(lattice[members], gen.max_tries_per_class, rng):
+                i = members[j]
+                xy = (round(float(lattice[i, 0]), 6), round(float(lattice[i, 1]), 6))  # no 13.700000000000001
+                seen = load_or_build(plan, xy, radio, cache_dir).link_state_at(*start_xy)
+                if seen != cls:
+                    log(f"  candidate ({xy[0]:.2f}, {xy[1]:.2f}) reads {LinkState(seen).name} from its own "
+                        f"radio map, not {cls.name}: skipped")
+                    continue
+                if not _option_reaches(plan, entry, start_xy, xy):
+                    log(f"  candidate ({xy[0]:.2f}, {xy[1]:.2f}) cannot be reached by the waypoint Option "
+                        "driving straight to it: skipped")
+                    continue
+                targets.append(Target(f"{entry.label}{len(targets) + 1}", *xy, int(cls), round(float(geo[i]), 3)))
+                found += 1
+                if found == quota:
+                    break
+            if found < quota:
+                break
+        if len(targets) < sum(CLASS_QUOTA.values()):
+            continue
+        heading = float(rng.integers(-17, 19) * 10) if start is None else float(start.heading_deg)
+        return MapTasks(entry.label, entry.scene, Pose(*map(float, start_xy), heading), tuple(targets))
+    tried = "the given start" if start is not None else f"no start among {len(candidates)} candidates"
+    raise BadValue(f"{entry.scene}: {tried} has enough targets of every link state (3 LOS, 3 first-order, "
+                       f"4 higher-order NLOS) at {gen.min_geodesic_m} m or more along the floor")
+
+
+def save_tasks(maps: list[MapTasks], path: str | Path, radio: RadioConfig, gen: TaskGenerator) -> None:
+    """Write a task file. A floor-plan file is stored relative to the task file's folder, so the two can move
+    together (:func:`load_tasks` resolves it the same way)."""
+    path = Path(path)
+
+    def scene(m: MapTasks) -> str:
+        if is_bundled(m.scene):
+            return m.scene
+        return os.path.relpath(Path(m.scene).resolve(), path.resolve().parent)
+
+    doc = {
+        "version": TASKS_VERSION,
+        "generator": asdict(gen),
+        "radio_config": radio.digest(),
+        "maps": {check_label(m.label): {"scene": scene(m), "start": [m.start.x_m, m.start.y_m, m.start.heading_deg],
+                                        "targets": [asdict(t) for t in m.targets]} for m in maps},
+    }
+    path.write_text(json.dumps(doc, indent=1) + "\n")
+
+
+def _generate_one(entry: MapEntry, radio: RadioConfig, gen: TaskGenerator, cache_dir: str | None,
+                  start: Pose | None) -> MapTasks:
+    """Worker: one map's tasks (its radio maps traced into the cache on the way)."""
+    return generate_map_tasks(load_scene(entry.scene), entry, radio, gen, Path(cache_dir) if cache_dir else None,
+                              start=start)
+
+
+def generate_tasks(entries: list[MapEntry], radio: RadioConfig = RadioConfig(), gen: TaskGenerator = TaskGenerator(),
+                   cache_dir: Path | None = None, processes: int = 2, start: Pose | None = None) -> list[MapTasks]:
+    """Every map's tasks, maps in parallel processes, with a progress bar; in the order of ``entries``.
+
+    An entry's ``scene`` is a bundled scene or a floor-plan file; ``start`` fixes the start of every map.
+    Each map traces about 11 radio maps (one from the start, one per target, more when a candidate is skipped).
+    """
+    from tqdm import tqdm
+
+    from piprl.jobs import Backend, run_jobs
+
+    for e in entries:
+        check_label(e.label)
+    out: dict[str, MapTasks] = {}
+    jobs = [(e, radio, gen, str(cache_dir) if cache_dir else None, start) for e in entries]
+    with tqdm(total=len(entries), unit="map", desc="tasks (ray tracing)") as bar:
+        for i, m in run_jobs(_generate_one, jobs, Backend(workers=processes)):
+            out[entries[i].label] = m
+            bar.update(1)
+            bar.set_postfix_str(entries[i].label)
+    return [out[e.label] for e in entries]
