@@ -10,6 +10,7 @@ import numpy as np
 
 from piprl.errors import BadValue
 from piprl.navigation.envs import ANGLE
+from piprl.programs.vocabulary import NUM_WAYPOINT_ANGLES
 
 
 class PolicyFunctionAgent:
@@ -29,7 +30,7 @@ class PolicyFunctionAgent:
             value = float(out[0]) if out.size == 1 else None
         except (TypeError, ValueError):
             value = None
-        if value is None or not value.is_integer() or not 0 <= value < 36:
+        if value is None or not value.is_integer() or not 0 <= value < NUM_WAYPOINT_ANGLES:
             raise BadValue(f"{self.name} returned {out!r}; a policy returns one waypoint angle index, 0 to 35")
         return (ANGLE, int(value)), self.name
 

@@ -35,11 +35,12 @@ from piprl.errors import BadValue
 from piprl.files import brief
 from piprl.navigation.envs import WinOptionEnv
 from piprl.programs.program import Program, load_bundled_program, load_program
+from piprl.programs.vocabulary import NUM_WAYPOINT_ANGLES
 from piprl.radio.features import LINK_STATE
 
 AGENTS = ("piprl", "nprl")
 ABLATIONS = {"snr": "meta_no_snr_prior.rlang", "link-state": "meta_no_link_state_prior.rlang"}
-NUM_ANGLES = 36
+NUM_ANGLES = NUM_WAYPOINT_ANGLES  # the neural policy's actions
 MAIN_POLICY = "main"  # the meta-program's Policy the agent runs at every decision
 
 

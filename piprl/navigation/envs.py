@@ -22,9 +22,18 @@ from piprl.radio.features import AOA, AOD, LINK_STATE, MISSING_SNR_DB, NUM_FEATU
 from piprl.world.floorplan import FloorPlan
 from piprl.world.robot import Action, wrap_deg
 
-# bounds of the 17 features: 5 AoA, 5 AoD (deg), 5 SNR and the total (dB, -250 = missing), link state
-_LOW = np.array([-180.0] * 10 + [-250.0] * 6 + [0.0], dtype=np.float32)
-_HIGH = np.array([180.0] * 10 + [250.0] * 6 + [3.0], dtype=np.float32)
+
+def _bounds() -> tuple[np.ndarray, np.ndarray]:
+    """The 17 features' bounds, group by group (:mod:`piprl.radio.features`): angles in degrees, SNRs in dB
+    (``MISSING_SNR_DB`` for a missing path), the link state 0 to 3."""
+    low, high = np.zeros(NUM_FEATURES, dtype=np.float32), np.zeros(NUM_FEATURES, dtype=np.float32)
+    low[AOA], high[AOA] = low[AOD], high[AOD] = -180.0, 180.0
+    low[PATH_SNR], high[PATH_SNR] = low[TOTAL_SNR], high[TOTAL_SNR] = MISSING_SNR_DB, -MISSING_SNR_DB
+    low[LINK_STATE], high[LINK_STATE] = 0.0, 3.0
+    return low, high
+
+
+_LOW, _HIGH = _bounds()
 WIRELESS_SPACE = spaces.Box(_LOW, _HIGH, (NUM_FEATURES,), np.float32)
 
 

@@ -8,9 +8,7 @@ import numpy as np
 
 from piprl.errors import BadValue
 from piprl.world.floorplan import ROBOT_RADIUS_M, FloorPlan
-from piprl.world.robot import Pose
-
-HEADINGS = 36  # 10° turns
+from piprl.world.robot import HEADINGS, Pose
 
 
 def _shift(mask: np.ndarray, dr: int, dc: int) -> np.ndarray:

@@ -24,7 +24,7 @@ from piprl.navigation.kernels import (
     steps_clear,
 )
 from piprl.world.floorplan import ROBOT_RADIUS_M, FloorPlan
-from piprl.world.robot import Action, Pose, wrap_deg
+from piprl.world.robot import HEADINGS, TURN_DEG, Action, Pose, wrap_deg
 
 
 @dataclass(frozen=True)
@@ -174,7 +174,7 @@ class Planner:
         self._turn: tuple[tuple[int, int], float, float, int] | None = None
         # the robot checks its forward move every 1 cm, at the fractions (i + 1) / n, i < n (Robot.step)
         self._forward_samples = max(1, math.ceil(config.forward_m / 0.01))
-        self._turns = np.arange(-17, 19)  # every heading, as a number of 10° turns (left positive)
+        self._turns = np.arange(1 - HEADINGS // 2, HEADINGS // 2 + 1)  # every heading, as turns (left positive)
 
     # ---------------------------------------------------------------------------------- map
     def cell(self, x_m: float, y_m: float) -> tuple[int, int]:
@@ -353,7 +353,7 @@ class Planner:
     def forward_clear(self, f: _Field, pose: Pose, turns: np.ndarray | None = None) -> np.ndarray:
         """Whether a nominal forward step from ``pose``, turned first by ``turns`` × 10° (default: not turned),
         stays on cells the robot believes free (sampled every 1 cm, as the robot checks its own moves)."""
-        headings = np.array([pose.heading_deg]) if turns is None else pose.heading_deg + 10.0 * np.asarray(turns)
+        headings = np.array([pose.heading_deg]) if turns is None else pose.heading_deg + TURN_DEG * np.asarray(turns)
         r0, _r1, c0, _c1 = f.window
         return steps_clear(f.hard, r0, c0, *self.plan.grid_frame, pose.x_m, pose.y_m,
                            headings.astype(np.float64), self.config.forward_m, self._forward_samples)
@@ -377,7 +377,7 @@ class Planner:
         side = self._turn_under_way(f, pose)
         if not clear.any():  # no clear heading: keep turning one way
             return self._turning(f, pose, side or (1 if off > 0 else -1), 0, bool(side))
-        miss = np.maximum(np.abs(wrap_deg(off - 10.0 * turns)) - thr, 0.0)
+        miss = np.maximum(np.abs(wrap_deg(off - TURN_DEG * turns)) - thr, 0.0)
         away = (turns * (1.0 if off >= 0 else -1.0)) < 0  # on a tie, turn the way the goal lies
         i = np.flatnonzero(clear)[np.lexsort((away[clear], np.abs(turns[clear]), miss[clear]))[0]]
         k = int(turns[i])
@@ -385,10 +385,10 @@ class Planner:
             self._turn = None
             return Action.FORWARD, 1
         if side and k * side < 0:  # the best heading lies the other way: keep on unless that way is much shorter
-            own = side * np.arange(1, 36)
+            own = side * np.arange(1, HEADINGS)
             fits = self.forward_clear(f, pose, own) & (
-                np.maximum(np.abs(wrap_deg(off - 10.0 * own)) - thr, 0.0) <= miss[i] + 10.0)
-            if fits.any() and 10.0 * (np.argmax(fits) + 1 - abs(k)) <= self.config.turn_commit_deg:
+                np.maximum(np.abs(wrap_deg(off - TURN_DEG * own)) - thr, 0.0) <= miss[i] + TURN_DEG)
+            if fits.any() and TURN_DEG * (np.argmax(fits) + 1 - abs(k)) <= self.config.turn_commit_deg:
                 return self._turning(f, pose, side, int(np.argmax(fits)) + 1, True)
         return self._turning(f, pose, 1 if k > 0 else -1, abs(k), bool(side))
 
@@ -426,7 +426,7 @@ class Planner:
         next step is clear and the aim stays within the turn threshold."""
         action, k = self._decide(f, pose, stg_rc)
         if action != Action.FORWARD:
-            turn = 10.0 if action == Action.LEFT else -10.0
+            turn = TURN_DEG if action == Action.LEFT else -TURN_DEG
             out, h = [], pose.heading_deg
             for _ in range(max(1, min(k, limit))):
                 h = wrap_deg(h + turn)

@@ -29,14 +29,14 @@ from piprl.radio.radiomap import beamformed_snr_db
 from piprl.world.depth import DepthSensor, DepthSensorConfig
 from piprl.world.floorplan import FloorPlan
 from piprl.world.maps import load_scene
-from piprl.world.robot import Action, Pose, Robot, RobotConfig, StepResult, wrap_deg
+from piprl.world.robot import HEADINGS, TURN_DEG, Action, Pose, Robot, RobotConfig, StepResult, wrap_deg
 
 Mode = Literal["full", "fast"]
 FastReadings = Literal["exact", "measured"]
 
 
 def _pose_key(x_m: float, y_m: float, heading_deg: float) -> tuple[int, int, int]:
-    return round(x_m / 0.05), round(y_m / 0.05), round(heading_deg / 10) % 36
+    return round(x_m / 0.05), round(y_m / 0.05), round(heading_deg / TURN_DEG) % HEADINGS
 
 
 class _task_cached:  # lower case: used like functools.cached_property
@@ -443,7 +443,7 @@ class WinSimulator:
 
         action, poses = self.planner.run(f, pose, stg, limit, stop)
         if action != Action.FORWARD:
-            poses = poses[:max(1, 36 - turning)]  # the stuck rule looks again after a full circle of turns
+            poses = poses[:max(1, HEADINGS - turning)]  # the stuck rule looks again after a full circle of turns
             for i, p in enumerate(poses[:-1]):  # a heading from which one step arrives ends the turning
                 if self._arrives_ahead(f, p, waypoint_xy, goal_xy):
                     poses = poses[:i + 1]
@@ -467,7 +467,7 @@ class WinSimulator:
     def _stuck(taken: list[Action]) -> bool:
         """Turning on the spot for a full circle: the controller cannot make progress. (A loop through other
         poses, such as into a pocket and out again, shows as a pose estimate held a third time.)"""
-        return len(taken) >= 36 and all(a != Action.FORWARD for a in taken[-36:])
+        return len(taken) >= HEADINGS and all(a != Action.FORWARD for a in taken[-HEADINGS:])
 
     # ------------------------------------------------------------------------------ wireless
     def sense(self) -> tuple[np.ndarray, PathEstimate, int]:

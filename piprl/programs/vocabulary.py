@@ -55,6 +55,7 @@ class Vocabulary:
 
 #: The 36 waypoint angles of the neural policy, degrees: -170, -160, …, 180.
 WAYPOINT_ANGLES_DEG = np.arange(-170.0, 181.0, 10.0)
+NUM_WAYPOINT_ANGLES = len(WAYPOINT_ANGLES_DEG)
 
 WIN_VOCABULARY = Vocabulary((
     Term("S", "the 17 wireless features as one vector (5 AoA, 5 AoD, 5 SNR, total SNR, link state)"),

@@ -62,6 +62,10 @@ def wrap_deg(a):
     return float(w) if np.ndim(w) == 0 else w
 
 
+TURN_DEG = 10.0  # the paper's L and R actions; ANS's noise models were fitted to turns of this size
+HEADINGS = round(360 / TURN_DEG)  # the headings a robot of such turns can face: 36
+
+
 @dataclass(frozen=True)
 class RobotConfig:
     """How the robot moves and senses its motion.
@@ -79,7 +83,7 @@ class RobotConfig:
 
     radius_m: float = ROBOT_RADIUS_M
     forward_m: float = 0.25
-    turn_deg: float = 10.0
+    turn_deg: float = TURN_DEG
     actuation_noise: bool = True
     odometry_noise: bool = True
     collision_step_m: float = 0.01
@@ -139,7 +143,7 @@ class Robot:
             m = ACTUATION_NOISE[action.code].sample(self.rng)
             # the fitted mixtures describe 0.25 m and 10° commands; rescale for other step sizes
             return m * np.array([cfg.forward_m / 0.25 if action is Action.FORWARD else 1.0, 1.0,
-                                 1.0 if action is Action.FORWARD else cfg.turn_deg / 10.0])
+                                 1.0 if action is Action.FORWARD else cfg.turn_deg / TURN_DEG])
         return np.array({Action.FORWARD: (cfg.forward_m, 0.0, 0.0), Action.LEFT: (0.0, 0.0, cfg.turn_deg),
                          Action.RIGHT: (0.0, 0.0, -cfg.turn_deg)}[action])
 
