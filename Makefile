@@ -25,4 +25,4 @@ lint:
 	$(BIN)/ruff check .
 
 bench:
-	for b in benchmarks/*.py; do [ $$b = benchmarks/side_by_side.py ] || $(BIN)/python $$b || exit 1; done  # side_by_side needs something to compare
+	for b in benchmarks/*.py; do case $$b in */side_by_side.py|*/compare_evaluations.py) ;; *) $(BIN)/python $$b || exit 1;; esac; done  # those two need something to compare

@@ -36,11 +36,8 @@ def seed_set(text: str | None) -> set[int] | None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    # the defaults are the change results/reproduce/README.md reports, so that `make bench` runs this too
-    ap.add_argument("before", type=Path, nargs="?", default=Path("results/reproduce_v4/eval"),
-                    help="folder holding one evaluation folder per agent (default results/reproduce_v4/eval)")
-    ap.add_argument("after", type=Path, nargs="?", default=Path("results/reproduce/eval"),
-                    help="the same after the change (default results/reproduce/eval)")
+    ap.add_argument("before", type=Path, help="folder holding one evaluation folder per agent")
+    ap.add_argument("after", type=Path, help="the same after the change")
     ap.add_argument("--agents", default="oracle,piprl,wan,vslam")
     ap.add_argument("--seeds", help="repeats to keep, e.g. 0-2 (default: all)")
     args = ap.parse_args()

@@ -16,7 +16,7 @@ TIMEOUT_S = 30
 # The server reads one JSON request per line, forks, and in the child runs ``piprl.cli.main`` with the limits set;
 # it answers with the child's exit status. The heavy imports happen once, before any fork.
 _SERVER = r"""
-import json, os, resource, signal, sys
+import json, os, resource, signal, sys, time
 import torch
 torch.set_num_threads(1)
 import piprl.cli, piprl.experiments.evaluate, piprl.experiments.train, piprl.experiments.compare
@@ -46,8 +46,10 @@ for line in sys.stdin:
             sys.stderr.flush()
         finally:
             os._exit(locals().get("code", 99))
-    _, status = os.waitpid(pid, 0)
-    print(json.dumps({"code": os.waitstatus_to_exitcode(status)}), flush=True)
+    t0 = time.perf_counter()
+    _, status, usage = os.wait4(pid, 0)
+    print(json.dumps({"code": os.waitstatus_to_exitcode(status), "peak_rss_kb": usage.ru_maxrss,
+                      "seconds": time.perf_counter() - t0}), flush=True)
 """
 
 
@@ -60,6 +62,8 @@ class Outcome:
     stderr: str
     stdout: str
     written_outside: list[str]  # files and folders it created or changed outside its output folder
+    peak_rss_kb: int = 0  # the child's peak resident memory (it shares what the server had imported)
+    seconds: float = 0.0
 
     @property
     def lines(self) -> list[str]:
@@ -88,11 +92,12 @@ class Server:
                        "MPLCONFIGDIR": str(streams / "matplotlib")}}  # matplotlib's font cache is not piprl's
         self.proc.stdin.write(json.dumps(req) + "\n")
         self.proc.stdin.flush()
-        code = json.loads(self.proc.stdout.readline())["code"]
+        answer = json.loads(self.proc.stdout.readline())
         after = _snapshot(sandbox, out)
         changed = sorted(k for k in set(before) | set(after) if before.get(k) != after.get(k))
-        return Outcome(argv, code, (streams / "err").read_text(errors="replace"),
-                       (streams / "out").read_text(errors="replace"), changed)
+        return Outcome(argv, answer["code"], (streams / "err").read_text(errors="replace"),
+                       (streams / "out").read_text(errors="replace"), changed, answer["peak_rss_kb"],
+                       answer["seconds"])
 
     def close(self) -> None:
         self.proc.stdin.close()

@@ -20,6 +20,8 @@ ALIAS_BOMB = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
     f"*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}]\n"
     for i in range(8))  # nine levels of ten: a billion nodes from 800 bytes
 DEEP = "[" * 10_000 + "]" * 10_000
+FLOW_BOMB = "[&a [x, x, x, x, x, x, x, x, x, x], " + ", ".join(
+    f"&{chr(98 + i)} [" + ", ".join([f"*{chr(97 + i)}"] * 10) + "]" for i in range(8)) + "]"  # the same, in one line
 
 
 @pytest.fixture(scope="module")
@@ -100,6 +102,19 @@ def _crashed_run(files: tuple[str, ...]) -> Callable[[Path], None]:
     return make
 
 
+def _episodes_csv(folder: Path) -> None:
+    """An evaluation folder as committed results keep it: episodes.csv of two targets in each class."""
+    import csv
+
+    folder.mkdir()
+    with open(folder / "episodes.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(EPISODE))
+        w.writeheader()
+        for state, tasks in ((1, ("U1", "U2")), (2, ("U4", "U5")), (3, ("U7", "U8"))):
+            for t in tasks:
+                w.writerow({**EPISODE, "task": t, "link_state": state})
+
+
 EPISODE = {"task": "U1", "map": "U", "link_state": 1, "seed": 0, "success": True, "actions": 20, "fewest_actions": 18,
            "npl": 1.11, "seconds": 1.0, "oracle_actions": 19, "oracle_npl": 1.05}
 RUN_JSON = json.dumps({"agent": "oracle", "mode": "full", "checkpoint": None, "settings": []})
@@ -109,8 +124,7 @@ EVAL = ["evaluate", "--agent", "oracle", "--maps", "U1", "--repeats", "1"]
 CASES = [
     # settings
     ("config alias bomb", _text("run.yaml", ALIAS_BOMB), ["config", "show", "--config", "run.yaml"], "aliases", None),
-    ("--set alias bomb", None, ["config", "show", "--set", "mode=" + ALIAS_BOMB.replace("\n", "\n  ")],
-     "--set mode", None),
+    ("--set alias bomb", None, ["config", "show", "--set", "mode=" + FLOW_BOMB], "aliases", None),
     ("config of 2 MB", _text("run.yaml", "radio: {max_paths: [" + "1, " * 700_000 + "1]}\n"),
      ["config", "show", "--config", "run.yaml"], "larger than 1 MiB", None),
     ("config nested 10,000 deep", _text("run.yaml", "mode: " + DEEP + "\n"), ["config", "show", "--config", "run.yaml"],
@@ -194,8 +208,8 @@ CASES = [
      [*EVAL, "--out", "F", "--set", "link_state_bias=1"], "F", None),
     ("train-table of wrong types", _training_json({"stages_done": "x", "stages": 1, "records": [1]}),
      ["train-table", "R"], "training.json", None),
-    ("compare --json a folder", lambda d: (d / "J").mkdir(),
-     ["compare", "A", "--reference", "B", "--json", "J"], "", None),
+    ("compare --json a folder", lambda d: (_episodes_csv(d / "A"), _episodes_csv(d / "B"), (d / "J").mkdir()),
+     ["compare", "A", "--reference", "B", "--json", "J"], "J", None),
     # command-line numbers
     ("--repeats 300000000", None, [*EVAL[:5], "--repeats", "300000000"], "--repeats", None),
     ("--repeats 10^30", None, [*EVAL[:5], "--repeats", "1" + "0" * 30], "--repeats", None),

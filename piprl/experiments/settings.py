@@ -72,7 +72,7 @@ def parse_overrides(items: Sequence[str]) -> dict:
         try:
             value = parse_yaml(text, f"--set {key.strip()}")
         except InputFileError as e:
-            raise BadValue(f"--set {key.strip()}: the value is not YAML piprl reads ({e.detail})") from None
+            raise BadValue(f"--set {key.strip()}: the value is {e.detail}") from None
         *parents, leaf = key.strip().split(".")
         node = out
         for p in parents:
