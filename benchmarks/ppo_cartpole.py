@@ -9,7 +9,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from piprl.agents.ppo import PPOConfig, train_on_gym
+from piprl.agents.gym_ppo import train_on_gym
+from piprl.agents.ppo import PPOConfig
 
 
 def main() -> None:

@@ -13,7 +13,7 @@ every decision is neural and unguided. The network reads the features through th
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -69,17 +69,39 @@ class Decision:
         return self.guided.weight if self.guided is not None else 1.0
 
 
-class Decider:
-    """The decision step: the network and its input encoding, the compiled meta-program (``None`` for NPRL)
-    and ε."""
+def draw(probs: np.ndarray, rng: np.random.Generator, epsilon: float, explore: bool) -> int:
+    """The one place an action is sampled: from ``probs``, or, exploring, uniformly with probability ``epsilon``
+    (ε-greedy). Exploring draws one number for the ε test first, whatever ε is."""
+    if explore and rng.random() < epsilon:
+        return int(rng.integers(len(probs)))
+    return int(rng.choice(len(probs), p=probs))
 
-    def __init__(self, model: RecurrentActorCritic, encoding: Encoding, program: Program | None, epsilon: float,
-                 policy: str = "main"):
+
+def log_prob(probs: np.ndarray, action: int) -> float:
+    """``log π(action)``, clamped so that an action π never takes stays finite."""
+    return float(np.log(max(probs[action], 1e-12)))
+
+
+class Decider:
+    """The decision step: the network and its input encoding, the compiled meta-program (``None`` for NPRL),
+    ε, and which log-probability a sampled action carries into the update.
+
+    ``encoding`` None feeds the observation to the network as it is (a generic Gymnasium environment, the
+    CartPole check). ``behaviour_logprob``: an action sampled while exploring carries the log-probability of the
+    ε-greedy policy that drew it, ``log((1 − ε) π(a) + ε / A)``, instead of ``log π(a)``
+    (:class:`~piprl.agents.ppo.PPOConfig`).
+    """
+
+    def __init__(self, model: RecurrentActorCritic, encoding: Encoding | None, program: Program | None,
+                 epsilon: float, policy: str = "main", behaviour_logprob: bool = False):
         self.model, self.encoding, self.epsilon, self.policy = model, encoding, epsilon, policy
+        self.behaviour_logprob = behaviour_logprob
         self.program = CompiledProgram(program) if program is not None else None
 
     def inputs(self, obs: np.ndarray, infos: Sequence[Mapping]) -> np.ndarray:
         """``(B, encoding.size)`` network inputs for ``(B, 17)`` features and their environments' ``info``."""
+        if self.encoding is None:
+            return np.asarray(obs, dtype=np.float32).reshape(len(infos), -1)
         return self.encoding(obs, headings_deg(infos))
 
     def decide(self, obs: np.ndarray, infos: Sequence[Mapping], starts: np.ndarray, hidden: torch.Tensor,
@@ -99,11 +121,11 @@ class Decider:
         decisions = []
         for b, info in enumerate(infos):
             p = probs[b]
-            if explore and rng.random() < self.epsilon:
-                sampled = int(rng.integers(len(p)))
-            else:
-                sampled = int(rng.choice(len(p), p=p))
-            decisions.append(self._decide_one(p, float(values[0, b]), sampled, info["program_state"], rng, inputs[b]))
+            sampled = draw(p, rng, self.epsilon, explore)
+            d = self._decide_one(p, float(values[0, b]), sampled, info.get("program_state", {}), rng, inputs[b])
+            if explore and self.behaviour_logprob and not d.symbolic and not (d.guided and d.guided.replaced):
+                d = replace(d, logprob=float(np.log((1 - self.epsilon) * p[d.executed] + self.epsilon / len(p))))
+            decisions.append(d)
         keep = torch.as_tensor([d.symbolic for d in decisions]).view(1, -1, 1)
         return decisions, torch.where(keep, hidden, new_hidden)
 
@@ -111,7 +133,7 @@ class Decider:
                     inputs: np.ndarray) -> Decision:
         if self.program is None:  # NPRL: the network alone
             return Decision((ANGLE, sampled), False, "neural policy", probs, value, sampled, sampled,
-                            float(np.log(max(probs[sampled], 1e-12))), None, (), state, inputs)
+                            log_prob(probs, sampled), None, (), state, inputs)
         state = {**state, NEURAL_POLICY: probs}
         outcomes = self.program.policy(self.policy, state)
         if not outcomes:
@@ -130,7 +152,7 @@ class Decider:
             g = guide(sampled, probs, mask, rng)
             why = "neural policy" + (" (guided)" if g.replaced else "")
             return Decision((ANGLE, g.action), False, why, probs, value, sampled, g.action,
-                            float(np.log(max(probs[g.action], 1e-12))), g, outcome.effects, state, inputs)
+                            log_prob(probs, g.action), g, outcome.effects, state, inputs)
         raise BadValue(f"the meta-program chose {outcome.kind} {outcome.name!r}, which the agent cannot run")
 
     def judge(self, decision: Decision, cost: float, link_state_after: int) -> tuple[float, bool]:

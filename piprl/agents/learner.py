@@ -206,7 +206,8 @@ class Learner:
         torch.manual_seed(config.seed)
         self.encoding: Encoding = encoding(config.encoding)
         self.model = RecurrentActorCritic(self.encoding.size, NUM_ANGLES, config.ppo.hidden)
-        self.decider = Decider(self.model, self.encoding, meta_program(config), config.ppo.epsilon, MAIN_POLICY)
+        self.decider = Decider(self.model, self.encoding, meta_program(config), config.ppo.epsilon, MAIN_POLICY,
+                               config.ppo.behaviour_logprob)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.ppo.learning_rate)
         self.rng = np.random.default_rng(config.seed)
         self.generator = torch.Generator().manual_seed(config.seed)  # minibatch order

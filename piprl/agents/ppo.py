@@ -5,8 +5,11 @@ learning rate 3e-4, batch 64, ε-greedy 0.1. How two of them apply here:
 
 - value weight: ``loss = policy_loss - ent_coef * entropy + vf_coef * value_loss`` with
   ``value_loss = 0.5 * mean((V - R)^2)`` (CleanRL's form), so 0.5 multiplies the halved squared error;
-- ε-greedy: when acting, with probability ε the action is drawn uniformly instead of from π; the
+- ε-greedy: when acting, with probability ε the action is drawn uniformly instead of from π; by default the
   log-probability stored for the update is still π's (the ε draw is exploration noise, as in the PIRL code).
+
+Actions are sampled in one place, :class:`piprl.agents.decision.Decider`; :mod:`piprl.agents.gym_ppo` runs this
+PPO on any discrete Gymnasium environment through it.
 """
 
 from __future__ import annotations
@@ -40,6 +43,10 @@ class PPOConfig:
         epsilon: ε-greedy exploration rate when acting.
         max_grad_norm: gradient clipping.
         hidden: width of the encoder, fully connected layer and GRU.
+        behaviour_logprob: an action drawn while exploring carries ``log((1 − ε) π(a) + ε / A)``, the probability
+            under the ε-greedy policy that drew it, into the update's ratio, instead of ``log π(a)`` (the PIRL
+            code's choice and the default). With ``log π``, once π is nearly deterministic an exploratory action has
+            π(a) near 0 and its ratio is clipped at once, so exploration no longer moves π (docs/learning.md).
         reward_scale: rewards are multiplied by this before GAE. The trunk is shared, so with returns in the
             tens the value loss's gradient dominates the clipped gradient norm and the policy barely moves;
             scaling returns to order one fixes that (0.05 for CartPole's +1 per step; 0.005 for WIN's costs in
@@ -58,6 +65,7 @@ class PPOConfig:
     max_grad_norm: float = 0.5
     hidden: int = 64
     reward_scale: float = 1.0
+    behaviour_logprob: bool = False
 
     RANGES: ClassVar[dict[str, Range]] = {
         "gamma": Range(0, 1), "gae_lambda": Range(0, 1), "clip_coef": positive(10), "vf_coef": Range(0, 1000),
@@ -139,21 +147,6 @@ def ppo_loss(model: RecurrentActorCritic, cfg: PPOConfig, obs, starts, state0, a
                   "clip_fraction": clip_frac.item()}
 
 
-def act(model: RecurrentActorCritic, obs: np.ndarray, start: bool, state: torch.Tensor, epsilon: float,
-        rng: np.random.Generator) -> tuple[int, float, float, np.ndarray, torch.Tensor]:
-    """One action for one environment: ``(action, log π(action), value, π, next state)`` (ε-greedy)."""
-    with torch.no_grad():
-        logits, value, state = model(torch.as_tensor(obs, dtype=torch.float32).view(1, 1, -1),
-                                     torch.tensor([[float(start)]]), state)
-    probs = torch.softmax(logits[0, 0].double(), -1).numpy()
-    probs /= probs.sum()
-    if rng.random() < epsilon:
-        a = int(rng.integers(len(probs)))
-    else:
-        a = int(rng.choice(len(probs), p=probs))
-    return a, float(np.log(max(probs[a], 1e-12))), float(value[0, 0]), probs, state
-
-
 def value_of(model: RecurrentActorCritic, obs: np.ndarray, state: torch.Tensor) -> float:
     """``V(obs)`` continuing the memory ``state`` (the bootstrap of a cut segment)."""
     with torch.no_grad():
@@ -209,34 +202,6 @@ class Rollout:
         self.bootstraps += other.bootstraps
 
 
-def collect(env, model: RecurrentActorCritic, cfg: PPOConfig, steps: int, carry: dict, rng: np.random.Generator,
-            guide_fn=None, on_episode=None) -> Rollout:
-    """Run ``steps`` actions on any discrete Gymnasium env; ``carry`` keeps ``obs``, ``start``, ``state`` and
-    ``info`` across rollouts. A terminated episode's segment bootstraps 0; a truncated one, and the segment
-    still open at the end of the rollout, bootstrap the value of the state reached.
-
-    ``guide_fn(action, probs, info, rng) -> (executed_action, weight)`` sits between the policy and the
-    environment (program guidance); the stored log-probability is that of the executed action.
-    """
-    ro = Rollout()
-    for _ in range(steps):
-        a, logp, v, probs, carry["state"] = act(model, carry["obs"], carry["start"], carry["state"], cfg.epsilon, rng)
-        weight = 1.0
-        if guide_fn is not None:
-            a, weight = guide_fn(a, probs, carry["info"], rng)
-            logp = float(np.log(max(probs[a], 1e-12)))
-        obs, r, terminated, truncated, info = env.step(a)
-        ro.add(carry["obs"], carry["start"], a, logp, v, float(r), float(r) * weight)  # r = -c, so r·w = -ĉ
-        if terminated or truncated:
-            ro.end_segment(0.0 if terminated else value_of(model, obs, carry["state"]))
-            if on_episode is not None:
-                on_episode(info)
-            obs, info = env.reset(seed=int(rng.integers(2**31)))
-        carry.update(obs=obs, start=terminated or truncated, info=info)
-    ro.end_segment(value_of(model, carry["obs"], carry["state"]) if not carry["start"] else 0.0)
-    return ro
-
-
 def targets(cfg: PPOConfig, ro: Rollout) -> tuple[np.ndarray, np.ndarray]:
     """``(advantages, returns)`` for every transition: advantages from the corrected rewards (−ĉ), value
     targets from the true ones (−c), both scaled by ``reward_scale``, segment by segment."""
@@ -290,31 +255,3 @@ def update(model: RecurrentActorCritic, optimizer: torch.optim.Optimizer, cfg: P
                 totals[k] = totals.get(k, 0.0) + v
             n_minibatches += 1
     return {k: v / n_minibatches for k, v in totals.items()}
-
-
-def train_on_gym(env, cfg: PPOConfig, total_steps: int, seed: int, rollout: int = 512,
-                 seq_len: int = 16) -> list[tuple[int, float]]:
-    """Unguided recurrent PPO on any discrete-action Gymnasium env; returns ``(step, episode return)`` pairs.
-
-    A check of the PPO core (e.g. CartPole-v1), not the WIN training protocol.
-    """
-    torch.manual_seed(seed)
-    rng = np.random.default_rng(seed)
-    model = RecurrentActorCritic(int(np.prod(env.observation_space.shape)), int(env.action_space.n), cfg.hidden)
-    optimizer = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
-    obs, info = env.reset(seed=seed)
-    carry = {"obs": obs, "start": True, "state": model.initial_state(1), "info": info}
-    episodes: list[tuple[int, float]] = []
-    running, steps = 0.0, 0
-    generator = torch.Generator().manual_seed(seed)
-    while steps < total_steps:
-        state0 = carry["state"]
-        ro = collect(env, model, cfg, rollout, carry, rng)
-        for r, start in zip(ro.rewards, ro.starts, strict=True):
-            if start and steps > 0:
-                episodes.append((steps, running))
-                running = 0.0
-            running += r
-            steps += 1
-        update(model, optimizer, cfg, ro, state0, generator, seq_len)
-    return episodes

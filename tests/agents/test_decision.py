@@ -79,3 +79,17 @@ def test_a_batch_decides_as_its_members_alone():
         (alone,), _ = decide(PIPRL, [s], explore=False)
         np.testing.assert_allclose(alone.probs, d.probs, rtol=1e-6)
         assert alone.value == pytest.approx(d.value, rel=1e-5)
+
+
+def test_an_exploring_sample_can_carry_the_behaviour_policys_probability():
+    """By default a sampled angle carries log π(a); with ``behaviour_logprob`` the ε-greedy policy's
+    log((1 − ε) π(a) + ε / 36) while exploring, and π's when evaluating. A replaced (guided) angle keeps π's."""
+    states = [win_state(link_state_estimate=3, last_link_state_estimate=3)] * 16
+    plain, _ = decide(Decider(MODEL, ENCODING, None, epsilon=0.3), states, seed=4)
+    mixed, _ = decide(Decider(MODEL, ENCODING, None, epsilon=0.3, behaviour_logprob=True), states, seed=4)
+    for p, m in zip(plain, mixed, strict=True):
+        assert p.executed == m.executed and p.logprob == pytest.approx(np.log(p.probs[p.executed]))
+        assert m.logprob == pytest.approx(np.log(0.7 * m.probs[m.executed] + 0.3 / 36))
+    evaluated, _ = decide(Decider(MODEL, ENCODING, None, epsilon=0.3, behaviour_logprob=True), states, seed=4,
+                          explore=False)
+    assert all(d.logprob == pytest.approx(np.log(d.probs[d.executed])) for d in evaluated)

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 import torch
 
+from piprl.agents.decision import Decider
 from piprl.agents.guidance import corrected_cost, guide
-from piprl.agents.ppo import PPOConfig, RecurrentActorCritic, act, compute_gae
+from piprl.agents.ppo import PPOConfig, RecurrentActorCritic, compute_gae
 
 
 def test_gae_matches_closed_form_and_bootstraps_explicitly():
@@ -86,8 +87,10 @@ def test_network_shapes_and_memory_reset():
     l1, _, _ = net(obs, starts, net.initial_state(3))
     l2, _, _ = net(obs[2:], torch.ones(3, 3) * torch.tensor([[1.0], [0.0], [0.0]]), torch.randn(1, 3, 64))
     torch.testing.assert_close(l1[2:], l2)
-    a, logp, v, probs, _ = act(net, np.zeros(17), True, net.initial_state(1), 0.1, np.random.default_rng(0))
-    assert 0 <= a < 36 and probs.sum() == pytest.approx(1.0) and np.isfinite(logp) and np.isfinite(v)
+    (d,), _ = Decider(net, None, None, 0.1).decide(np.zeros((1, 17)), [{}], np.ones(1), net.initial_state(1),
+                                                    np.random.default_rng(0), explore=True)
+    assert 0 <= d.executed < 36 and d.probs.sum() == pytest.approx(1.0) and np.isfinite(d.logprob) \
+        and np.isfinite(d.value)
 
 
 @pytest.mark.slow
@@ -95,7 +98,7 @@ def test_ppo_learns_cartpole():
     """Unguided recurrent PPO reaches a mean return of 475 on CartPole-v1 within 100k steps (seed 0)."""
     import gymnasium as gym
 
-    from piprl.agents.ppo import train_on_gym
+    from piprl.agents.gym_ppo import train_on_gym
 
     torch.set_num_threads(1)
     eps = train_on_gym(gym.make("CartPole-v1"), PPOConfig(epsilon=0.0, reward_scale=0.05), 100_000, seed=0)
@@ -106,14 +109,15 @@ def test_ppo_learns_cartpole():
 def _cartpole_rollout(guide_fn, seed=3, steps=200):
     import gymnasium as gym
 
-    from piprl.agents.ppo import collect
+    from piprl.agents.gym_ppo import collect
 
     torch.manual_seed(seed)
     env = gym.make("CartPole-v1")
     model = RecurrentActorCritic(4, 2, 16)
     obs, info = env.reset(seed=seed)
     carry = {"obs": obs, "start": True, "state": model.initial_state(1), "info": info}
-    return collect(env, model, PPOConfig(), steps, carry, np.random.default_rng(seed), guide_fn=guide_fn)
+    return collect(env, Decider(model, None, None, PPOConfig().epsilon), steps, carry, np.random.default_rng(seed),
+                   guide_fn=guide_fn)
 
 
 def test_everything_allowed_is_bit_for_bit_unguided():
