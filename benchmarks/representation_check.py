@@ -1,13 +1,16 @@
 """Can the recurrent actor-critic learn what the physics says? PPO on the LOS tasks of A–O alone, per encoding.
 
 In line of sight the strongest path's angle of arrival is the way home, so a network trained by PPO (NPRL: no
-program) on the LOS tasks of the training maps should learn to head along it. For every encoding named, this
-trains NPRL in fast mode on the 45 LOS tasks of A–O, every task exactly ``--episodes`` episodes, then evaluates
+program) on the LOS tasks of the training maps should learn to head along it. For every variant named (an
+encoding, a reward scale, the order of the tasks, which log-probability exploring samples carry), this trains
+NPRL in fast mode on the 45 LOS tasks of A–O (``--episodes`` per task, in the protocol's order or drawn at
+random), then evaluates
 the policy on the 18 LOS targets of P–U in full mode beside reverse AoA (PiPRL's meta-program, which hands LOS
 to reverse AoA) and the known-target oracle, on the same seeds. The run folder keeps every training and
 evaluation, so a stopped run continues. Prints a table and, last, a JSON line.
 
-    python benchmarks/representation_check.py --encodings trig-world,deg-scaled --episodes 100 --repeats 3
+    python benchmarks/representation_check.py --variants trig-world deg-scaled:scale=0.05 --repeats 3
+    python benchmarks/representation_check.py --variants trig-world:order=interleaved:behaviour
 """
 
 from __future__ import annotations
@@ -29,26 +32,82 @@ def los_tasks(maps: str) -> str:
     return ",".join(f"{m}1-{m}3" for m in maps)
 
 
-def train(encoding: str, episodes: int, seed: int, out: Path, reward_scale: float | None = None) -> Path:
-    """NPRL on the LOS tasks of A–O, ``episodes`` per task (resumed if ``out`` holds the run); its policy.
-    ``reward_scale`` replaces the learner's default."""
+def learner_config(variant: str, seed: int):
+    """A variant ``ENCODING[:scale=S][:order=interleaved][:behaviour]`` as its learner configuration and order."""
     from dataclasses import replace
 
     from piprl.agents.learner import LearnerConfig
+
+    encoding, *options = variant.split(":")
+    learner, order = LearnerConfig(agent="nprl", encoding=encoding, seed=seed), "protocol"
+    for option in options:
+        key, _, value = option.partition("=")
+        if key == "scale":
+            learner = replace(learner, ppo=replace(learner.ppo, reward_scale=float(value)))
+        elif key == "behaviour":
+            learner = replace(learner, ppo=replace(learner.ppo, behaviour_logprob=True))
+        elif key == "order" and value in ("protocol", "interleaved"):
+            order = value
+        else:
+            raise SystemExit(f"variant {variant!r}: unknown option {option!r}")
+    return learner, order
+
+
+def train(variant: str, episodes: int, seed: int, out: Path) -> Path:
+    """NPRL on the LOS tasks of A–O; its policy. In the protocol's order every task gets ``episodes`` episodes in
+    turn (resumed if ``out`` holds the run); interleaved, each of ``episodes × 45`` episodes draws a task at
+    random (seeded), four side by side."""
     from piprl.experiments.train import TrainConfig, Trainer
 
-    learner = LearnerConfig(agent="nprl", encoding=encoding, seed=seed)
-    if reward_scale is not None:
-        learner = replace(learner, ppo=replace(learner.ppo, reward_scale=reward_scale))
-    config = TrainConfig(learner=learner,
-                         tasks=los_tasks(TRAIN_MAPS), max_episodes=episodes, min_episodes=episodes,
-                         rotation_tasks=0)
+    learner, order = learner_config(variant, seed)
+    config = TrainConfig(learner=learner, tasks=los_tasks(TRAIN_MAPS), max_episodes=episodes,
+                         min_episodes=episodes, rotation_tasks=0)
     done = out / "policy.json"
     if done.exists() and json.loads(done.read_text()).get("complete"):
         return out / "policy.pt"
-    Trainer(config, out, command=f"representation check ({encoding})", resume=(out / "checkpoint.pt").exists()
-            ).run(progress=True)
+    if order == "protocol":
+        Trainer(config, out, command=f"representation check ({variant})", resume=(out / "checkpoint.pt").exists()
+                ).run(progress=True)
+    else:
+        from piprl.experiments.train import select_tasks
+
+        _train_interleaved(config, episodes * len(select_tasks(config.tasks)), seed, out, variant)
     return out / "policy.pt"
+
+
+def _train_interleaved(config, total: int, seed: int, out: Path, variant: str) -> None:
+    from tqdm import tqdm
+
+    from piprl.agents.learner import Learner
+    from piprl.agents.policy_agent import POLICY_FORMAT
+    from piprl.experiments.checkpoints import atomic_save
+    from piprl.experiments.train import select_tasks
+    from piprl.files import write_text_atomically
+    from piprl.navigation.envs import WinOptionEnv
+
+    tasks, rng = select_tasks(config.tasks), np.random.default_rng([seed, 3])
+    learner = Learner(config.learner)
+    envs: list[dict] = [{} for _ in range(config.num_envs)]
+
+    def begin(i: int):
+        task = tasks[int(rng.integers(len(tasks)))]
+        if task not in envs[i]:
+            envs[i][task] = WinOptionEnv(task, config=config.sim_config)
+        return learner.begin(envs[i][task], int(rng.integers(2**31)))
+
+    slots, ended = [begin(i) for i in range(config.num_envs)], 0
+    with tqdm(total=total, unit="episode", desc=f"train {variant}") as bar:
+        while ended < total:
+            for i, log in enumerate(learner.advance(slots)):
+                if log is not None:
+                    ended += 1
+                    bar.update(1)
+                    slots[i] = begin(i)
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {"format": POLICY_FORMAT, "command": f"representation check ({variant})", "config": config.to_dict(),
+            "episodes": ended, "stages_done": 1, "stages": 1, "complete": True}
+    atomic_save({**meta, "model": learner.model.state_dict()}, out / "policy.pt")
+    write_text_atomically(out / "policy.json", json.dumps(meta, indent=1))
 
 
 def evaluate_los(agent: str, checkpoint: Path | None, repeats: int, out: Path, jobs: int, oracle=None) -> list:
@@ -77,17 +136,15 @@ def summary(episodes: list, reference: list | None = None) -> dict:
     return row
 
 
-def run(encodings: list[str], episodes: int, repeats: int, out: Path, seed: int = 0, jobs: int = 2,
-        reward_scales: list[float | None] = (None,)) -> dict:
+def run(variants: list[str], episodes: int, repeats: int, out: Path, seed: int = 0, jobs: int = 2) -> dict:
     oracle = evaluate_los("oracle", None, repeats, out / "eval" / "oracle", jobs)
     reverse_aoa = evaluate_los("piprl", None, repeats, out / "eval" / "piprl", jobs, oracle)
     rows = {"oracle": summary(oracle), "reverse AoA (piprl)": summary(reverse_aoa)}
-    for enc in encodings:
-        for scale in reward_scales:
-            name = enc + (f"-scale{scale:g}" if scale is not None else "")
-            policy = train(enc, episodes, seed, out / "train" / name, scale)
-            rows[f"nprl, {name}"] = summary(evaluate_los("nprl", policy, repeats, out / "eval" / f"nprl-{name}", jobs,
-                                                         oracle), reverse_aoa)
+    for variant in variants:
+        name = variant.replace(":", "_").replace("=", "")
+        policy = train(variant, episodes, seed, out / "train" / name)
+        rows[f"nprl, {variant}"] = summary(evaluate_los("nprl", policy, repeats, out / "eval" / f"nprl-{name}", jobs,
+                                                        oracle), reverse_aoa)
     return {"train": f"NPRL on {los_tasks(TRAIN_MAPS)}, fast mode, {episodes} episodes per task, seed {seed}",
             "test": f"LOS targets of P-U, full mode, {repeats} repeats", "rows": rows}
 
@@ -97,21 +154,19 @@ def main() -> None:
 
     torch.set_num_threads(1)
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--encodings", default="trig-world,deg-scaled")
+    p.add_argument("--variants", nargs="+", default=["trig-world", "deg-scaled"],
+                   help="ENCODING[:scale=S][:order=interleaved][:behaviour] (the learner's defaults otherwise)")
     p.add_argument("--episodes", type=int, default=100, help="training episodes per LOS task")
     p.add_argument("--repeats", type=int, default=3, help="evaluation repeats per LOS test target")
-    p.add_argument("--reward-scales", default="",
-                   help="comma-separated reward scales to train each encoding with (default: the learner's)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--out", type=Path, default=Path("runs/representation_check"))
     args = p.parse_args()
-    scales = [float(v) for v in args.reward_scales.split(",") if v] or [None]
-    result = run(args.encodings.split(","), args.episodes, args.repeats, args.out, args.seed, args.jobs, scales)
+    result = run(args.variants, args.episodes, args.repeats, args.out, args.seed, args.jobs)
     print(f"{result['train']}; tested on {result['test']}")
-    print(f"{'agent':<24} {'LOS NPL [95 %]':>20} {'found':>6}  minus reverse AoA")
+    print(f"{'agent':<44} {'LOS NPL [95 %]':>20} {'found':>6}  minus reverse AoA")
     for name, r in result["rows"].items():
-        print(f"{name:<24} {r['npl']:>20} {r['found']:>6.0%}  {r.get('minus_reverse_aoa', '')}")
+        print(f"{name:<44} {r['npl']:>20} {r['found']:>6.0%}  {r.get('minus_reverse_aoa', '')}")
     print(json.dumps(result))
 
 

@@ -139,8 +139,6 @@ CASES = [
         "depth.num_rays=100000000", "planner.radius_m=-1", "planner.forward_m=-1", "planner.stg_cells=-3",
         "planner.lookahead_cells=0", "detector.miss_probability=5", "detector.range_m=-1", "radio.rx_chunk=1e12",
         "radio.max_depth=1000000")],
-    ("--set samples_per_src=100000", None, ["config", "show", "--set", "radio.samples_per_src=100000"],
-     "use rx_chunk of at most 150", None),
     ("--set classifier=pickle", _pickle("c.pt"), ["evaluate", "--agent", "wan", "--maps", "U1", "--set",
                                                    "classifier=c.pt"], "not a link-state classifier", None),
     ("--set classifier=/etc/passwd", lambda d: (d / "passwd").write_text("root:x:0:0:root:/root:/bin/bash\n"),

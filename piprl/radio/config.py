@@ -18,7 +18,7 @@ SPEED_OF_LIGHT_M_S = 299_792_458.0
 
 
 # Sionna's memory in one solver call grows with rays × receivers (100,000 × 1,000 passed 18.8 GB on a 24 GiB
-# machine; 100,000 × 100 took 7.2 GB): their product is capped so that a call stays near 11 GB
+# machine; 100,000 × 100 took 7.2 GB): receivers per call are chosen so that their product stays below this
 MAX_RAY_RECEIVERS = 15_000_000
 RADIO_RANGES = {
     "frequency_hz": Range(1e8, 3e11), "bandwidth_hz": Range(1e6, 1e10), "tx_power_dbm": Range(-50, 60),
@@ -29,7 +29,7 @@ RADIO_RANGES = {
     "wall_core_db_per_m": Range(0, 10_000),
     "samples_per_src": whole(1, 10_000_000, why="the solver's time and memory grow with the rays"),
     "rx_spacing_cells": whole(1, 100),
-    "rx_chunk": whole(1, 1_000_000, why="rays × rx_chunk is also capped at 15,000,000 (about 11 GB)"),
+    "rx_chunk": whole(1, 1_000_000, why="a call takes fewer when rays × receivers would pass 15,000,000"),
     "max_paths": whole(1, 100, why="a radio map holds max_paths slots per receiver"),
     "outage_snr_db": Range(-100, 100),
 }
@@ -86,7 +86,8 @@ class RadioConfig:
         rx_spacing_cells: receivers on every n-th cell (3 × 5 cm = WAN's 0.15 m grid).
         rx_offset_cells: ``(row, col)`` of the first lattice cell; ``(2, 1)`` puts the lattice on WAN's
             receiver positions for the Gibson maps (x = 0.05 + 0.15 i, y = -0.10 - 0.15 j).
-        rx_chunk: receivers per solver call.
+        rx_chunk: receivers per solver call, at most: the solver's memory grows with rays × receivers per call,
+            so a call takes at most ``MAX_RAY_RECEIVERS // samples_per_src`` receivers (:attr:`receivers_per_call`).
         max_paths: paths kept per receiver, strongest first.
         outage_snr_db: a receiver is in outage when no path reaches this beamformed SNR (the estimator's
             detection limit is -9 to -11 dB).
@@ -121,13 +122,13 @@ class RadioConfig:
 
     RANGES: ClassVar[dict[str, Range]] = RADIO_RANGES
 
+    @property
+    def receivers_per_call(self) -> int:
+        """Receivers per solver call: ``rx_chunk``, fewer where rays × receivers would pass the memory budget."""
+        return max(1, min(self.rx_chunk, MAX_RAY_RECEIVERS // self.samples_per_src))
+
     def __post_init__(self):
         check_ranges(self, self.RANGES)
-        if self.samples_per_src * self.rx_chunk > MAX_RAY_RECEIVERS:
-            raise BadValue(f"RadioConfig.rx_chunk: {self.samples_per_src:,} rays × {self.rx_chunk:,} receivers per "
-                             f"solver call is more than {MAX_RAY_RECEIVERS:,} (the solver's memory grows with both: "
-                             f"about 0.7 GB per million); at {self.samples_per_src:,} rays use rx_chunk of at most "
-                             f"{max(1, MAX_RAY_RECEIVERS // self.samples_per_src):,}")
         for name in ("tx_height_m", "rx_height_m"):
             if getattr(self, name) >= self.ceiling_height_m:
                 raise BadValue(f"RadioConfig.{name}: must be below the ceiling ({self.ceiling_height_m} m), "

@@ -65,7 +65,7 @@ def trace(plan: FloorPlan, tx_xy_m: tuple[float, float], rx_xy_m: np.ndarray, co
 
     Specular reflection and refraction (transmission through walls and furniture, if ``config.refraction``) up
     to ``config.max_depth`` interactions, first-order diffraction if ``config.diffraction``, no diffuse
-    scattering; deterministic. Receivers are solved ``config.rx_chunk`` at a time
+    scattering; deterministic. Receivers are solved ``config.receivers_per_call`` at a time
     because a single large call loses paths. Paths with an interaction outside the floor-to-ceiling band
     (over the top or under the bottom of a wall prism) are dropped: real walls meet floor and ceiling.
     ``progress`` is called with the number of receivers finished after each chunk. ``scene`` may pass a
@@ -80,8 +80,9 @@ def trace(plan: FloorPlan, tx_xy_m: tuple[float, float], rx_xy_m: np.ndarray, co
     solver = rt.PathSolver(deterministic=True)
     rx_xy_m = np.asarray(rx_xy_m, dtype=float).reshape(-1, 2)
     parts = []
-    for start in range(0, len(rx_xy_m), config.rx_chunk):
-        chunk = rx_xy_m[start:start + config.rx_chunk]
+    per_call = config.receivers_per_call
+    for start in range(0, len(rx_xy_m), per_call):
+        chunk = rx_xy_m[start:start + per_call]
         receivers = [rt.Receiver(f"rx{i}", position=mi.Point3f(float(x), float(y), config.rx_height_m))
                      for i, (x, y) in enumerate(chunk)]
         scene.add(receivers)

@@ -181,3 +181,12 @@ def test_a_cache_file_that_is_a_fifo_is_rebuilt_without_blocking(tmp_path, caplo
     with caplog.at_level(logging.WARNING, logger="piprl"):
         rm = load_or_build(plan, (0.5, -0.5), CONFIG, cache_dir=tmp_path)
     assert "not a regular file" in caplog.text and path.is_file() and len(rm.paths.rx_xy_m)
+
+
+def test_receivers_per_solver_call_are_chosen_from_the_rays():
+    """The solver's memory grows with rays × receivers per call: at 3,000 rays a call takes the 1,000 of
+    rx_chunk, at 100,000 rays 150 (100,000 × 1,000 passed 18.8 GB on a 24 GiB machine)."""
+    assert RadioConfig().receivers_per_call == 1000
+    assert RadioConfig(samples_per_src=100_000).receivers_per_call == 150
+    assert RadioConfig(samples_per_src=10_000_000).receivers_per_call == 1
+    assert RadioConfig(samples_per_src=100_000, rx_chunk=100).receivers_per_call == 100
