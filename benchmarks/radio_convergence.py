@@ -13,6 +13,7 @@ receivers change on the next doubling. The last line is JSON.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import multiprocessing
 import time
@@ -89,7 +90,7 @@ def main() -> None:
             print(f"{spec} {r:>9,} rays: {runs[r]['cpu_s']:7.1f} CPU-s, peak {runs[r]['peak_mb']:6.0f} MB, "
                   f"outage {outage:.1%}", flush=True)
         rows = []
-        for a, b in zip(rays, rays[1:], strict=False):
+        for a, b in itertools.pairwise(rays):
             c = compare(runs[a], runs[b])
             rows.append({"from": a, "to": b, **c})
             print(f"  {a:>9,} → {b:>9,}: {c['state_changed']:.2%} of receivers change link state; strongest power "
