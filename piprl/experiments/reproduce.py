@@ -20,16 +20,18 @@ from __future__ import annotations
 import json
 import time
 from contextlib import ExitStack
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from piprl.agents.encoding import DEFAULT_ENCODING, DEG_SCALED
+from piprl.agents.encoding import DEG_SCALED
+from piprl.agents.learner import LearnerConfig
 from piprl.errors import BadValue
 from piprl.experiments.checkpoints import saved_copies
 from piprl.experiments.settings import changed_settings, settings_from_dict, settings_to_dict
+from piprl.experiments.train import TrainConfig
 from piprl.files import read_json
 from piprl.jobs import Backend, JobQueue, one_core
 from piprl.navigation.simulator import SimConfig
@@ -45,8 +47,9 @@ class ReproduceConfig:
     """What ``piprl reproduce`` runs: the paper's protocol by default, :meth:`quick` for a few minutes.
 
     Attributes:
-        train_tasks, max_episodes, horizon, rotation_tasks, rotation_max_episodes, num_envs: the training
-            protocol (:class:`~piprl.experiments.train.TrainConfig`), the same for every variant.
+        train: the training protocol every variant trains by (:class:`~piprl.experiments.train.TrainConfig`:
+            the tasks, the caps, rotation, episodes side by side, the learner's PPO and encoding); each variant
+            sets its own agent, ablation and seed in it, and ``sim`` gives its settings.
         eval_maps, repeats, eval_mode: the evaluation protocol (P–U, 20 repeats, full mode); ``eval_maps`` names
             maps or tasks as ``piprl evaluate --maps`` does.
         variants: trained agents (keys of :data:`VARIANTS`); baselines: the untrained ones.
@@ -54,18 +57,11 @@ class ReproduceConfig:
         seeds: training runs of each variant, with seeds ``seed``, ``seed + 1``, …; every run is evaluated on
             the same episodes, and the orderings resample runs, then targets.
         sim: the simulator and radio settings of every training and evaluation (``--config``; None: the
-            defaults). Its mode and horizon are the protocol's (fast mode and ``horizon`` for training,
+            defaults). Its mode and horizon are the protocol's (fast mode and ``train.horizon`` for training,
             ``eval_mode`` for evaluation), so the settings leave them at their defaults.
-        encoding: how every trained network reads the features (:mod:`piprl.agents.encoding`); a reproduction
-            from before encodings read them ``deg-scaled``.
     """
 
-    train_tasks: str = "A-O"
-    max_episodes: int = 1000
-    horizon: int = 1000
-    rotation_tasks: int = 2
-    rotation_max_episodes: int = 100
-    num_envs: int = 4
+    train: TrainConfig = field(default_factory=TrainConfig)
     eval_maps: str = "P-U"
     repeats: int = 20
     eval_mode: str = "full"
@@ -74,29 +70,31 @@ class ReproduceConfig:
     seed: int = 0
     seeds: int = 1
     sim: SimConfig | None = None
-    encoding: str = DEFAULT_ENCODING
 
     def __post_init__(self):
         if self.sim is not None and (self.sim.mode, self.sim.horizon) != (SimConfig.mode, SimConfig.horizon):
             raise BadValue("the reproduction sets mode (fast for training, full for evaluation) and the horizon "
-                             "itself; leave mode and horizon out of its settings")
+                           "itself; leave mode and horizon out of its settings")
+        if not isinstance(self.train, TrainConfig) or self.train.sim is not None or self.train.mode != "fast":
+            raise BadValue("ReproduceConfig.train: a training protocol in fast mode, its settings in sim")
         if isinstance(self.seeds, bool) or not isinstance(self.seeds, int) or self.seeds < 1:
             raise BadValue(f"seeds must be a whole number of training runs, 1 or more, got {self.seeds!r}")
         unknown = [v for v in self.variants if v not in VARIANTS] + [b for b in self.baselines if b not in BASELINES]
         if unknown:
             raise BadValue(f"unknown agents {unknown}; trained: {', '.join(VARIANTS)}; baselines: "
-                             f"{', '.join(BASELINES)}")
+                           f"{', '.join(BASELINES)}")
 
     @classmethod
     def quick(cls) -> ReproduceConfig:
         """A small subset end to end (minutes on 2 cores): one LOS, one first-order and two higher-order
         NLOS training tasks with a low cap, two repeats on one test map in fast mode."""
-        return cls(train_tasks="A1,A4,A7,A8", max_episodes=12, horizon=300, rotation_tasks=1,
-                   rotation_max_episodes=4, eval_maps="U", repeats=2, eval_mode="fast")
+        return cls(train=TrainConfig(tasks="A1,A4,A7,A8", max_episodes=12, horizon=300, rotation_tasks=1,
+                                     rotation_max_episodes=4), eval_maps="U", repeats=2, eval_mode="fast")
 
     def to_dict(self) -> dict:
-        d = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
-        return {**d, "sim": settings_to_dict(self.sim) if self.sim is not None else None}
+        d = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items() if k != "train"}
+        return {"train": self.train.to_dict(), **d,
+                "sim": settings_to_dict(self.sim) if self.sim is not None else None}
 
     @classmethod
     def from_dict(cls, d: dict) -> ReproduceConfig:
@@ -105,12 +103,17 @@ class ReproduceConfig:
             d = {**d, "sim": None}  # a run from before settings files: the defaults
         if isinstance(d, dict) and "seeds" not in d:
             d = {**d, "seeds": 1}  # a run from before several training seeds: one
-        if isinstance(d, dict) and "encoding" not in d:
-            d = {**d, "encoding": DEG_SCALED}  # a run from before encodings
+        if isinstance(d, dict) and "train" not in d:
+            d = _flat_protocol(d)
         if not isinstance(d, dict) or set(d) != names:
             raise BadValue("not a reproduce configuration of this piprl")
         sim = settings_from_dict(d["sim"], "the reproduction's settings") if d["sim"] is not None else None
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k != "sim"}, sim=sim)
+        try:
+            train = TrainConfig.from_dict(d["train"])
+        except (KeyError, TypeError, AttributeError) as e:
+            raise BadValue(f"not a reproduce configuration of this piprl (train: {type(e).__name__})") from None
+        rest = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k not in ("sim", "train")}
+        return cls(train=train, **rest, sim=sim)
 
     def runs(self, agent: str) -> list[str]:
         """An agent's runs by folder name: for a variant ``agent`` (seed ``seed``), then ``agent_seedS``; a
@@ -123,16 +126,29 @@ class ReproduceConfig:
         """Every training run: (folder name, variant, training seed)."""
         return [(name, v, self.seed + k) for v in self.variants for k, name in enumerate(self.runs(v))]
 
-    def train_config(self, variant: str, seed: int | None = None):
-        from piprl.agents.learner import LearnerConfig
-        from piprl.experiments.train import TrainConfig
-
+    def train_config(self, variant: str, seed: int | None = None) -> TrainConfig:
+        """The protocol with this variant's agent, ablation and training seed, and the reproduction's settings."""
         agent, ablate = VARIANTS[variant]
         seed = self.seed if seed is None else seed
-        return TrainConfig(learner=LearnerConfig(agent=agent, ablate=ablate, seed=seed, encoding=self.encoding),
-                           tasks=self.train_tasks,
-                           max_episodes=self.max_episodes, horizon=self.horizon, rotation_tasks=self.rotation_tasks,
-                           rotation_max_episodes=self.rotation_max_episodes, num_envs=self.num_envs, sim=self.sim)
+        learner = replace(self.train.learner, agent=agent, ablate=ablate, seed=seed)
+        return replace(self.train, learner=learner, sim=self.sim)
+
+
+def _flat_protocol(d: dict) -> dict:
+    """A reproduction's configuration from before it held a TrainConfig: its protocol fields lay flat beside the
+    rest. Before encodings its networks read deg-scaled features and scaled rewards by 0.05; the one run made
+    with an encoding in that layout scaled them by 0.005."""
+    from piprl.agents.ppo import PPOConfig
+
+    flat = ("train_tasks", "max_episodes", "horizon", "rotation_tasks", "rotation_max_episodes", "num_envs")
+    if not all(k in d for k in flat):
+        return d
+    encoding = d.get("encoding", DEG_SCALED)
+    learner = LearnerConfig(encoding=encoding, ppo=PPOConfig(reward_scale=0.05 if "encoding" not in d else 0.005))
+    train = TrainConfig(learner=learner, tasks=d["train_tasks"], max_episodes=d["max_episodes"],
+                        horizon=d["horizon"], rotation_tasks=d["rotation_tasks"],
+                        rotation_max_episodes=d["rotation_max_episodes"], num_envs=d["num_envs"])
+    return {"train": train.to_dict(), **{k: v for k, v in d.items() if k not in (*flat, "encoding")}}
 
 
 def _train(name: str, variant: str, seed: int, config: dict, out_dir: str, stop_at_unix_s: float | None) -> dict:
@@ -309,8 +325,8 @@ class Schedule:
         if self.to_train:
             from piprl.experiments.train import plan_stages
 
-            self.log(f"training {', '.join(self.to_train)} ({self.config.train_tasks}, at most "
-                     f"{self.config.max_episodes} episodes per task)")
+            self.log(f"training {', '.join(self.to_train)} ({self.config.train.tasks}, at most "
+                     f"{self.config.train.max_episodes} episodes per task)")
             # a training's stages are its tasks and NPRL's rotation revisits, fixed by its configuration
             stages = sum(len(plan_stages(self.config.train_config(v, seed))) for v, seed in self.runs.values())
             self.train_bar = tqdm(total=stages, unit="stage", desc="trainings", disable=not self.progress)
@@ -531,7 +547,7 @@ def collect_results(config: ReproduceConfig, out: Path) -> dict:
         ordering("PiPRL's LOS NPL ≤ 1.15 (mean − 1.15)", d)
         if (d := at_most(1.05, "per_target_oracle")) is not None:
             ordering("PiPRL's LOS NPL over the oracle's ≤ 1.05 (mean − 1.05)", d)
-    cap = config.max_episodes
+    cap = config.train.max_episodes
     episodes = [[_episodes_per_task(tr[n]["records"], cap) for n in runs_of(v, tr)] for v in ("piprl", "nprl")]
     if (d := runs_interval(*episodes, 0.5)) is not None:
         ordering("PiPRL needs ≤ 0.5 × NPRL's episodes per task (PiPRL − 0.5 · NPRL)", d)
@@ -562,8 +578,9 @@ def write_report(res: dict, folder: Path) -> Path:
              f"{config.seed + config.seeds - 1}, NAME_seedS for the later ones), evaluated on the same episodes; the "
              "orderings resample training runs, then targets.")
     lines = ["# Reproduction of the paper's experiment", "",
-             f"Training: tasks {cfg['train_tasks']}, at most {cfg['max_episodes']} episodes per task, horizon "
-             f"{cfg['horizon']}, fast mode, {cfg['num_envs']} episodes side by side, seed {cfg['seed']}. "
+             f"Training: tasks {cfg['train']['tasks']}, at most {cfg['train']['max_episodes']} episodes per task, "
+             f"horizon {cfg['train']['horizon']}, fast mode, {cfg['train']['num_envs']} episodes side by side, seed "
+             f"{cfg['seed']}. "
              f"Evaluation: maps {cfg['eval_maps']}, {cfg['repeats']} repeats per target, {cfg['eval_mode']} mode. "
              f"Simulator and radio settings: {_settings_text(cfg.get('sim'))}. "
              "Intervals are 95 % bootstrap intervals over targets (tasks, for episode counts). " + seeds, ""]
@@ -599,7 +616,7 @@ def write_report(res: dict, folder: Path) -> Path:
             for n in names:
                 per_run = [recs for rs in runs[n] if (recs := tasks_of(rs, m))]
                 # a task a stopped run is inside has no count yet (_episodes_per_task), so a map may have none
-                eps = [e for recs in per_run if (e := _episodes_per_task(recs, cfg["max_episodes"]))]
+                eps = [e for recs in per_run if (e := _episodes_per_task(recs, cfg["train"]["max_episodes"]))]
                 cells += [f"{np.mean([np.mean(list(e.values())) for e in eps]):.0f}" if eps else "-",
                           f"{np.mean([sum(r['seconds'] for r in recs) for recs in per_run]) / 3600:.3g}"
                           if per_run else "-"]
@@ -607,7 +624,7 @@ def write_report(res: dict, folder: Path) -> Path:
             lines.append(f"| {m} | " + " | ".join(cells) + (f" | {p[1]} | {p[3]} |" if p else " | - | - |"))
         tot = []
         for n in names:
-            totals = [sum(_episodes_per_task(tasks_of(rs), cfg["max_episodes"]).values()) for rs in runs[n]]
+            totals = [sum(_episodes_per_task(tasks_of(rs), cfg["train"]["max_episodes"]).values()) for rs in runs[n]]
             spread = f" ({min(totals):.0f}–{max(totals):.0f})" if len(totals) > 1 else ""
             tot += [f"{np.mean(totals):.0f} in all{spread}",
                     f"{np.mean([sum(r['seconds'] for r in tasks_of(rs)) for rs in runs[n]]) / 3600:.3g}"]
@@ -695,7 +712,7 @@ def _figures(res: dict, folder: Path) -> dict[str, Path]:
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 4.5))
     for v, d in res["training"].items():
         recs = [r for r in d["records"] if r["kind"] == "task"]
-        eps = list(_episodes_per_task(recs, res["config"]["max_episodes"]).values())
+        eps = list(_episodes_per_task(recs, res["config"]["train"]["max_episodes"]).values())
         ax.plot(range(1, len(eps) + 1), eps, marker=".", lw=1, label=v)
         ax2.plot(range(1, len(recs) + 1), np.cumsum([r["seconds"] for r in recs]) / 3600, lw=1.5, label=v)
     ax.set_xlabel("task (A1 … O10, in training order)")

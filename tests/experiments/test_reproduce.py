@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -9,9 +10,11 @@ import pytest
 
 from piprl.experiments.evaluate import read_episodes_csv, read_store
 from piprl.experiments.reproduce import ReproduceConfig, _episodes_per_task, export, reproduce
+from piprl.experiments.train import TrainConfig
 
-TINY = ReproduceConfig(train_tasks="U1,U7", max_episodes=2, horizon=80, rotation_tasks=1, rotation_max_episodes=1,
-                       num_envs=2, eval_maps="U", repeats=1, eval_mode="fast", variants=("piprl", "nprl"),
+TINY = ReproduceConfig(train=TrainConfig(tasks="U1,U7", max_episodes=2, horizon=80, rotation_tasks=1,
+                                          rotation_max_episodes=1, num_envs=2),
+                       eval_maps="U", repeats=1, eval_mode="fast", variants=("piprl", "nprl"),
                        baselines=("oracle", "wan"))
 
 
@@ -31,7 +34,7 @@ def test_tiny_reproduction_runs_resumes_and_reports(tmp_path):
     assert (out / "report" / "training.png").stat().st_size > 0 and (out / "report" / "npl.png").stat().st_size > 0
     claims = {o["claim"] for o in res["orderings"]}
     assert any(c.startswith("PiPRL < WAN") for c in claims) and any("episodes per task" in c for c in claims)
-    assert json.loads((out / "report" / "results.json").read_text())["config"]["train_tasks"] == "U1,U7"
+    assert json.loads((out / "report" / "results.json").read_text())["config"]["train"]["tasks"] == "U1,U7"
     # the run log says which code ran what; the report names it
     (first,) = [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines()]
     assert first["code"].startswith("piprl ") and "train/piprl" in first["left"] and "eval/oracle" in first["left"]
@@ -75,8 +78,8 @@ def test_unknown_agents_are_refused():
 
 
 def test_several_training_seeds_are_trained_evaluated_and_resampled(tmp_path):
-    config = ReproduceConfig(**{**TINY.__dict__, "train_tasks": "U1", "eval_maps": "U1-U2,U7", "variants": ("piprl",),
-                                "baselines": ("oracle",), "seeds": 2})
+    config = ReproduceConfig(**{**TINY.__dict__, "train": dataclasses.replace(TINY.train, tasks="U1"),
+                                "eval_maps": "U1-U2,U7", "variants": ("piprl",), "baselines": ("oracle",), "seeds": 2})
     assert config.runs("piprl") == ["piprl", "piprl_seed1"]
     res = reproduce(config, tmp_path, progress=False, log=lambda s: None)
     assert not res["missing"], res["missing"]
@@ -92,7 +95,7 @@ def test_several_training_seeds_are_trained_evaluated_and_resampled(tmp_path):
     assert "Each trained agent is 2 training runs (seeds 0–1" in report and "### piprl_seed1:" in report
     # Table 1 gives the mean over both runs, and their range
     totals = [sum(_episodes_per_task(json.loads((tmp_path / "train" / n / "training.json").read_text())["records"],
-                                     config.max_episodes).values()) for n in ("piprl", "piprl_seed1")]
+                                     config.train.max_episodes).values()) for n in ("piprl", "piprl_seed1")]
     assert "mean over the variant's finished training runs" in report
     assert f"| all | {np.mean(totals):.0f} in all ({min(totals):.0f}–{max(totals):.0f}) |" in report
     with pytest.raises(ValueError, match="seeds"):
@@ -119,3 +122,17 @@ def test_evaluations_do_not_wait_for_every_training(tmp_path):
     # the stopped schedule left the oracle's partial evaluation in its folder, table included
     assert len(read_store(tmp_path / "eval" / "oracle" / "episodes.jsonl")) == 1
     assert "NPL of oracle" in (tmp_path / "eval" / "oracle" / "npl.md").read_text()
+
+
+def test_a_reproduction_from_before_it_held_a_train_config_reads_as_it_ran():
+    """config.json of a run folder with the protocol's fields flat: before encodings, deg-scaled features and
+    rewards scaled by 0.05, so its trainings resume under the configuration they ran with."""
+    flat = {k: v for k, v in ReproduceConfig().to_dict().items() if k != "train"}
+    flat.update(train_tasks="A-O", max_episodes=1000, horizon=1000, rotation_tasks=2, rotation_max_episodes=100,
+                num_envs=4)
+    old = ReproduceConfig.from_dict(flat)
+    assert old.train.learner.encoding == "deg-scaled" and old.train.learner.ppo.reward_scale == 0.05
+    assert old.train_config("nprl").learner.agent == "nprl" and old.train.tasks == "A-O"
+    with_encoding = ReproduceConfig.from_dict({**flat, "encoding": "trig-world"})
+    assert with_encoding.train.learner.ppo.reward_scale == 0.005
+    assert ReproduceConfig.from_dict(ReproduceConfig().to_dict()) == ReproduceConfig()
