@@ -97,17 +97,26 @@ def box(text: str) -> tuple[float, float, float, float]:
 def add_settings_options(parser: argparse.ArgumentParser) -> None:
     """``--config FILE`` and ``--set KEY=VALUE``: the simulator and radio settings (``piprl config show`` lists
     every one with its default)."""
-    parser.add_argument("--config", metavar="FILE", help="simulator and radio settings (YAML; `piprl config show` "
-                                                         "prints every setting with its default)")
+    parser.add_argument("--config", metavar="FILE", help="settings: simulator, radio, learner, training, "
+                                                         "evaluation (YAML; `piprl config show` prints them all)")
     parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="settings",
-                        help="one setting, over --config: radio.max_depth=3, planner.radius_m=0.15, … (repeatable)")
+                        help="one setting, over --config: radio.max_depth=3, learner.ppo.learning_rate=1e-4, … "
+                             "(repeatable)")
 
 
 def settings_of(args: argparse.Namespace):
-    """The settings ``--config`` and ``--set`` give (defaults for the rest), and the nested data given."""
-    from piprl.experiments.settings import load_settings
+    """The simulator and radio settings ``--config`` and ``--set`` give (defaults for the rest), and the nested
+    data given; the whole file is checked, its learner, training and evaluation sections too."""
+    run, given = run_config_of(args)
+    return run.sim, given
 
-    return load_settings(args.config, args.settings)
+
+def run_config_of(args: argparse.Namespace):
+    """Every setting ``--config`` and ``--set`` give (:class:`~piprl.experiments.run_config.RunConfig`), and the
+    nested data given."""
+    from piprl.experiments.run_config import load_run_config
+
+    return load_run_config(getattr(args, "config", None), getattr(args, "settings", []))
 
 
 def settings_command(args: argparse.Namespace) -> str:

@@ -1,25 +1,29 @@
-"""``piprl config``: the simulator and radio settings, printed with their defaults or as a file resolves them."""
+"""``piprl config``: every setting (simulator, radio, learner, training, evaluation), with its default or as a file
+resolves it."""
 
 from __future__ import annotations
 
 import argparse
 
-from piprl.cli.args import add_settings_options, settings_of
+from piprl.cli.args import add_settings_options, run_config_of
 
 
 def _show(args: argparse.Namespace) -> int:
-    from piprl.experiments.settings import changed_settings, settings_yaml
+    from piprl.experiments.run_config import RunConfig
+    from piprl.experiments.settings import leaves
 
-    config = settings_of(args)[0]
-    print(settings_yaml(config, comments=not args.plain), end="")
+    run = run_config_of(args)[0]
+    print(run.yaml(comments=not args.plain), end="")
     if args.config or args.settings:
-        changed = changed_settings(config)
+        held = dict(leaves(RunConfig().to_dict()))
+        changed = [f"{k}={v}" for k, v in leaves(run.to_dict()) if held.get(k, object()) != v]
         print(f"# differs from the defaults: {', '.join(changed) if changed else 'nothing'}")
     return 0
 
 
 def register(groups) -> None:
-    c = groups.add_parser("config", help="the simulator and radio settings (for --config FILE)").add_subparsers(
+    c = groups.add_parser("config", help="every setting: simulator, radio, learner, training, evaluation (for --config "
+                                         "FILE)").add_subparsers(
         dest="cmd", required=True)
     s = c.add_parser("show", help="every setting with its default (or as --config/--set make it), as YAML; "
                                   "save it, edit it, pass it with --config")

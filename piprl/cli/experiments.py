@@ -15,6 +15,7 @@ from piprl.cli.args import (
     minutes,
     pose,
     repeats,
+    run_config_of,
     seed,
     settings_command,
     settings_of,
@@ -58,6 +59,9 @@ def _evaluate(args: argparse.Namespace) -> int:
     from piprl.jobs import Backend
     from piprl.navigation.tasks import load_tasks, select_map_tasks
 
+    protocol = run_config_of(args)[0].evaluate  # the file's evaluate section, unless an option gives it
+    args.repeats = protocol.repeats if args.repeats is None else args.repeats
+    args.seed = protocol.seed if args.seed is None else args.seed
     check_seeds(args.seed, args.repeats)
     make_agent(args.agent, args.checkpoint)  # a command that cannot run leaves no folder stamped as its own
     config = _settings(args)
@@ -127,17 +131,26 @@ def _demo(args: argparse.Namespace) -> int:
 
 def _reproduce(args: argparse.Namespace) -> int:
     from piprl.experiments.reproduce import ReproduceConfig, export, reproduce
+    from piprl.experiments.settings import SECTION_NAMES
     from piprl.jobs import Backend, one_core
 
     one_core()
     config = ReproduceConfig.quick() if args.quick else ReproduceConfig()
     config = dataclasses.replace(config, seeds=args.seeds)
     if args.config or args.settings:
-        settings, chosen = settings_of(args)
+        run, chosen = run_config_of(args)
         if "mode" in chosen or "horizon" in chosen:
             raise BadValue("piprl reproduce sets mode and horizon by its protocol; leave them out of --config "
-                             "and --set")
-        config = dataclasses.replace(config, sim=settings)
+                           "and --set")
+        # what the file names of the learner, the training protocol and the evaluation goes into the reproduction
+        train = dataclasses.replace(config.train, **{k: getattr(run.train, k) for k in chosen.get("train") or {}})
+        learner = dataclasses.replace(train.learner, **{k: getattr(run.learner, k) for k in chosen.get("learner") or {}
+                                                        if k not in ("agent", "ablate", "seed")})
+        evaluate = {k: getattr(run.evaluate, k) for k in chosen.get("evaluate") or {}}
+        sim = run.sim if any(k not in SECTION_NAMES for k in chosen) else config.sim  # sections alone: no settings
+        config = dataclasses.replace(config, sim=sim, train=dataclasses.replace(train, learner=learner),
+                                     **{"repeats": evaluate["repeats"]} if "repeats" in evaluate else {},
+                                     **{"seed": evaluate["seed"]} if "seed" in evaluate else {})
     out = Path(args.out or ("runs/reproduce_quick" if args.quick else "runs/reproduce"))
     t0 = time.monotonic()
     res = reproduce(config, out, Backend(args.backend, args.jobs, args.address), args.max_minutes)
@@ -170,6 +183,8 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def register(groups) -> None:
+    from piprl.experiments.protocol import EvaluateConfig
+
     e = groups.add_parser("evaluate", help="NPL of an agent on every target of some maps")
     e.add_argument("--agent", default="piprl", type=agent_name,
                    help="piprl, nprl (shipped policies or --checkpoint), wan (as its code runs it), wan-arrival, "
@@ -178,9 +193,9 @@ def register(groups) -> None:
     e.add_argument("--maps", type=maps, help="maps, task ids or ranges of them in the task file (default P-U; with "
                                              "--tasks: all of its maps; G5-G7,U: tasks G5 to G7 and map U)")
     e.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
-    e.add_argument("--repeats", type=repeats, default=20)
+    e.add_argument("--repeats", type=repeats, help=f"episodes per target (default {EvaluateConfig.repeats})")
     e.add_argument("--mode", choices=["full", "fast"], help="simulator fidelity (default: the settings', full)")
-    e.add_argument("--seed", type=seed, default=0)
+    e.add_argument("--seed", type=seed, help=f"the first episode seed (default {EvaluateConfig.seed})")
     e.add_argument("--jobs", type=jobs, default=None, help="parallel processes (default: all cores)")
     e.add_argument("--backend", choices=BACKENDS, default="process",
                    help="where tasks run: local processes (default) or Ray (pip install -e '.[ray]')")

@@ -6,7 +6,7 @@ import argparse
 import shlex
 import sys
 
-from piprl.cli.args import add_settings_options, maps, minutes, positive_int, seed, settings_of, whole_number
+from piprl.cli.args import add_settings_options, maps, minutes, positive_int, run_config_of, seed, whole_number
 
 # option -> (TrainConfig or LearnerConfig field); None means "not given", so --resume can keep the stored value
 _OPTIONS = {"agent": "agent", "ablate": "ablate", "maps": "tasks", "tasks": "tasks_file",
@@ -34,11 +34,14 @@ def _train(args: argparse.Namespace) -> int:
 
         given["program"] = read_program_files(args.program)
     if args.config or args.settings:
-        settings, chosen = settings_of(args)
+        run, chosen = run_config_of(args)
         for key in ("mode", "horizon"):  # the file's, unless the flag gives it
             if key in chosen and key not in given:
-                given[key] = getattr(settings, key)
-        given["sim"] = settings
+                given[key] = getattr(run.sim, key)
+        for section, values in (("train", run.train), ("learner", run.learner)):
+            for key in chosen.get(section) or {}:  # what the file names, unless a flag gives it
+                given.setdefault(key, getattr(values, key))
+        given["sim"] = run.sim
     if args.resume:
         from pathlib import Path
 
@@ -74,14 +77,14 @@ def _table(args: argparse.Namespace) -> int:
 
 
 def register(groups) -> None:
-    from piprl.agents.encoding import DEFAULT_ENCODING, ENCODINGS
+    from piprl.agents.encoding import ENCODINGS
     from piprl.checks import MAX_ENVS, MAX_EPISODES, MAX_HORIZON
 
     r = groups.add_parser("train-table", help="episodes and seconds per task of training runs, side by side")
     r.add_argument("runs", nargs="+", help="run folders of `piprl train`")
     r.set_defaults(func=_table)
     t = groups.add_parser("train", help="train PiPRL (or an ablation, or NPRL) over the training tasks")
-    t.add_argument("--agent", choices=["piprl", "nprl"], help="default piprl")
+    t.add_argument("--agent", choices=["piprl", "nprl"], help="learner.agent: piprl (the default) or nprl")
     t.add_argument("--ablate", choices=["snr", "link-state"], help="PiPRL without one of its programs")
     t.add_argument("--program", metavar="FILE",
                    help="PiPRL guided by a meta-program of your own (a .rlang file declaring Policy main; its "
@@ -91,22 +94,24 @@ def register(groups) -> None:
     t.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
     t.add_argument("--out", required=True, help="run folder: checkpoint, policy, training.json, tensorboard/")
     t.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
-    t.add_argument("--max-episodes", type=whole_number(1, MAX_EPISODES), help="most episodes per task (default 1000)")
+    t.add_argument("--max-episodes", type=whole_number(1, MAX_EPISODES),
+                   help="most episodes per task (train.max_episodes)")
     t.add_argument("--min-episodes", type=whole_number(0, MAX_EPISODES),
-                   help="no task ends before this many episodes, success criterion or not (default 0: the paper's "
-                        "protocol; equal to --max-episodes: every task trains exactly that long)")
+                   help="no task ends before this many episodes, success criterion or not (train.min_episodes; 0: the "
+                        "paper's protocol; equal to --max-episodes: every task trains exactly that long)")
     t.add_argument("--rotation-tasks", type=whole_number(0, 1000),
-                   help="NPRL: earlier tasks revisited after each task (default 2)")
+                   help="NPRL: earlier tasks revisited after each task (train.rotation_tasks)")
     t.add_argument("--rotation-max-episodes", type=whole_number(1, MAX_EPISODES),
-                   help="NPRL: most episodes per revisit (default 100)")
+                   help="NPRL: most episodes per revisit (train.rotation_max_episodes)")
     t.add_argument("--encoding", choices=list(ENCODINGS),
-                   help=f"how the network reads the wireless features (default {DEFAULT_ENCODING}; see docs/api.md)")
-    t.add_argument("--mode", choices=["fast", "full"], help="environment fidelity (default fast)")
+                   help="how the network reads the wireless features (learner.encoding; docs/api.md)")
+    t.add_argument("--mode", choices=["fast", "full"],
+                   help="environment fidelity (fast unless the settings name a mode)")
     t.add_argument("--horizon", type=whole_number(1, MAX_HORIZON),
-                   help="most low-level actions per episode (default 1000)")
-    t.add_argument("--seed", type=seed, help="network and learner seed (default 0)")
+                   help="most low-level actions per episode (the settings' horizon)")
+    t.add_argument("--seed", type=seed, help="network and learner seed (learner.seed)")
     t.add_argument("--num-envs", type=whole_number(1, MAX_ENVS),
-                   help="episodes run side by side, one batched forward per decision (default 4)")
+                   help="episodes run side by side, one batched forward per decision (train.num_envs)")
     t.add_argument("--max-tasks", type=positive_int, help="stop after this many stages (resume later)")
     t.add_argument("--max-minutes", type=minutes,
                    help="stop after this long, once the running episodes have ended (resume later)")

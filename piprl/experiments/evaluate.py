@@ -17,8 +17,8 @@ import numpy as np
 from tqdm import tqdm
 
 from piprl.agents.registry import make_agent
-from piprl.checks import SEED_RANGE, whole
 from piprl.errors import BadValue
+from piprl.experiments.protocol import EvaluateConfig, check_seeds  # noqa: F401 - part of this module's API
 from piprl.jobs import Backend, one_core, run_jobs
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
@@ -240,13 +240,6 @@ def read_store(path: Path) -> list[Episode]:
                 break
             raise InputFileError(path, f"line {i} is not an episode record of this piprl") from None
     return out
-
-
-def check_seeds(seed: int, repeats: int) -> None:
-    """An evaluation's seeds, ``seed … seed + repeats - 1``, must each be a seed piprl takes (docs/limits.md)."""
-    if not (SEED_RANGE.holds(seed) and whole(1, 10_000).holds(repeats) and SEED_RANGE.holds(seed + repeats - 1)):
-        raise BadValue(f"seeds {seed} to {seed + repeats - 1}: every seed must be a whole number from 0 to "
-                       f"{SEED_RANGE.high:,} and repeats from 1 to 10,000")
 
 
 def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode | None = None, seed: int = 0,

@@ -18,7 +18,7 @@ import dacite
 import yaml
 
 from piprl.errors import BadValue
-from piprl.files import InputFileError, parse_yaml, read_yaml
+from piprl.files import InputFileError, brief, parse_yaml, read_yaml
 from piprl.navigation.simulator import SimConfig
 
 FILE_NAME = "settings.yaml"  # the copy every run folder keeps, loadable with --config
@@ -27,6 +27,9 @@ MAX_SET_CHARS = 4096  # one --set value: a number, a name, a short list
 # Settings whose default changed how episodes run when they were added, each with the value that runs as piprl
 # did before: a stored folder whose settings.yaml lacks one ran under that value, whatever the default is now.
 INTRODUCED = {"planner.turn_commit_deg": 0.0, "planner.berth_m": 0.0, "link_state_bias": 0.0}
+# a settings file's sections beside the simulator's settings: the learner, training and evaluation
+# (piprl.experiments.run_config reads them; the simulator's part ignores them)
+SECTION_NAMES = ("learner", "train", "evaluate")
 
 
 def settings_to_dict(config: SimConfig) -> dict:
@@ -43,6 +46,7 @@ def settings_from_dict(data: Any, source: str = "settings") -> SimConfig:
     """
     data = {} if data is None else data
     _check_keys(SimConfig, data, source, "")
+    data = {k: v for k, v in data.items() if k not in SECTION_NAMES}  # the run's (piprl.experiments.run_config)
     try:
         config = dacite.from_dict(SimConfig, data, config=dacite.Config(
             strict=True, cast=[tuple], type_hooks={float: _as_float}))
@@ -161,7 +165,11 @@ def settings_yaml(config: SimConfig = SimConfig(), comments: bool = True) -> str
     text = yaml.dump(settings_to_dict(config), Dumper=_Dumper, sort_keys=False, default_flow_style=False)
     if not comments:
         return text
-    docs = _field_docs(SimConfig, "")
+    return commented(text, _field_docs(SimConfig, ""))
+
+
+def commented(text: str, docs: dict[str, str]) -> str:
+    """YAML ``text`` with ``  # doc`` after each line whose dotted key ``docs`` describes."""
     lines, stack = [], []
     for line in text.splitlines():
         indent = (len(line) - len(line.lstrip())) // 2
@@ -215,6 +223,12 @@ def _as_float(value):
     return value
 
 
+def _hints(cls) -> dict[str, Any]:
+    """A dataclass's fields and their types (its ``ClassVar`` tables, such as ``RANGES``, are not settings)."""
+    hints = typing.get_type_hints(cls)
+    return {f.name: hints[f.name] for f in dataclasses.fields(cls)}
+
+
 def _dataclass_of(tp) -> type | None:
     """The dataclass a field holds (``X`` or ``X | None``), or None."""
     if dataclasses.is_dataclass(tp):
@@ -231,7 +245,7 @@ def _sections() -> dict[str, str]:
 
     def walk(cls, prefix):
         out[cls.__name__] = prefix.rstrip(".")
-        for f, tp in typing.get_type_hints(cls).items():
+        for f, tp in _hints(cls).items():
             if (sub := _dataclass_of(tp)) is not None:
                 walk(sub, f"{prefix}{f}.")
 
@@ -248,12 +262,19 @@ def _as_key(message: str) -> str:
     return f"{section}.{rest}" if section else rest
 
 
-def _check_keys(cls, data, source: str, prefix: str) -> None:
+def _check_keys(cls, data, source: str, prefix: str, allowed: tuple[str, ...] | None = None) -> None:
+    """Every key of ``data`` is a field of ``cls`` (of ``allowed`` when given), nested sections too."""
     if not isinstance(data, dict):
         raise BadValue(f"{source}: {prefix.rstrip('.') or 'the settings'}: expected a mapping of settings, got "
-                         f"{data!r}")
-    hints = typing.get_type_hints(cls)
+                       f"{brief(data)}")
+    hints = _hints(cls)
+    if allowed is not None:
+        hints = {k: v for k, v in hints.items() if k in allowed}
+    if not prefix:  # the top level: the run's sections stand beside the simulator's settings
+        hints = {**hints, **dict.fromkeys(SECTION_NAMES)}
     for key, value in data.items():
+        if not prefix and key in SECTION_NAMES:
+            continue  # checked by piprl.experiments.run_config
         if key not in hints:
             near = difflib.get_close_matches(str(key), list(hints), n=1)
             hint = f"; did you mean {prefix}{near[0]}?" if near else f"; {prefix.rstrip('.') or 'the top level'} has " \
@@ -295,7 +316,7 @@ def _field_docs(cls, prefix: str) -> dict[str, str]:
             elif name and line.strip() and line.startswith(" " * 12):
                 for n in name:
                     entries[n] += " " + line.strip()
-    for f, tp in typing.get_type_hints(cls).items():
+    for f, tp in _hints(cls).items():
         if f in entries:
             out[f"{prefix}{f}"] = entries[f].replace("``", "").split(". ")[0].rstrip(".")
         if (sub := _dataclass_of(tp)) is not None:
@@ -310,7 +331,7 @@ def setting_ranges(cls=SimConfig, prefix: str = "") -> dict[str, Any]:
     for f in dataclasses.fields(cls):
         if f.name in ranges:
             out[f"{prefix}{f.name}"] = ranges[f.name]
-        if (sub := _dataclass_of(typing.get_type_hints(cls)[f.name])) is not None:
+        if (sub := _dataclass_of(_hints(cls)[f.name])) is not None:
             out.update(setting_ranges(sub, f"{prefix}{f.name}."))
     return out
 

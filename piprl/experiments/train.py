@@ -18,7 +18,7 @@ from piprl.agents.policy_agent import CHECKPOINT_FORMAT, CHECKPOINT_FORMATS, POL
 from piprl.checks import MAX_ENVS, MAX_EPISODES, MAX_HORIZON, Range, check_ranges, whole
 from piprl.errors import BadValue
 from piprl.experiments.checkpoints import atomic_save, load_latest, saved_copies
-from piprl.experiments.settings import write_settings
+from piprl.experiments.settings import FILE_NAME
 from piprl.files import remove_stale_temporaries, write_text_atomically
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
@@ -205,7 +205,7 @@ class Trainer:
             self.stage_index, self.episode, self.records, self.command = 0, 0, [], command
         self.config = config
         self.stages = plan_stages(config)
-        write_settings(config.sim_config, self.out)
+        self._write_settings()
         if resume:  # a crash after the last checkpoint and before training.json may have left it behind
             for name in ("training.json", "policy.json"):
                 remove_stale_temporaries(self.out / name)
@@ -344,6 +344,17 @@ class Trainer:
                       "records": [asdict(r) for r in self.records], "command": self.command},
                      self.checkpoint_path)
         self._write_training_json()
+
+    def _write_settings(self) -> None:
+        """``settings.yaml``: every setting of the run, the learner's and the protocol's with the simulator's, as
+        a file ``--config`` takes back."""
+        from piprl.experiments.protocol import EvaluateConfig
+        from piprl.experiments.run_config import RunConfig
+
+        run = RunConfig(sim=self.config.sim_config, learner=self.config.learner, train=self.config,
+                        evaluate=EvaluateConfig())
+        self.out.mkdir(parents=True, exist_ok=True)
+        write_text_atomically(self.out / FILE_NAME, run.yaml(comments=False))
 
     def _write_training_json(self) -> None:
         """``training.json``: what the checkpoint holds, for people and reports."""
