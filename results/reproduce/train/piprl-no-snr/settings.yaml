@@ -1,4 +1,5 @@
 mode: fast
+fast_readings: exact
 success_radius_m: 0.5
 horizon: 1000
 option_steps: 40
@@ -23,6 +24,7 @@ radio:
   max_depth: 5
   diffraction: true
   refraction: true
+  crossing_order: second
   wall_core_db_per_m: 0.0
   samples_per_src: 3000
   rx_spacing_cells: 3
@@ -39,9 +41,15 @@ planner:
   lateral_tolerance_m: 0.05
   blocked_move_m: 0.2
   margin_m: 1.0
+  window_growth: 3.0
   forward_m: 0.25
   squeeze_m: 0.05
   squeeze_speed: 0.2
+  berth_m: 0.05
+  unknown_speed: 1.0
+  unknown_free_m: 0.0
+  turn_commit_deg: 45.0
+  replan_on_berth: true
 slam:
   hit_logodds: 0.85
   miss_logodds: -0.4
@@ -59,6 +67,7 @@ slam:
   min_gain: 0.03
   obstacle_logodds: 0.0
   collision_logodds: 2.0
+  known_map: false
 depth:
   fov_deg: 90.0
   num_rays: 91
@@ -69,3 +78,4 @@ detector:
   fov_deg: 90.0
   miss_probability: 0.1
 classifier: null
+link_state_bias: 2.0
