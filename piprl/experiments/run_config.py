@@ -20,20 +20,15 @@ from pathlib import Path
 from typing import Any
 
 import dacite
-import yaml
 
 from piprl.agents.learner import LearnerConfig
-from piprl.agents.ppo import PPOConfig
 from piprl.errors import BadValue
 from piprl.experiments import settings
 from piprl.experiments.protocol import EvaluateConfig
-from piprl.experiments.train import TrainConfig
+from piprl.experiments.train import LEARNER_FIELDS, PROTOCOL_FIELDS, TrainConfig
 from piprl.navigation.simulator import SimConfig
 
-# the training protocol's settings; its learner, tasks, mode, horizon and simulator settings come from elsewhere
-TRAIN_KEYS = ("max_episodes", "window", "min_successes", "min_episodes", "rotation_tasks", "rotation_max_episodes",
-              "checkpoint_every", "num_envs")
-LEARNER_KEYS = ("agent", "ablate", "ppo", "rollout_steps", "seq_len", "seed", "encoding")  # a program: --program
+TRAIN_KEYS, LEARNER_KEYS = PROTOCOL_FIELDS, LEARNER_FIELDS
 
 
 @dataclass(frozen=True)
@@ -69,19 +64,8 @@ class RunConfig:
 
     def yaml(self, comments: bool = True) -> str:
         """As a settings file; with ``comments``, each line says what the setting is (from the docstrings)."""
-        sim = settings.settings_yaml(self.sim, comments)
-        rest = {k: v for k, v in self.to_dict().items() if k in SECTIONS}
-        text = yaml.dump(rest, Dumper=settings._Dumper, sort_keys=False, default_flow_style=False)
-        if comments:
-            docs = {**{f"learner.{k}": v for k, v in settings._field_docs(LearnerConfig, "").items()},
-                    **{f"train.{k}": v for k, v in settings._field_docs(TrainConfig, "").items()
-                       if k in TRAIN_KEYS},
-                    **{f"evaluate.{k}": v for k, v in settings._field_docs(EvaluateConfig, "").items()},
-                    **{f"learner.ppo.{k}": v for k, v in settings._field_docs(PPOConfig, "").items()},
-                    "learner": "the network and its PPO", "train": "the training protocol (piprl train)",
-                    "evaluate": "the evaluation protocol (piprl evaluate)", "learner.ppo": "PPO's hyperparameters"}
-            text = settings.commented(text, docs)
-        return sim + text
+        return settings.tree_yaml(self.sim, {"learner": (self.learner, LEARNER_KEYS), "train": (self.train, TRAIN_KEYS),
+                                             "evaluate": (self.evaluate, ("repeats", "seed"))}, comments)
 
 
 SECTIONS = {"learner": LearnerConfig, "train": TrainConfig, "evaluate": EvaluateConfig}

@@ -168,6 +168,24 @@ def settings_yaml(config: SimConfig = SimConfig(), comments: bool = True) -> str
     return commented(text, _field_docs(SimConfig, ""))
 
 
+SECTION_TITLES = {"learner": "the network and its PPO", "train": "the training protocol (piprl train)",
+                  "evaluate": "the evaluation protocol (piprl evaluate)"}
+
+
+def tree_yaml(sim: SimConfig, sections: dict[str, tuple[Any, Sequence[str]]], comments: bool = True) -> str:
+    """Every setting of a run as a settings file: the simulator's at the top, then each section, ``name ->
+    (dataclass instance, the fields it holds)``, its lines commented from the instance's class docstrings."""
+    text, docs = settings_yaml(sim, comments), {}
+    data = {}
+    for name, (obj, keys) in sections.items():
+        data[name] = _plain({k: dataclasses.asdict(obj)[k] if dataclasses.is_dataclass(getattr(obj, k)) else
+                             getattr(obj, k) for k in keys})
+        docs[name] = SECTION_TITLES.get(name, "")
+        docs.update({f"{name}.{k}": v for k, v in _field_docs(type(obj), "").items() if k.split(".")[0] in keys})
+    rest = yaml.dump(data, Dumper=_Dumper, sort_keys=False, default_flow_style=False)
+    return text + (commented(rest, docs) if comments else rest)
+
+
 def commented(text: str, docs: dict[str, str]) -> str:
     """YAML ``text`` with ``  # doc`` after each line whose dotted key ``docs`` describes."""
     lines, stack = [], []

@@ -24,6 +24,12 @@ from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import load_tasks, select_map_tasks
 
+# the fields a settings file's train and learner sections hold (piprl.experiments.run_config); the rest of a
+# training's configuration comes from its options: the tasks, and a program of one's own (--program)
+PROTOCOL_FIELDS = ("max_episodes", "window", "min_successes", "min_episodes", "rotation_tasks",
+                   "rotation_max_episodes", "checkpoint_every", "num_envs")
+LEARNER_FIELDS = ("agent", "ablate", "ppo", "rollout_steps", "seq_len", "seed", "encoding")
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -349,12 +355,13 @@ class Trainer:
         """``settings.yaml``: every setting of the run, the learner's and the protocol's with the simulator's, as
         a file ``--config`` takes back."""
         from piprl.experiments.protocol import EvaluateConfig
-        from piprl.experiments.run_config import RunConfig
+        from piprl.experiments.settings import tree_yaml
 
-        run = RunConfig(sim=self.config.sim_config, learner=self.config.learner, train=self.config,
-                        evaluate=EvaluateConfig())
+        text = tree_yaml(self.config.sim_config, {"learner": (self.config.learner, LEARNER_FIELDS),
+                                                  "train": (self.config, PROTOCOL_FIELDS),
+                                                  "evaluate": (EvaluateConfig(), ("repeats", "seed"))}, comments=False)
         self.out.mkdir(parents=True, exist_ok=True)
-        write_text_atomically(self.out / FILE_NAME, run.yaml(comments=False))
+        write_text_atomically(self.out / FILE_NAME, text)
 
     def _write_training_json(self) -> None:
         """``training.json``: what the checkpoint holds, for people and reports."""

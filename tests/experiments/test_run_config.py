@@ -15,7 +15,7 @@ from piprl.experiments.run_config import RunConfig, load_run_config, run_config_
 def test_config_show_prints_the_whole_tree(capsys):
     assert main(["config", "show", "--set", "learner.ppo.learning_rate=1e-4", "--set", "train.max_episodes=50"]) == 0
     out = capsys.readouterr().out
-    for line in ("learner:  # the network and its PPO", "  ppo:  # PPO's hyperparameters",
+    for line in ("learner:  # the network and its PPO", "  ppo:  # the PPO hyperparameters",
                  "    learning_rate: 0.0001", "train:  # the training protocol", "  max_episodes: 50",
                  "evaluate:  # the evaluation protocol", "  repeats: 20", "radio:"):
         assert line in out, line
