@@ -45,7 +45,7 @@ class PlannerConfig:
         window_growth: each time the way leaves the box, its margin grows by this factor. In full mode most of
             Fast Marching's time goes into the boxes grown after newly seen obstacles closed the way in the first
             one: 1.5 makes full mode about 1.2× faster, but the known-target oracle took 2.4 % more actions on the
-            training maps (README, Navigation), so the default stays 3.
+            training maps (docs/navigation.md), so the default stays 3.
         forward_m: the nominal forward step, for the controller's collision check.
         squeeze_m, squeeze_speed: on a map that may be wrong (SLAM), cells closer to an obstacle than the
             robot radius but not closer than ``radius_m - squeeze_m`` are passable at this fraction of the

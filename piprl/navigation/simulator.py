@@ -82,7 +82,7 @@ class SimConfig:
         link_state_bias: log-odds the classifier adds to LOS and first-order NLOS before it decides, in full
             mode and in fast mode's measured readings: above 0, a receiver is read more readily as one whose
             strongest path can be walked back along (``piprl.radio.classifier.decide``); 0 is the plain argmax.
-            2 was chosen on the training maps A-O, with PiPRL's and WAN's NPL (README, "Learning").
+            2 was chosen on the training maps A-O, with PiPRL's and WAN's NPL (docs/learning.md).
     """
 
     mode: Mode = "full"

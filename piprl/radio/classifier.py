@@ -31,7 +31,7 @@ def classifier_inputs(aoa_deg: np.ndarray, aod_deg: np.ndarray, snr_db: np.ndarr
     leaves the transmitter exactly opposite to where it arrives), SNR/50 dB (the absolute level, which the
     ratio hides), a detected flag, and cos and sin of each weaker path's AoA relative to the strongest's
     (the angular spread). Undetected paths read 0 everywhere. On P–U this lifts accuracy from 0.61 to 0.77
-    (``piprl radio classifier --report``; README, "Measured").
+    (``piprl radio classifier --report``; docs/radio.md).
     """
     aoa, aod, snr = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (aoa_deg, aod_deg, snr_db))
     heard = np.isfinite(snr)
@@ -155,7 +155,7 @@ def train(x: np.ndarray, y: np.ndarray, epochs: int = 60, lr: float = 3e-3, batc
     """Train the MLP with Adam on cross-entropy; returns the PyTorch model.
 
     ``class_balanced`` weights the loss by inverse class frequency. Off by default: the classes' shares on
-    the test maps are close to the training maps', and the plain loss scored higher there (README).
+    the test maps are close to the training maps', and the plain loss scored higher there (docs/radio.md).
     """
     import torch
 

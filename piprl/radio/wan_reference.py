@@ -45,7 +45,7 @@ def read_wan_csv(path: Path) -> dict[str, np.ndarray]:
                                    f"aoaAzResult_k: {type(e).__name__})") from None
 
 
-WAN_TX3_XY_M = (7.3, -9.3)  # WAN's "Tx 3": the third row of its position file (README, "The radio")
+WAN_TX3_XY_M = (7.3, -9.3)  # WAN's "Tx 3": the third row of its position file (docs/radio.md)
 
 
 def receivers_on_lattice(rm, wan_xy_m: np.ndarray) -> np.ndarray:
