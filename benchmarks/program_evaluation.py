@@ -74,13 +74,18 @@ def run(repeats: int, count: int) -> dict:
     one_core()
     states = recorded_states(count)
     evaluator = Evaluator(load_bundled_program("meta.rlang"))
-    decisions_per_s(evaluator, states[:20], False)  # warm-up
+    for trace in (False, True):  # warm-up: a first pass runs a third slower, whichever comes first
+        decisions_per_s(evaluator, states, trace)
+    rates: dict[bool, list[float]] = {False: [], True: []}
+    for _ in range(repeats):  # alternating, so that the machine's drift falls on both alike
+        for trace in (False, True):
+            rates[trace].append(decisions_per_s(evaluator, states, trace))
     out: dict = {"states": len(states), "repeats": repeats}
-    for trace in (False, True):
-        rate = statistics.median(decisions_per_s(evaluator, states, trace) for _ in range(repeats))
+    for trace, runs in rates.items():
         key = "traced" if trace else "untraced"
-        out[f"{key}_decisions_per_s"] = round(rate)
-        print(f"{key}: {rate:,.0f} meta-program decisions/s (median of {repeats}, {len(states)} states of U1)")
+        out[f"{key}_decisions_per_s"] = round(statistics.median(runs))
+        print(f"{key}: {statistics.median(runs):,.0f} meta-program decisions/s (median of {repeats}, "
+              f"{len(states)} states of U1)")
     out["traced_over_untraced"] = round(out["untraced_decisions_per_s"] / out["traced_decisions_per_s"], 2)
     return out
 
