@@ -23,10 +23,11 @@ from piprl.programs.program import load_bundled_program
 try:
     from piprl.programs.evaluator import Evaluator
 except ImportError:  # commits before the one evaluator (5083be5 and older), so side_by_side can run against them
-    from piprl.programs import runtime
     from piprl.programs.compiled import CompiledProgram
 
-    class Evaluator:  # noqa: D101 - the old two evaluators behind today's calls
+    from piprl.programs import runtime
+
+    class Evaluator:  # the old two evaluators behind today's calls
         def __init__(self, program):
             self.program, self.compiled = program, CompiledProgram(program)
 

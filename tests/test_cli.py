@@ -107,7 +107,7 @@ def test_train_and_evaluate_with_a_program_of_ones_own(tmp_path, monkeypatch, ca
     from pathlib import Path
 
     from piprl.agents.policy_agent import PolicyAgent
-    from piprl.programs.runtime import allowed_actions
+    from piprl.programs.evaluator import allowed_actions
     from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 
     monkeypatch.chdir(tmp_path)

@@ -24,7 +24,7 @@ from piprl.agents.guidance import Guided, guide
 from piprl.agents.ppo import RecurrentActorCritic
 from piprl.errors import BadValue
 from piprl.navigation.envs import ANGLE, WAYPOINT
-from piprl.programs.compiled import CompiledProgram
+from piprl.programs.evaluator import Evaluator
 from piprl.programs.program import Program
 from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 
@@ -96,7 +96,7 @@ class Decider:
                  epsilon: float, policy: str = "main", behaviour_logprob: bool = False):
         self.model, self.encoding, self.epsilon, self.policy = model, encoding, epsilon, policy
         self.behaviour_logprob = behaviour_logprob
-        self.program = CompiledProgram(program) if program is not None else None
+        self.program = Evaluator(program) if program is not None else None
 
     def inputs(self, obs: np.ndarray, infos: Sequence[Mapping]) -> np.ndarray:
         """``(B, encoding.size)`` network inputs for ``(B, 17)`` features and their environments' ``info``."""
@@ -135,7 +135,7 @@ class Decider:
             return Decision((ANGLE, sampled), False, "neural policy", probs, value, sampled, sampled,
                             log_prob(probs, sampled), None, (), state, inputs)
         state = {**state, NEURAL_POLICY: probs}
-        outcomes = self.program.policy(self.policy, state)
+        outcomes = self.program.policy(self.policy, state).outcomes
         if not outcomes:
             raise BadValue("the meta-program chose no action in this state")
         weights = np.array([o.probability for o in outcomes])
@@ -148,7 +148,7 @@ class Decider:
         if outcome.kind == "external" and outcome.name == NEURAL_POLICY:
             mask = np.ones(len(WAYPOINT_ANGLES_DEG), dtype=bool)
             if outcome.restriction is not None:
-                mask = np.isin(WAYPOINT_ANGLES_DEG, self.program.allowed(outcome.restriction, state))
+                mask = np.isin(WAYPOINT_ANGLES_DEG, self.program.allowed(outcome.restriction, state).allowed)
             g = guide(sampled, probs, mask, rng)
             why = "neural policy" + (" (guided)" if g.replaced else "")
             return Decision((ANGLE, g.action), False, why, probs, value, sampled, g.action,

@@ -32,8 +32,8 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _explain(args: argparse.Namespace) -> int:
+    from piprl.programs.evaluator import allowed_actions, apply_effects, evaluate_policy
     from piprl.programs.program import load_program
-    from piprl.programs.runtime import allowed_actions, apply_effects, evaluate_policy
     from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 
     program = load_program(args.file)

@@ -56,7 +56,7 @@ def _position(node) -> tuple[int | None, int | None]:
 class Program:
     """A grounded program: every name resolves, every statement fits its declaration.
 
-    Build with :func:`load_program` or :func:`load_text`; evaluate with :mod:`piprl.programs.runtime`.
+    Build with :func:`load_program` or :func:`load_text`; evaluate with :mod:`piprl.programs.evaluator`.
     """
 
     declarations: dict[str, Declaration]

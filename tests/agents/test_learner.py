@@ -9,8 +9,8 @@ import torch
 from piprl.agents.learner import Learner, LearnerConfig
 from piprl.navigation.envs import ANGLE, WinOptionEnv
 from piprl.navigation.simulator import SimConfig
+from piprl.programs.evaluator import allowed_actions
 from piprl.programs.program import load_bundled_program
-from piprl.programs.runtime import allowed_actions
 from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 
 NLOS_TASK = "U7"  # second-order NLOS on Hometown, the smallest bundled map: the neural policy gets to act

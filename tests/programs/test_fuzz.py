@@ -10,8 +10,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from piprl.programs.errors import ProgramError
+from piprl.programs.evaluator import allowed_actions, apply_effects, evaluate_policy
 from piprl.programs.program import load_text
-from piprl.programs.runtime import allowed_actions, apply_effects, evaluate_policy
 from tests.programs.conftest import win_state
 
 DATA = Path(str(resources.files("piprl.programs") / "data"))

@@ -6,8 +6,14 @@ import numpy as np
 import pytest
 
 from piprl.programs.errors import ProgramError
+from piprl.programs.evaluator import (
+    allowed_actions,
+    apply_effects,
+    evaluate_policy,
+    option_initiates,
+    option_terminates,
+)
 from piprl.programs.program import load_program, load_text
-from piprl.programs.runtime import allowed_actions, apply_effects, evaluate_policy, option_initiates, option_terminates
 from piprl.programs.vocabulary import WIN_VOCABULARY, Term
 from tests.programs.conftest import win_state
 

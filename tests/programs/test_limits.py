@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from piprl.programs.errors import ProgramError
+from piprl.programs.evaluator import allowed_actions, apply_effects, evaluate_policy
 from piprl.programs.program import MAX_PROGRAM_BYTES, load_bundled_program, load_program, load_text
-from piprl.programs.runtime import allowed_actions, apply_effects, evaluate_policy
 from tests.programs.conftest import win_state
 
 NEURAL = "Policy main:\n    if x > 0:\n        Execute neural_policy\n"

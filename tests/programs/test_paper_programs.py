@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from piprl.programs.evaluator import allowed_actions, apply_effects, evaluate_policy
 from piprl.programs.program import load_bundled_program
-from piprl.programs.runtime import allowed_actions, apply_effects, evaluate_policy
 from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 from tests.programs.conftest import win_state
 
