@@ -9,6 +9,11 @@ from piprl.checks import SEED_RANGE
 from piprl.files import brief
 
 
+def command_group(groups, name: str, help: str):
+    """The subcommands of ``piprl NAME`` (``piprl radio build``, ``piprl tasks list``): one is required."""
+    return groups.add_parser(name, help=help).add_subparsers(dest="cmd", required=True)
+
+
 def whole_number(low: int, high: int):
     """An argument type: a whole number from ``low`` to ``high`` (each option's cap is in docs/limits.md)."""
 

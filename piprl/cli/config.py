@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from piprl.cli.args import add_settings_options, run_config_of
+from piprl.cli.args import add_settings_options, command_group, run_config_of
 
 
 def _show(args: argparse.Namespace) -> int:
@@ -22,9 +22,8 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def register(groups) -> None:
-    c = groups.add_parser("config", help="every setting: simulator, radio, learner, training, evaluation (for --config "
-                                         "FILE)").add_subparsers(
-        dest="cmd", required=True)
+    c = command_group(groups, "config", "every setting: simulator, radio, learner, training, evaluation (for --config "
+                                        "FILE)")
     s = c.add_parser("show", help="every setting with its default (or as --config/--set make it), as YAML; "
                                   "save it, edit it, pass it with --config")
     s.add_argument("--plain", action="store_true", help="no comments")

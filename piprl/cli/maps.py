@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from piprl.cli.args import box, positive_float
+from piprl.cli.args import box, command_group, positive_float
 
 
 def _maps_list(args: argparse.Namespace) -> int:
@@ -74,7 +74,7 @@ def _maps_crop(args: argparse.Namespace) -> int:
 
 
 def register(groups) -> None:
-    maps = groups.add_parser("maps", help="bundled floor plans").add_subparsers(dest="cmd", required=True)
+    maps = command_group(groups, "maps", "bundled floor plans")
     maps.add_parser("list", help="label, name, split, free area and extent of every bundled map"
                     ).set_defaults(func=_maps_list)
     show = maps.add_parser("show", help="draw a floor plan with its wall polygons and a scale bar")

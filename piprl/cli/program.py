@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 
+from piprl.cli.args import command_group
 from piprl.errors import BadValue
 from piprl.files import read_json
 
@@ -104,8 +105,7 @@ def _copy(args: argparse.Namespace) -> int:
 
 
 def register(groups) -> None:
-    prog = groups.add_parser("program", help="check and explain RLang programs").add_subparsers(
-        dest="cmd", required=True)
+    prog = command_group(groups, "program", "check and explain RLang programs")
     c = prog.add_parser("check", help="parse and ground programs; exit status 1 on any error")
     c.add_argument("files", nargs="+")
     c.set_defaults(func=_check)

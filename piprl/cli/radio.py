@@ -6,7 +6,18 @@ import argparse
 import json
 from pathlib import Path
 
-from piprl.cli.args import add_settings_options, jobs, maps, seed, settings_command, settings_of, whole_number, xy
+from piprl.cli.args import (
+    add_settings_options,
+    command_group,
+    jobs,
+    maps,
+    minutes,
+    seed,
+    settings_command,
+    settings_of,
+    whole_number,
+    xy,
+)
 from piprl.errors import BadValue
 from piprl.jobs import BACKENDS
 
@@ -30,7 +41,15 @@ def _build(args: argparse.Namespace) -> int:
     cache = Path(args.cache_dir) if args.cache_dir else None
     if args.all_tasks:
         backend = Backend(args.backend, args.jobs, args.address)
-        results = build_many(_task_jobs(args.maps, args.tasks), config, cache, backend, rebuild=args.rebuild)
+        jobs = _task_jobs(args.maps, args.tasks)
+        results = build_many(jobs, config, cache, backend, rebuild=args.rebuild,
+                             max_seconds=args.max_minutes * 60 if args.max_minutes else None)
+        left = sum(len(v) for v in jobs.values()) - len(results)
+        if left:
+            print(f"stopped after {args.max_minutes:g} minutes: {left} radio maps left to trace; the same command "
+                  f"goes on where this one stopped (the maps made so far are cached)")
+        if not results:
+            return 0
         built = [r for r in results if not r.cached]
         if built:
             secs = sorted(r.seconds for r in built)
@@ -125,8 +144,7 @@ def _compare_wan(args: argparse.Namespace) -> int:
 
 
 def register(groups) -> None:
-    radio = groups.add_parser("radio", help="radio maps and the link-state classifier").add_subparsers(
-        dest="cmd", required=True)
+    radio = command_group(groups, "radio", "radio maps and the link-state classifier")
     b = radio.add_parser("build", help="ray-trace a radio map (cached on disk)")
     b.add_argument("map", nargs="?", help="bundled map label or name, or a floor-plan file")
     b.add_argument("--tx", type=xy, help="transmitter X,Y in metres")
@@ -139,6 +157,8 @@ def register(groups) -> None:
                    help="with --all-tasks: local processes (default) or Ray (pip install -e '.[ray]')")
     b.add_argument("--address", help="with --backend ray: the cluster to join (default: start a local Ray)")
     b.add_argument("--rebuild", action="store_true", help="trace again even if cached")
+    b.add_argument("--max-minutes", type=minutes, help="with --all-tasks: begin no map after this long; the same "
+                                                       "command later goes on (maps are cached as they finish)")
     b.set_defaults(func=_build)
     s = radio.add_parser("show", help="draw power, link state and AoA of a radio map")
     s.add_argument("map")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from piprl.cli.args import add_settings_options, jobs, pose, settings_of
+from piprl.cli.args import add_settings_options, command_group, jobs, pose, settings_of
 from piprl.errors import BadValue
 
 
@@ -58,8 +58,7 @@ def _tasks_list(args: argparse.Namespace) -> int:
 
 
 def register(groups) -> None:
-    tasks = groups.add_parser("tasks", help="the WIN tasks: start poses and targets").add_subparsers(
-        dest="cmd", required=True)
+    tasks = command_group(groups, "tasks", "the WIN tasks: start poses and targets")
     tl = tasks.add_parser("list", help="start pose and the 10 targets of maps of a task file")
     tl.add_argument("maps", nargs="?", default="all",
                     help="labels (or for bundled maps names and ranges: A, Bowlus, P-U), or all (default)")

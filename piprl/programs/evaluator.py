@@ -596,65 +596,64 @@ class Evaluator:
         return restriction
 
     def _restriction_block(self, block: Tree, decl: Declaration):
-        statements = self._statements(block, decl, self._restriction_block)
-
-        def run(ctx, env, actions, removed):
-            for kind, a, b, st in statements:
-                if kind == "assign":
-                    env[a] = b(ctx, env)
-                elif kind == "if_stmt":
-                    chosen = a(ctx, env)
-                    if chosen is not None:
-                        out = chosen(ctx, env, actions, removed)
-                        if out is not None:
-                            return out
-                elif kind == "restrict":
-                    removed.extend(np.ravel(np.asarray(a(ctx, env), dtype=float)).tolist())
-                    if ctx.trace is not None:
-                        ctx.note(decl, st, f"Restrict {show(np.asarray(removed))}")
-                else:
-                    mask = [truth(a(ctx, {**env, "angle": x}), st.children[0], decl) for x in actions]
-                    keep = actions[np.asarray(mask, dtype=bool)]
-                    return keep[~np.isin(keep, removed)]
-            return None
-        return run
+        def step(ctx, env, kind, a, b, st, actions, removed):
+            if kind == "restrict":
+                removed.extend(np.ravel(np.asarray(a(ctx, env), dtype=float)).tolist())
+                if ctx.trace is not None:
+                    ctx.note(decl, st, f"Restrict {show(np.asarray(removed))}")
+                return None
+            mask = [truth(a(ctx, {**env, "angle": x}), st.children[0], decl) for x in actions]  # Return
+            keep = actions[np.asarray(mask, dtype=bool)]
+            return keep[~np.isin(keep, removed)]
+        return _runner(self._statements(block, decl, self._restriction_block), step)
 
     # ----------------------------------------------------------------------------- effects
     def _effect(self, decl: Declaration):
         return self._entered(self._effect_block(decl.node.children[1], decl), decl)
 
     def _effect_block(self, block: Tree, decl: Declaration):
-        statements = self._statements(block, decl, self._effect_block)
-
-        def run(ctx, env, acc):
+        def step(ctx, env, kind, a, b, st, acc):
             traced = ctx.trace is not None
-            for kind, a, b, st in statements:
-                if kind == "assign":
-                    env[a] = b(ctx, env)
-                elif kind == "if_stmt":
-                    chosen = a(ctx, env)
-                    if chosen is not None:
-                        chosen(ctx, env, acc)
-                elif kind == "reward":
-                    acc["reward"] += number(a(ctx, env), st, decl)
-                    if traced:
-                        ctx.note(decl, st, f"Reward → total {show(acc['reward'])}")
-                elif kind == "cost":
-                    before, scope = acc["cost"], {**env, "cost": acc["cost"]}
-                    value, reads = _judged(ctx, a, scope) if traced else (a(ctx, scope), None)
-                    acc["cost"] = number(value, st, decl)
-                    if traced:
-                        ctx.note(decl, st, f"Cost {show(before)} → {show(acc['cost'])}", reads)
-                elif kind == "prediction":
-                    acc["predictions"][a] = b(ctx, env)
-                    if traced:
-                        ctx.note(decl, st, f"{a}' -> {show(acc['predictions'][a])}")
-                else:
-                    acc["terminate"].append(a)
-                    acc["reset"] = acc["reset"] or b
-                    if traced:
-                        ctx.note(decl, st, f"Terminate {a}" + (" and reset" if b else ""))
-        return run
+            if kind == "reward":
+                acc["reward"] += number(a(ctx, env), st, decl)
+                if traced:
+                    ctx.note(decl, st, f"Reward → total {show(acc['reward'])}")
+            elif kind == "cost":
+                before, scope = acc["cost"], {**env, "cost": acc["cost"]}
+                value, reads = _judged(ctx, a, scope) if traced else (a(ctx, scope), None)
+                acc["cost"] = number(value, st, decl)
+                if traced:
+                    ctx.note(decl, st, f"Cost {show(before)} → {show(acc['cost'])}", reads)
+            elif kind == "prediction":
+                acc["predictions"][a] = b(ctx, env)
+                if traced:
+                    ctx.note(decl, st, f"{a}' -> {show(acc['predictions'][a])}")
+            else:
+                acc["terminate"].append(a)
+                acc["reset"] = acc["reset"] or b
+                if traced:
+                    ctx.note(decl, st, f"Terminate {a}" + (" and reset" if b else ""))
+        return _runner(self._statements(block, decl, self._effect_block), step)
+
+
+def _runner(statements: list[tuple], step):
+    """A compiled block: assignments and branches run here, every other statement through
+    ``step(ctx, env, kind, a, b, node, *args)``; the first value that is not None ends the block and is its value
+    (a restriction's Return; effects return nothing and run to the end)."""
+    def run(ctx, env, *args):
+        for kind, a, b, st in statements:
+            if kind == "assign":
+                env[a] = b(ctx, env)
+                continue
+            if kind == "if_stmt":
+                branch = a(ctx, env)  # the block of the first true condition, or None
+                out = branch(ctx, env, *args) if branch is not None else None
+            else:
+                out = step(ctx, env, kind, a, b, st, *args)
+            if out is not None:
+                return out
+        return None
+    return run
 
 
 def _source(decl: Declaration, node) -> str:
