@@ -4,9 +4,15 @@ For each (map, transmitter) and each ray count, the radio map is traced (cached 
 run continues) in a process of its own, which reports its CPU seconds and peak memory. Between consecutive ray
 counts it reports the share of receivers whose true link state changes, the median and 95th-percentile change
 of the strongest path's power, and each count's outage share. A ray count has converged when fewer than 1 % of
-receivers change on the next doubling. The last line is JSON.
+receivers change on the next doubling.
+
+Sionna RT draws at random which edge a ray diffracts on, so a diffracted path that few rays find can be there at
+one count and gone at the next. ``--seeds 42,43`` traces every count under each solver seed too and reports the
+share of receivers whose link state differs between the first seed and each other one at the same count: the
+sampling noise left at that count, whatever the next count does. The last line is JSON.
 
     python benchmarks/radio_convergence.py --rays 3000,6000,12000,25000,50000,100000
+    python benchmarks/radio_convergence.py --targets P7 --rays 25000,50000,100000 --seeds 42,43
     python benchmarks/radio_convergence.py --targets A:7.3,-9.3 P7 U9 --rays 3000,100000,1000000
 """
 
@@ -36,7 +42,7 @@ def _target(spec: str) -> tuple[str, tuple[float, float]]:
     return t.scene, (t.target.x_m, t.target.y_m)
 
 
-def _trace(scene: str, tx: tuple[float, float], rays: int, queue) -> None:
+def _trace(scene: str, tx: tuple[float, float], rays: int, seed: int, overrides: dict, queue) -> None:
     """Child process: trace (or read) one radio map; send its link states, strongest powers, CPU s, peak MB."""
     import resource
 
@@ -47,16 +53,18 @@ def _trace(scene: str, tx: tuple[float, float], rays: int, queue) -> None:
 
     one_core()
     t0 = time.process_time()
-    rm = load_or_build(load_scene(scene), tx, replace(RadioConfig(), samples_per_src=rays))
+    rm = load_or_build(load_scene(scene), tx, replace(RadioConfig(), **overrides, samples_per_src=rays, seed=seed))
     queue.put({"link_state": rm.link_state.tolist(), "power_dbm": np.nan_to_num(rm.paths.power_dbm[:, 0],
                                                                                  nan=-999.0).tolist(),
                "cpu_s": time.process_time() - t0, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
 
 
-def trace_in_child(scene: str, tx: tuple[float, float], rays: int) -> dict:
+def trace_in_child(scene: str, tx: tuple[float, float], rays: int, seed: int = 42, overrides: dict | None = None
+                   ) -> dict:
+    """One radio map traced (or read from the cache) in a process of its own, so its peak memory is its own."""
     ctx = multiprocessing.get_context("spawn")
     queue = ctx.Queue()
-    p = ctx.Process(target=_trace, args=(scene, tx, rays, queue))
+    p = ctx.Process(target=_trace, args=(scene, tx, rays, seed, overrides or {}, queue))
     p.start()
     out = queue.get()
     p.join()
@@ -74,21 +82,42 @@ def compare(a: dict, b: dict) -> dict:
             "power_change_db_p95": round(float(np.percentile(dp, 95)), 2) if dp.size else None}
 
 
+def _overrides(items: list[str]) -> dict:
+    """``FIELD=VALUE`` items as RadioConfig fields, each value read as YAML (6, 0.05, true, plasterboard)."""
+    import yaml
+
+    out = {}
+    for item in items:
+        key, _, value = item.partition("=")
+        out[key.removeprefix("radio.")] = yaml.safe_load(value)
+    return out
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--targets", nargs="+", default=list(DEFAULT_TARGETS), help="SCENE:X,Y or task ids")
     p.add_argument("--rays", default="3000,6000,12000,25000,50000,100000")
+    p.add_argument("--seeds", default="42", help="solver seeds; the first is the one doubling is measured with")
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="a RadioConfig field for every trace (radio.max_depth=6 is written max_depth=6)")
     args = p.parse_args()
     rays = [int(r) for r in args.rays.split(",")]
-    out = {"rays": rays, "targets": {}}
+    seeds = [int(s) for s in args.seeds.split(",")]
+    overrides = _overrides(args.set)
+    out = {"rays": rays, "seeds": seeds, "settings": overrides, "targets": {}}
     for spec in args.targets:
         scene, tx = _target(spec)
-        runs = {}
+        runs, noise = {}, {}
         for r in rays:
-            runs[r] = trace_in_child(scene, tx, r)
+            runs[r] = trace_in_child(scene, tx, r, seeds[0], overrides)
             outage = float(np.mean(np.array(runs[r]["link_state"]) == 0))
             print(f"{spec} {r:>9,} rays: {runs[r]['cpu_s']:7.1f} CPU-s, peak {runs[r]['peak_mb']:6.0f} MB, "
                   f"outage {outage:.1%}", flush=True)
+            for seed in seeds[1:]:
+                c = compare(runs[r], trace_in_child(scene, tx, r, seed, overrides))
+                noise.setdefault(r, {})[seed] = c
+                print(f"  {r:>9,} rays, seed {seeds[0]} → {seed}: {c['state_changed']:.2%} of receivers change link "
+                      f"state; strongest power moves {c['power_change_db_p95']} dB (95th)", flush=True)
         rows = []
         for a, b in itertools.pairwise(rays):
             c = compare(runs[a], runs[b])
@@ -96,7 +125,7 @@ def main() -> None:
             print(f"  {a:>9,} → {b:>9,}: {c['state_changed']:.2%} of receivers change link state; strongest power "
                   f"moves {c['power_change_db_median']} dB (median), {c['power_change_db_p95']} dB (95th)")
         out["targets"][spec] = {
-            "receivers": len(runs[rays[0]]["link_state"]), "changes": rows,
+            "receivers": len(runs[rays[0]]["link_state"]), "changes": rows, "seed_noise": noise,
             "per_rays": {r: {"cpu_s": round(v["cpu_s"], 1), "peak_mb": round(v["peak_mb"]),
                              "outage": round(float(np.mean(np.array(v["link_state"]) == 0)), 4)}
                          for r, v in runs.items()}}

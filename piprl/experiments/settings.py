@@ -96,9 +96,33 @@ def read_settings_file(path: str | Path) -> dict:
     return data or {}
 
 
+def radio_worlds() -> dict[str, Path]:
+    """The radio worlds that ship with piprl, by name: settings files ``--config NAME`` selects
+    (``docs/radio.md``, "Two radio worlds")."""
+    from importlib import resources
+
+    folder = Path(str(resources.files("piprl.radio") / "data" / "worlds"))
+    return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
+
+
+def settings_file(path: str | Path) -> Path:
+    """A ``--config`` value as a file: a path, or the name of a bundled radio world (``physical``, ``wan``). A bare
+    name that is neither is a ``BadValue`` listing the worlds."""
+    p = Path(path)
+    if p.exists() or p.suffix or len(p.parts) > 1:
+        return p  # a missing file is the reader's error, with its path
+    worlds = radio_worlds()
+    if p.name in worlds:
+        return worlds[p.name]
+    raise BadValue(f"--config {brief(str(path))}: no such file, and no radio world of that name (the worlds that "
+                   f"ship: {', '.join(worlds)})")
+
+
 def load_settings(path: str | Path | None = None, overrides: Sequence[str] = ()) -> tuple[SimConfig, dict]:
-    """The settings of ``path`` (a YAML file, or None for the defaults) with ``overrides`` (``KEY=VALUE``) on
-    top; returns them and the nested data that was given, so a caller can tell a default from a choice."""
+    """The settings of ``path`` (a YAML file, a bundled radio world's name, or None for the defaults) with
+    ``overrides`` (``KEY=VALUE``) on top; returns them and the nested data that was given, so a caller can tell
+    a default from a choice."""
+    path = settings_file(path) if path is not None else None
     given = read_settings_file(path) if path is not None else {}
     if isinstance(given.get("classifier"), str):  # a file names its classifier relative to itself
         given["classifier"] = str((Path(path).parent / given["classifier"]).resolve())

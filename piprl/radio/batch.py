@@ -45,9 +45,12 @@ def _stamp(path: Path) -> tuple[int, int] | None:
 
 
 def _build_plan(scene: str, txs: Sequence[tuple[float, float]], config: RadioConfig, cache_dir: str | None,
-                threads: int, rebuild: bool, ship: bool) -> list[tuple[BuildResult, bytes | None]]:
+                threads: int, rebuild: bool, ship: bool, stop_at_unix_s: float | None = None
+                ) -> list[tuple[BuildResult, bytes | None]]:
     """Worker: every transmitter of one plan (bundled, or a floor-plan file), reusing one Sionna scene. With
-    ``ship`` (a Ray cluster), each cached file's bytes come back too, for a driver that may not share its disk."""
+    ``ship`` (a Ray cluster), each cached file's bytes come back too, for a driver that may not share its disk.
+    After ``stop_at_unix_s`` no map is traced any more (cached ones are still read): the ones left out are not
+    in the result."""
     from piprl.radio.llvm import import_sionna
     from piprl.radio.scene import sionna_scene
     from piprl.world.maps import load_scene
@@ -63,6 +66,8 @@ def _build_plan(scene: str, txs: Sequence[tuple[float, float]], config: RadioCon
     for tx in txs:
         path = radio_map_path(plan, tx, config, cdir)
         before = _stamp(path)
+        if stop_at_unix_s is not None and time.time() >= stop_at_unix_s and (rebuild or before is None):
+            continue
         t0 = time.perf_counter()
         if (rebuild or before is None) and scene_obj is None:
             scene_obj = sionna_scene(plan, config)
@@ -88,9 +93,12 @@ def _keep(result: BuildResult, data: bytes | None, cache_dir: Path | None) -> Bu
 
 
 def build_many(jobs: dict[str, list[tuple[float, float]]], config: RadioConfig = RadioConfig(),
-               cache_dir: Path | None = None, backend: Backend = Backend(workers=2), rebuild: bool = False
-               ) -> list[BuildResult]:
+               cache_dir: Path | None = None, backend: Backend = Backend(workers=2), rebuild: bool = False,
+               max_seconds: float | None = None) -> list[BuildResult]:
     """Build (or find in the cache) the radio maps of ``{scene: [tx, ...]}``, with a progress bar.
+
+    With ``max_seconds``, no map is begun after that long (a map under way is finished and cached): the result
+    then holds fewer maps than asked for, and the same call later goes on where this one stopped.
 
     One job per floor plan on ``backend``. Ray jobs get one Dr.Jit thread each (Ray counts one CPU per job);
     local processes share the machine's cores. On a Ray cluster (``backend.address``) a worker's file is copied
@@ -104,12 +112,13 @@ def build_many(jobs: dict[str, list[tuple[float, float]]], config: RadioConfig =
         workers = min(len(jobs), backend.workers or os.cpu_count() or 1) if jobs else 1
         threads = max(1, (os.cpu_count() or 1) // workers)
     scenes = list(jobs)
+    stop_at = time.time() + max_seconds if max_seconds is not None else None
     args = [(scene, jobs[scene], config, str(cache_dir) if cache_dir else None, threads, rebuild,
-             backend.kind == "ray" and backend.address is not None) for scene in scenes]
+             backend.kind == "ray" and backend.address is not None, stop_at) for scene in scenes]
     results: list[BuildResult] = []
     with tqdm(total=total, unit="tx", desc="radio maps") as bar:
         for i, done in run_jobs(_build_plan, args, backend):
             results += [_keep(r, data, cache_dir) for r, data in done]
-            bar.update(len(done))
+            bar.update(len(jobs[scenes[i]]))
             bar.set_postfix_str(f"{scenes[i]} {sum(r.seconds for r, _ in done if not r.cached):.0f} s")
     return results

@@ -13,6 +13,13 @@ from piprl.checks import Range, check_ranges, positive, whole
 from piprl.errors import BadValue
 
 CROSSING_ORDERS = ("second", "one", "none")
+# Sionna RT's ITU-R P.2040 materials (``ITURadioMaterial``), whose permittivity and conductivity follow frequency
+ITU_MATERIALS = ("vacuum", "concrete", "brick", "plasterboard", "wood", "glass", "clear_acrylic", "ceiling_board",
+                 "chipboard", "plywood", "marble", "floorboard", "vinyl_tile", "carpet_tile", "asphalt_concrete",
+                 "metal", "very_dry_ground", "medium_dry_ground", "wet_ground")
+# Materials of fixed (relative permittivity, conductivity in S/m): "wan_drywall" is the ITU layered drywall WAN's
+# README gives for every extruded edge of its Wireless InSite scenes, furniture included, at 28 GHz
+FIXED_MATERIALS = {"wan_drywall": (2.94, 0.1226)}
 BOLTZMANN_NOISE_DBM_PER_HZ = -174.0
 SPEED_OF_LIGHT_M_S = 299_792_458.0
 
@@ -31,6 +38,7 @@ RADIO_RANGES = {
     "rx_spacing_cells": whole(1, 100),
     "rx_chunk": whole(1, 1_000_000, why="a call takes fewer when rays × receivers would pass 15,000,000"),
     "max_paths": whole(1, 100, why="a radio map holds max_paths slots per receiver"),
+    "seed": whole(0, 2**31 - 1),
     "outage_snr_db": Range(-100, 100),
 }
 
@@ -71,7 +79,8 @@ class RadioConfig:
         tx_height_m, rx_height_m: antenna heights above the floor.
         ceiling_height_m: floor-to-ceiling height; walls are extruded over it.
         wall_overhang_m: how far wall prisms reach past the floor and the ceiling.
-        wall_material, furniture_material: ITU-R P.2040 material names (Sionna ``ITURadioMaterial``).
+        wall_material, furniture_material: an ITU-R P.2040 material of Sionna RT (plasterboard, wood, concrete,
+            …), or wan_drywall: WAN's layered drywall, εr 2.94 and σ 0.1226 S/m at every frequency.
         wall_thickness_m: slab thickness of the wall material, per face (one board).
         furniture_thickness_m: slab thickness of the furniture material, per face.
         furniture: extrude furniture footprints as full-height obstacles too.
@@ -83,6 +92,10 @@ class RadioConfig:
         crossing_order: what a crossing of a wall or furniture adds to a path's NLOS order: second, one or none.
         wall_core_db_per_m: extra loss per metre a path runs inside a wall region, dB/m.
         samples_per_src: rays shot per transmitter.
+        seed: the solver's random seed. Rays leave on a fixed Fibonacci lattice, but which wedge a ray that hits
+            near an edge diffracts on is drawn at random (Sionna RT samples diffraction candidates), so two seeds
+            differ where a diffracted path was found by few rays: how much is a measure of convergence
+            (``benchmarks/radio_convergence.py --seeds``).
         rx_spacing_cells: receivers on every n-th cell (3 × 5 cm = WAN's 0.15 m grid).
         rx_offset_cells: ``(row, col)`` of the first lattice cell; ``(2, 1)`` puts the lattice on WAN's
             receiver positions for the Gibson maps (x = 0.05 + 0.15 i, y = -0.10 - 0.15 j).
@@ -114,6 +127,7 @@ class RadioConfig:
     crossing_order: str = "second"
     wall_core_db_per_m: float = 0.0
     samples_per_src: int = 3_000
+    seed: int = 42
     rx_spacing_cells: int = 3
     rx_offset_cells: tuple[int, int] = (2, 1)
     rx_chunk: int = 1000
@@ -133,6 +147,10 @@ class RadioConfig:
             if getattr(self, name) >= self.ceiling_height_m:
                 raise BadValue(f"RadioConfig.{name}: must be below the ceiling ({self.ceiling_height_m} m), "
                                  f"got {getattr(self, name)}")
+        for name in ("wall_material", "furniture_material"):
+            if getattr(self, name) not in ITU_MATERIALS and getattr(self, name) not in FIXED_MATERIALS:
+                raise BadValue(f"RadioConfig.{name}: one of {', '.join(ITU_MATERIALS + tuple(FIXED_MATERIALS))}, "
+                               f"got {getattr(self, name)!r}")
         if self.crossing_order not in CROSSING_ORDERS:
             raise BadValue(f"RadioConfig.crossing_order: one of {', '.join(CROSSING_ORDERS)}, got "
                              f"{self.crossing_order!r}")
@@ -165,5 +183,5 @@ def _hashed(fields: dict) -> dict:
     return {k: v for k, v in fields.items() if k not in _BEFORE or _BEFORE[k] != v}
 
 
-_BEFORE = {"crossing_order": "second"}
+_BEFORE = {"crossing_order": "second", "seed": 42}
 _NOT_TRACED = frozenset({"bandwidth_hz", "noise_figure_db", "outage_snr_db"})

@@ -6,7 +6,7 @@ import numpy as np
 import shapely
 from shapely.geometry.polygon import orient
 
-from piprl.radio.config import RadioConfig
+from piprl.radio.config import FIXED_MATERIALS, RadioConfig
 from piprl.radio.llvm import import_sionna
 from piprl.world.floorplan import FloorPlan
 
@@ -80,8 +80,9 @@ def scene_meshes(plan: FloorPlan, config: RadioConfig) -> dict[str, tuple[np.nda
 def sionna_scene(plan: FloorPlan, config: RadioConfig):
     """A Sionna RT scene of the floor plan at ``config.frequency_hz`` with isotropic single antennas.
 
-    Materials: walls and furniture ITU ``config.wall_material``, floor ITU concrete, ceiling ITU ceiling
-    board. Transmitters and receivers are added by the caller.
+    Materials: walls ``config.wall_material`` and furniture ``config.furniture_material`` (an ITU material, or one
+    of fixed permittivity and conductivity), floor ITU concrete, ceiling ITU ceiling board. Transmitters and
+    receivers are added by the caller.
     """
     mi, rt = import_sionna()
     materials = {"walls": config.wall_material, "furniture": config.furniture_material,
@@ -96,7 +97,12 @@ def sionna_scene(plan: FloorPlan, config: RadioConfig):
         params["faces"] = mi.UInt32(f.ravel())
         params.update()
         thickness = config.furniture_thickness_m if name == "furniture" else config.wall_thickness_m
-        material = rt.ITURadioMaterial(f"{name}-{materials[name]}", materials[name], thickness=thickness)
+        if materials[name] in FIXED_MATERIALS:
+            permittivity, conductivity_s_m = FIXED_MATERIALS[materials[name]]
+            material = rt.RadioMaterial(f"{name}-{materials[name]}", thickness=thickness,
+                                        relative_permittivity=permittivity, conductivity=conductivity_s_m)
+        else:
+            material = rt.ITURadioMaterial(f"{name}-{materials[name]}", materials[name], thickness=thickness)
         objects.append(rt.SceneObject(mi_mesh=mesh, name=name, radio_material=material))
     scene.add(objects)
     scene.tx_array = rt.PlanarArray(num_rows=1, num_cols=1, pattern="iso", polarization="V")

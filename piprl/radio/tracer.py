@@ -88,7 +88,7 @@ def trace(plan: FloorPlan, tx_xy_m: tuple[float, float], rx_xy_m: np.ndarray, co
         scene.add(receivers)
         paths = solver(scene, max_depth=config.max_depth, los=True, specular_reflection=True,
                        diffuse_reflection=False, refraction=config.refraction, diffraction=config.diffraction,
-                       samples_per_src=config.samples_per_src, max_num_paths_per_src=10**7)
+                       samples_per_src=config.samples_per_src, max_num_paths_per_src=10**7, seed=config.seed)
         ids = {name: o.object_id for name, o in scene.objects.items()}
         rx_xyz = np.c_[chunk, np.full(len(chunk), config.rx_height_m)]
         parts.append(_strongest(paths, len(chunk), config, (float(tx_xy_m[0]), float(tx_xy_m[1]), config.tx_height_m),

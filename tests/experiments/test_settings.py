@@ -8,12 +8,14 @@ import logging
 import pytest
 
 from piprl.cli import main
+from piprl.errors import BadValue
 from piprl.experiments.reproduce import ReproduceConfig
 from piprl.experiments.settings import (
     changed_settings,
     leaves,
     load_settings,
     parse_overrides,
+    radio_worlds,
     settings_from_dict,
     settings_to_dict,
     settings_yaml,
@@ -190,3 +192,23 @@ def test_every_numeric_setting_has_a_range_and_the_docs_list_it():
     docs = (Path(__file__).resolve().parents[2] / "docs" / "limits.md").read_text()
     assert ranges_table() in docs, "docs/limits.md: paste the table of piprl.experiments.settings.ranges_table()"
     assert typing.get_type_hints(SimConfig)  # the walk above reads the annotations
+
+
+def test_the_radio_worlds_ship_and_load_by_name():
+    worlds = radio_worlds()
+    assert set(worlds) == {"physical", "wan"}
+    physical, _ = load_settings("physical")
+    wan, given = load_settings("wan", ["radio.seed=7"])
+    assert physical.radio.wall_material == "plasterboard"
+    assert physical.radio.samples_per_src == wan.radio.samples_per_src > SimConfig().radio.samples_per_src
+    assert wan.radio.wall_material == wan.radio.furniture_material == "wan_drywall" and wan.radio.max_depth == 6
+    assert wan.radio.seed == 7 and given["radio"]["max_depth"] == 6
+    assert physical.radio.digest() != wan.radio.digest() != SimConfig().radio.digest()
+    with pytest.raises(BadValue, match=r"no radio world of that name .*physical, wan"):
+        load_settings("wann")
+
+
+def test_config_show_prints_a_world(capsys):
+    assert main(["config", "show", "--config", "wan", "--plain"]) == 0
+    out = capsys.readouterr().out
+    assert "wall_material: wan_drywall" in out and "max_depth: 6" in out

@@ -53,6 +53,16 @@ def test_traced_once_then_reused_and_rebuild_traces_again(room, tmp_path):
     assert all(stamps[r.path] != Path(r.path).stat().st_mtime_ns for r in rebuilt)
 
 
+def test_a_build_out_of_time_begins_no_map_and_the_next_goes_on(room, tmp_path):
+    jobs = {room: TXS}
+    build_many({room: TXS[:1]}, cache_dir=tmp_path)
+    stopped = build_many(jobs, cache_dir=tmp_path, max_seconds=0.0)  # the deadline has passed before the first map
+    assert [(r.tx_xy_m, r.cached) for r in stopped] == [(TXS[0], True)]  # cached maps are still read
+    assert not radio_map_path(load_scene(room), TXS[1], RadioConfig(), tmp_path).exists()
+    resumed = build_many(jobs, cache_dir=tmp_path, max_seconds=3600.0)
+    assert [(r.tx_xy_m, r.cached) for r in resumed] == [(TXS[0], True), (TXS[1], False)]
+
+
 def test_a_corrupt_file_is_traced_again_and_not_reported_cached(room, tmp_path):
     (good,) = build_many({room: TXS[:1]}, cache_dir=tmp_path)
     with open(good.path, "r+b") as f:

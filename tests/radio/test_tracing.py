@@ -9,7 +9,7 @@ import pytest
 import shapely
 
 from piprl.radio.cache import load_or_build, radio_map_key, radio_map_path
-from piprl.radio.config import RadioConfig
+from piprl.radio.config import FIXED_MATERIALS, ITU_MATERIALS, RadioConfig
 from piprl.radio.radiomap import LinkState
 from piprl.radio.tracer import NONE, REFRACTION, SPECULAR, path_order, receiver_grid, trace
 from piprl.world import CellClass, FloorPlan
@@ -128,3 +128,38 @@ def test_corrupt_and_stale_cache_files_are_rebuilt(tmp_path, caplog):
     with caplog.at_level(logging.WARNING):
         rebuilt = load_or_build(plan, (1.0, -1.0), CONFIG, cache_dir=tmp_path)
     assert "stale radio map" in caplog.text and rebuilt.tx_xy_m == (1.0, -1.0)
+
+
+def slab_transmission_db(permittivity: float, conductivity_s_m: float, thickness_m: float, config: RadioConfig
+                         ) -> float:
+    """|T|² of a lossy slab at normal incidence, multiple reflections inside included (ITU-R P.2040, eq. 37)."""
+    eta = permittivity - 1j * conductivity_s_m / (2 * np.pi * config.frequency_hz * 8.854187817e-12)
+    n = np.sqrt(eta)
+    gamma = (1 - n) / (1 + n)
+    q = 2 * np.pi * n * thickness_m / config.wavelength_m
+    t = (1 - gamma**2) * np.exp(-1j * q) / (1 - gamma**2 * np.exp(-2j * q))
+    return float(20 * np.log10(abs(t)))
+
+
+def test_a_wall_of_fixed_material_passes_what_the_slab_formula_says():
+    plan = two_rooms()
+    plan = FloorPlan(np.where(np.arange(plan.shape[1])[None, :] // 2 == 40, CellClass.WALL, plan.cells),
+                     plan.resolution_m, plan.origin_m, "closed-rooms")
+    tx, rx = (1.5, -2.0), np.array([[6.5, -2.0]])  # 5 m apart, the wall square on the line between them
+    config = RadioConfig(wall_material="wan_drywall", wall_thickness_m=0.02, furniture=False)
+    paths = trace(plan, tx, rx, config)
+    straight = ((paths.interactions[0] == REFRACTION).sum(axis=1) == 2) & ((paths.interactions[0] != NONE).sum(
+        axis=1) == 2)
+    assert straight.sum() == 1
+    friis_db = config.tx_power_dbm + 20 * np.log10(config.wavelength_m / (4 * np.pi * 5.0))
+    permittivity, conductivity = FIXED_MATERIALS["wan_drywall"]
+    two_faces_db = 2 * slab_transmission_db(permittivity, conductivity, 0.02, config)
+    assert paths.power_dbm[0, straight][0] == pytest.approx(friis_db + two_faces_db, abs=0.05)
+
+
+def test_materials_are_sionnas_itu_ones_or_fixed_ones():
+    from sionna.rt.radio_materials.itu_material import ITU_MATERIALS_PROPERTIES
+
+    assert set(ITU_MATERIALS) == set(ITU_MATERIALS_PROPERTIES)
+    with pytest.raises(ValueError, match=r"wall_material: one of .*wan_drywall, got 'plasterbord'"):
+        RadioConfig(wall_material="plasterbord")
