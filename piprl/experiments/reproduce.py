@@ -30,7 +30,7 @@ from piprl.agents.encoding import DEG_SCALED
 from piprl.agents.learner import LearnerConfig
 from piprl.errors import BadValue
 from piprl.experiments.checkpoints import saved_copies
-from piprl.experiments.settings import changed_settings, settings_from_dict, settings_to_dict
+from piprl.experiments.settings import changed_settings, radio_world_of, settings_from_dict, settings_to_dict
 from piprl.experiments.train import TrainConfig
 from piprl.files import read_json
 from piprl.jobs import Backend, JobQueue, one_core
@@ -690,10 +690,14 @@ def write_report(res: dict, folder: Path) -> Path:
 
 
 def _settings_text(sim: dict | None) -> str:
+    """The settings that differ from the defaults, and the radio world they trace in if it is a bundled one."""
     if sim is None:
         return "the defaults"
-    changed = changed_settings(settings_from_dict(sim, "the reproduction's settings"))
-    return ", ".join(f"`{c}`" for c in changed) if changed else "the defaults"
+    config = settings_from_dict(sim, "the reproduction's settings")
+    changed = changed_settings(config)
+    world = radio_world_of(config.radio)
+    text = ", ".join(f"`{c}`" for c in changed) if changed else "the defaults"
+    return f"the radio world `{world}` (`--config {world}`): {text}" if world else text
 
 
 def _interval(d: dict):

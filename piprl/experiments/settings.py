@@ -105,6 +105,14 @@ def radio_worlds() -> dict[str, Path]:
     return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
 
 
+def radio_world_of(radio) -> str | None:
+    """The name of the bundled radio world whose radio settings are exactly ``radio`` (a ``RadioConfig``), or None."""
+    for name, path in radio_worlds().items():
+        if settings_from_dict(read_settings_file(path), str(path)).radio == radio:
+            return name
+    return None
+
+
 def settings_file(path: str | Path) -> Path:
     """A ``--config`` value as a file: a path, or the name of a bundled radio world (``physical``, ``wan``). A bare
     name that is neither is a ``BadValue`` listing the worlds."""

@@ -214,6 +214,17 @@ def build_radio_map(plan: FloorPlan, tx_xy_m: tuple[float, float], config: Radio
     return RadioMap(plan.name, tx, config, trace(plan, tx, rx, config, progress=progress, scene=scene))
 
 
+# CPU seconds per receiver and ray, measured on one core of the 2-core machine (P7 at 100,000 rays, 1,939
+# receivers: 126 s; benchmarks/radio_convergence.py), for the notice a trace starts with
+_SECONDS_PER_RAY_RECEIVER = 6.5e-7
+
+
+def _expected_time(receivers: int, config: RadioConfig) -> str:
+    """What a trace will take, roughly, in words: it grows with rays × receivers (benchmarks/radio_time_split.py)."""
+    seconds = _SECONDS_PER_RAY_RECEIVER * receivers * config.samples_per_src
+    return "seconds" if seconds < 60 else f"about {seconds / 60:.0f} CPU-minutes"
+
+
 def load_or_build(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioConfig = RadioConfig(),
                   cache_dir: Path | None = None, progress: Callable[[int], None] | None = None,
                   rebuild: bool = False, scene=None) -> RadioMap:
@@ -228,8 +239,9 @@ def load_or_build(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioCo
         except ValueError as e:
             log.warning("%s; rebuilding it", e)
     # the first run of any command traces its radio maps: say so, rather than sit silent for seconds
-    log.info("tracing the radio map of %s for a transmitter at (%.2f, %.2f) m with Sionna RT (seconds to a "
-             "minute; cached at %s)", plan.name or "the floor plan", *tx_xy_m, path)
+    log.info("tracing the radio map of %s for a transmitter at (%.2f, %.2f) m with Sionna RT (%s receivers at "
+             "%s rays: %s; cached at %s)", plan.name or "the floor plan", *tx_xy_m, f"{len(receivers):,}",
+             f"{config.samples_per_src:,}", _expected_time(len(receivers), config), path)
     radio_map = build_radio_map(plan, tx_xy_m, config, progress, scene)
     try:
         save_radio_map(radio_map, path, key)

@@ -33,6 +33,7 @@ RADIO_RANGES = {
     "ceiling_height_m": positive(20), "wall_overhang_m": Range(0, 5), "wall_thickness_m": positive(1),
     "furniture_thickness_m": positive(1), "polygon_tolerance_m": Range(0, 1),
     "max_depth": whole(0, 10, why="each interaction multiplies the paths the solver follows"),
+    "max_refractions": whole(0, 10),
     "wall_core_db_per_m": Range(0, 10_000),
     "samples_per_src": whole(1, 10_000_000, why="the solver's time and memory grow with the rays"),
     "rx_spacing_cells": whole(1, 100),
@@ -87,6 +88,9 @@ class RadioConfig:
         floor_and_ceiling: add a concrete floor and a ceiling-board ceiling (ground and ceiling bounces).
         polygon_tolerance_m: simplification tolerance of the extruded polygons.
         max_depth: most interactions per path.
+        max_refractions: most refractions (transmissions into or out of a wall or a piece of furniture, two per
+            crossing) a kept path may have; paths with more are dropped. Wireless InSite limits transmissions
+            apart from reflections; 10 (the default) keeps every path ``max_depth`` allows.
         diffraction: first-order edge diffraction on wedges.
         refraction: transmission through walls and furniture.
         crossing_order: what a crossing of a wall or furniture adds to a path's NLOS order: second, one or none.
@@ -122,6 +126,7 @@ class RadioConfig:
     floor_and_ceiling: bool = False
     polygon_tolerance_m: float = 0.05
     max_depth: int = 5
+    max_refractions: int = 10
     diffraction: bool = True
     refraction: bool = True
     crossing_order: str = "second"
@@ -183,5 +188,5 @@ def _hashed(fields: dict) -> dict:
     return {k: v for k, v in fields.items() if k not in _BEFORE or _BEFORE[k] != v}
 
 
-_BEFORE = {"crossing_order": "second", "seed": 42}
+_BEFORE = {"crossing_order": "second", "seed": 42, "max_refractions": 10}
 _NOT_TRACED = frozenset({"bandwidth_hz", "noise_figure_db", "outage_snr_db"})

@@ -162,7 +162,7 @@ def _strongest(paths, n_rx: int, config: RadioConfig, tx_xyz, rx_xyz: np.ndarray
     inter = np.asarray(paths.interactions).reshape(depth, n_rx, n_paths).transpose(1, 2, 0)  # (N, L, D)
     z = np.asarray(paths.vertices)[..., 2].reshape(depth, n_rx, n_paths).transpose(1, 2, 0)
     outside = ((inter != NONE) & ((z < -1e-3) | (z > config.ceiling_height_m + 1e-3))).any(axis=2)
-    keep = valid & ~outside & (np.abs(a) > 0)
+    keep = valid & ~outside & (np.abs(a) > 0) & ((inter == REFRACTION).sum(axis=2) <= config.max_refractions)
     objects = np.asarray(paths.objects).reshape(depth, n_rx, n_paths).transpose(1, 2, 0)
     kinds = np.select([inter == NONE, objects == wall_id, objects == furniture_id], [NO_OBJECT, WALL, FURNITURE],
                       OTHER).astype(np.uint8)

@@ -212,3 +212,12 @@ def test_config_show_prints_a_world(capsys):
     assert main(["config", "show", "--config", "wan", "--plain"]) == 0
     out = capsys.readouterr().out
     assert "wall_material: wan_drywall" in out and "max_depth: 6" in out
+
+
+def test_a_reproductions_report_names_its_radio_world():
+    from piprl.experiments.reproduce import _settings_text
+
+    wan = load_settings("wan")[0]
+    text = _settings_text(settings_to_dict(wan))
+    assert text.startswith("the radio world `wan` (`--config wan`): ") and "`radio.max_depth=6`" in text
+    assert "radio world" not in _settings_text(settings_to_dict(load_settings(None, ["radio.max_depth=6"])[0]))

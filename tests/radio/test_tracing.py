@@ -163,3 +163,18 @@ def test_materials_are_sionnas_itu_ones_or_fixed_ones():
     assert set(ITU_MATERIALS) == set(ITU_MATERIALS_PROPERTIES)
     with pytest.raises(ValueError, match=r"wall_material: one of .*wan_drywall, got 'plasterbord'"):
         RadioConfig(wall_material="plasterbord")
+
+
+def test_max_refractions_drops_the_paths_through_more_walls():
+    plan = two_rooms()
+    plan = FloorPlan(np.where(np.arange(plan.shape[1])[None, :] // 2 == 40, CellClass.WALL, plan.cells),
+                     plan.resolution_m, plan.origin_m, "closed-rooms")
+    tx, rx = (1.5, -2.0), np.array([[6.5, -2.0], [2.5, -2.0]])  # behind the closed wall, and in the same room
+    every = trace(plan, tx, rx, RadioConfig(furniture=False))
+    none_through = trace(plan, tx, rx, RadioConfig(furniture=False, max_refractions=0))
+    crossings = (every.interactions == REFRACTION).sum(axis=2)
+    assert (crossings[0][np.isfinite(every.power_dbm[0])] > 0).all()  # behind a closed wall every path crosses it
+    assert not np.isfinite(none_through.power_dbm[0]).any()
+    assert (none_through.interactions[1][np.isfinite(none_through.power_dbm[1])] != REFRACTION).all()
+    assert np.isfinite(none_through.power_dbm[1]).sum() > 1  # line of sight and the box's reflections stay
+    assert radio_map_key(plan, tx, RadioConfig(max_refractions=0)) != radio_map_key(plan, tx, RadioConfig())
