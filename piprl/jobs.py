@@ -25,6 +25,21 @@ BACKENDS = ("process", "ray")
 _NO_RAY = "--backend ray needs Ray: pip install -e '.[ray]'"
 
 
+def memory_gb() -> tuple[float | None, float | None]:
+    """This machine's memory in GB: ``(total, available to a new process now)`` from Linux's MemTotal and
+    MemAvailable; None where it cannot tell."""
+    found: dict[str, float] = {}
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                key, _, rest = line.partition(":")
+                if key in ("MemTotal", "MemAvailable"):
+                    found[key] = int(rest.split()[0]) / 1e6  # kB
+    except (OSError, ValueError, IndexError):
+        pass
+    return found.get("MemTotal"), found.get("MemAvailable")
+
+
 def one_core() -> None:
     """Keep this process to one thread: PyTorch's, and the BLAS and OpenMP pools NumPy's linear algebra uses
     (the path estimator's SVD at every wireless reading). A run's jobs already fill the cores, and a second

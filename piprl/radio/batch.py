@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import time
 from collections.abc import Sequence
@@ -11,9 +12,11 @@ from pathlib import Path
 from tqdm import tqdm
 
 from piprl.files import write_atomically
-from piprl.jobs import Backend, run_jobs
+from piprl.jobs import Backend, memory_gb, run_jobs
 from piprl.radio.cache import default_cache_dir, load_or_build, radio_map_path
 from piprl.radio.config import RadioConfig
+
+log = logging.getLogger("piprl")
 
 
 @dataclass(frozen=True)
@@ -110,6 +113,13 @@ def build_many(jobs: dict[str, list[tuple[float, float]]], config: RadioConfig =
         threads = 1
     else:
         workers = min(len(jobs), backend.workers or os.cpu_count() or 1) if jobs else 1
+        free_gb = memory_gb()[1]
+        fit = max(1, int(free_gb // config.peak_memory_gb())) if free_gb is not None else workers
+        if fit < workers:  # each worker traces with its own Sionna RT: more than fit would be killed for memory
+            log.info("tracing %d floor plans at a time, not %d: each needs about %.1f GB and %.1f GB are free", fit,
+                     workers, config.peak_memory_gb(), free_gb)
+            workers = fit
+            backend = replace(backend, workers=fit)
         threads = max(1, (os.cpu_count() or 1) // workers)
     scenes = list(jobs)
     stop_at = time.time() + max_seconds if max_seconds is not None else None

@@ -14,6 +14,7 @@ import numpy as np
 
 from piprl.errors import BadValue
 from piprl.files import clip, write_atomically
+from piprl.jobs import memory_gb
 from piprl.radio.config import RadioConfig
 from piprl.radio.radiomap import RadioMap
 from piprl.radio.tracer import TracedPaths, receiver_grid, trace
@@ -211,7 +212,25 @@ def build_radio_map(plan: FloorPlan, tx_xy_m: tuple[float, float], config: Radio
     """
     tx = check_transmitter(plan, tx_xy_m)
     rx = receiver_grid(plan, config)
+    check_memory(config, len(rx))
     return RadioMap(plan.name, tx, config, trace(plan, tx, rx, config, progress=progress, scene=scene))
+
+
+def check_memory(config: RadioConfig, receivers: int, memory: tuple[float | None, float | None] | None = None
+                 ) -> None:
+    """Refuse a trace of ``receivers`` that needs more memory than the machine has at all, rather than let the
+    system kill it part way; warn when it needs more than is free now. ``memory`` is ``(total, available)`` in GB
+    (by default this machine's, :func:`~piprl.jobs.memory_gb`)."""
+    total_gb, free_gb = memory_gb() if memory is None else memory
+    need_gb = config.peak_memory_gb(receivers)
+    what = f"tracing at {config.samples_per_src:,} rays, {min(receivers, config.receivers_per_call):,} receivers a call"
+    if total_gb is not None and need_gb > total_gb:
+        raise BadValue(f"{what}, takes about {need_gb:.1f} GB and this machine has {total_gb:.1f} GB: lower "
+                       f"radio.rx_chunk (radio maps then differ slightly from those of the default chunk) or "
+                       f"radio.samples_per_src")
+    if free_gb is not None and need_gb > free_gb:
+        log.warning("%s, takes about %.1f GB and %.1f GB are free now: other programs may be stopped for memory",
+                    what, need_gb, free_gb)
 
 
 # CPU seconds per receiver and ray, measured on one core of the 2-core machine (P7 at 100,000 rays, 1,939

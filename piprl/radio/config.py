@@ -141,6 +141,15 @@ class RadioConfig:
 
     RANGES: ClassVar[dict[str, Range]] = RADIO_RANGES
 
+    def peak_memory_gb(self, receivers: int | None = None) -> float:
+        """What a trace of ``receivers`` (None: a full solver call) may take, in GB: Sionna RT's baseline and its
+        growth with rays × receivers per call, fitted with a margin to the peaks measured on the 2-core machine
+        (2.8 GB for a room at 3,000 × 10, 5.4 GB for Bowlus at 3,000 × 1,000, 8.4-9.2 GB at 15 million, 10 GB at
+        depth 6; 100,000 × 1,000 passed 18.8 GB). An estimate, not a bound."""
+        per_call = self.receivers_per_call if receivers is None else min(self.receivers_per_call, receivers)
+        ray_receivers_m = self.samples_per_src * per_call / 1e6
+        return (4.5 + 0.32 * ray_receivers_m) * (1.0 + 0.1 * max(0, self.max_depth - 5))
+
     @property
     def receivers_per_call(self) -> int:
         """Receivers per solver call: ``rx_chunk``, fewer where rays × receivers would pass the memory budget."""

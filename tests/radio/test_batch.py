@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import json
+import logging
 from pathlib import Path
 
 import pytest
@@ -61,6 +62,17 @@ def test_a_build_out_of_time_begins_no_map_and_the_next_goes_on(room, tmp_path):
     assert not radio_map_path(load_scene(room), TXS[1], RadioConfig(), tmp_path).exists()
     resumed = build_many(jobs, cache_dir=tmp_path, max_seconds=3600.0)
     assert [(r.tx_xy_m, r.cached) for r in resumed] == [(TXS[0], True), (TXS[1], False)]
+
+
+def test_short_memory_traces_fewer_plans_at_once(room, tmp_path, monkeypatch, caplog):
+    import piprl.radio.batch as batch
+
+    other = tmp_path / "other.json"
+    other.write_text(Path(room).read_text())
+    monkeypatch.setattr(batch, "memory_gb", lambda: (24.0, 6.0))  # what the OS says is free: room for one trace
+    with caplog.at_level(logging.INFO, logger="piprl"):
+        results = build_many({room: TXS[:1], str(other): TXS[:1]}, cache_dir=tmp_path, backend=Backend(workers=2))
+    assert "tracing 1 floor plans at a time, not 2" in caplog.text and len(results) == 2
 
 
 def test_a_corrupt_file_is_traced_again_and_not_reported_cached(room, tmp_path):

@@ -178,3 +178,20 @@ def test_max_refractions_drops_the_paths_through_more_walls():
     assert (none_through.interactions[1][np.isfinite(none_through.power_dbm[1])] != REFRACTION).all()
     assert np.isfinite(none_through.power_dbm[1]).sum() > 1  # line of sight and the box's reflections stay
     assert radio_map_key(plan, tx, RadioConfig(max_refractions=0)) != radio_map_key(plan, tx, RadioConfig())
+
+
+def test_a_trace_the_machine_cannot_hold_is_refused_before_it_starts(caplog):
+    from piprl.radio.cache import check_memory
+
+    measured = [(RadioConfig(), 5.4), (RadioConfig(samples_per_src=25_000), 8.5), (RadioConfig(samples_per_src=100_000),
+                9.2), (RadioConfig(samples_per_src=25_000, max_depth=6), 10.1)]  # peaks seen on a 24 GiB machine
+    for config, peak_gb in measured:
+        assert peak_gb <= config.peak_memory_gb() <= peak_gb + 1.5
+    assert RadioConfig(samples_per_src=100_000, rx_chunk=10_000).receivers_per_call == 150  # the cap holds it
+    check_memory(RadioConfig(samples_per_src=100_000), 1939, (24.0, 16.0))
+    with pytest.raises(ValueError, match=r"takes about 9\.3 GB and this machine has 8\.0 GB: lower radio\.rx_chunk"):
+        check_memory(RadioConfig(samples_per_src=100_000), 1939, (8.0, 7.0))
+    with caplog.at_level(logging.WARNING, logger="piprl"):
+        check_memory(RadioConfig(samples_per_src=100_000), 1939, (24.0, 6.0))  # others hold memory now: said
+    assert "takes about 9.3 GB and 6.0 GB are free now" in caplog.text
+    check_memory(RadioConfig(), 10, (8.0, None))  # a few receivers take little; unknown free memory is no error
