@@ -27,6 +27,8 @@ from dataclasses import replace
 
 import numpy as np
 
+from piprl.radio.config import RadioConfig
+
 DEFAULT_TARGETS = ("Bowlus:7.3,-9.3", "P7", "U9")  # WAN's transmitter 3 of Bowlus and two higher-order test targets
 
 
@@ -42,29 +44,30 @@ def _target(spec: str) -> tuple[str, tuple[float, float]]:
     return t.scene, (t.target.x_m, t.target.y_m)
 
 
-def _trace(scene: str, tx: tuple[float, float], rays: int, seed: int, overrides: dict, queue) -> None:
+def _trace(scene: str, tx: tuple[float, float], config: RadioConfig, queue) -> None:
     """Child process: trace (or read) one radio map; send its link states, strongest powers, CPU s, peak MB."""
     import resource
 
     from piprl.jobs import one_core
     from piprl.radio.cache import load_or_build
-    from piprl.radio.config import RadioConfig
     from piprl.world import load_scene
 
     one_core()
     t0 = time.process_time()
-    rm = load_or_build(load_scene(scene), tx, replace(RadioConfig(), **overrides, samples_per_src=rays, seed=seed))
+    rm = load_or_build(load_scene(scene), tx, config)
     queue.put({"link_state": rm.link_state.tolist(), "power_dbm": np.nan_to_num(rm.paths.power_dbm[:, 0],
                                                                                  nan=-999.0).tolist(),
                "cpu_s": time.process_time() - t0, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
 
 
-def trace_in_child(scene: str, tx: tuple[float, float], rays: int, seed: int = 42, overrides: dict | None = None
-                   ) -> dict:
-    """One radio map traced (or read from the cache) in a process of its own, so its peak memory is its own."""
+def trace_in_child(scene: str, tx: tuple[float, float], rays: int, seed: int = 42,
+                   base: RadioConfig = RadioConfig()) -> dict:
+    """One radio map, ``base`` at ``rays`` and ``seed``, traced (or read from the cache) in a process of its own,
+    so its peak memory is its own."""
     ctx = multiprocessing.get_context("spawn")
     queue = ctx.Queue()
-    p = ctx.Process(target=_trace, args=(scene, tx, rays, seed, overrides or {}, queue))
+    config = replace(base, samples_per_src=rays, seed=seed)
+    p = ctx.Process(target=_trace, args=(scene, tx, config, queue))
     p.start()
     out = queue.get()
     p.join()
@@ -82,39 +85,32 @@ def compare(a: dict, b: dict) -> dict:
             "power_change_db_p95": round(float(np.percentile(dp, 95)), 2) if dp.size else None}
 
 
-def _overrides(items: list[str]) -> dict:
-    """``FIELD=VALUE`` items as RadioConfig fields, each value read as YAML (6, 0.05, true, plasterboard)."""
-    import yaml
-
-    out = {}
-    for item in items:
-        key, _, value = item.partition("=")
-        out[key.removeprefix("radio.")] = yaml.safe_load(value)
-    return out
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--targets", nargs="+", default=list(DEFAULT_TARGETS), help="SCENE:X,Y or task ids")
     p.add_argument("--rays", default="3000,6000,12000,25000,50000,100000")
     p.add_argument("--seeds", default="42", help="solver seeds; the first is the one doubling is measured with")
-    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                   help="a RadioConfig field for every trace (radio.max_depth=6 is written max_depth=6)")
+    p.add_argument("--config", default=None, help="the radio to trace under (a settings file or a world: wan)")
+    p.add_argument("--set", action="append", default=[], dest="settings", metavar="KEY=VALUE",
+                   help="one setting over --config (radio.max_depth=6)")
     args = p.parse_args()
     rays = [int(r) for r in args.rays.split(",")]
     seeds = [int(s) for s in args.seeds.split(",")]
-    overrides = _overrides(args.set)
-    out = {"rays": rays, "seeds": seeds, "settings": overrides, "targets": {}}
+    from piprl.experiments.settings import changed_settings, load_settings
+
+    sim = load_settings(args.config, args.settings)[0]
+    base = sim.radio
+    out = {"rays": rays, "seeds": seeds, "settings": changed_settings(sim), "targets": {}}
     for spec in args.targets:
         scene, tx = _target(spec)
         runs, noise = {}, {}
         for r in rays:
-            runs[r] = trace_in_child(scene, tx, r, seeds[0], overrides)
+            runs[r] = trace_in_child(scene, tx, r, seeds[0], base)
             outage = float(np.mean(np.array(runs[r]["link_state"]) == 0))
             print(f"{spec} {r:>9,} rays: {runs[r]['cpu_s']:7.1f} CPU-s, peak {runs[r]['peak_mb']:6.0f} MB, "
                   f"outage {outage:.1%}", flush=True)
             for seed in seeds[1:]:
-                c = compare(runs[r], trace_in_child(scene, tx, r, seed, overrides))
+                c = compare(runs[r], trace_in_child(scene, tx, r, seed, base))
                 noise.setdefault(r, {})[seed] = c
                 print(f"  {r:>9,} rays, seed {seeds[0]} → {seed}: {c['state_changed']:.2%} of receivers change link "
                       f"state; strongest power moves {c['power_change_db_p95']} dB (95th)", flush=True)

@@ -233,14 +233,9 @@ def check_memory(config: RadioConfig, receivers: int, memory: tuple[float | None
                     what, need_gb, free_gb)
 
 
-# CPU seconds per receiver and ray, measured on one core of the 2-core machine (P7 at 100,000 rays, 1,939
-# receivers: 126 s; benchmarks/radio_convergence.py), for the notice a trace starts with
-_SECONDS_PER_RAY_RECEIVER = 6.5e-7
-
-
 def _expected_time(receivers: int, config: RadioConfig) -> str:
-    """What a trace will take, roughly, in words: it grows with rays × receivers (benchmarks/radio_time_split.py)."""
-    seconds = _SECONDS_PER_RAY_RECEIVER * receivers * config.samples_per_src
+    """What a trace will take, roughly, in words (:meth:`RadioConfig.trace_cpu_s`)."""
+    seconds = config.trace_cpu_s(receivers)
     return "seconds" if seconds < 60 else f"about {seconds / 60:.0f} CPU-minutes"
 
 

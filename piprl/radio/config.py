@@ -13,7 +13,8 @@ from piprl.checks import Range, check_ranges, positive, whole
 from piprl.errors import BadValue
 
 CROSSING_ORDERS = ("second", "one", "none")
-# Sionna RT's ITU-R P.2040 materials (``ITURadioMaterial``), whose permittivity and conductivity follow frequency
+# Sionna RT's ITU-R P.2040 materials (``ITURadioMaterial``), whose permittivity and conductivity follow frequency;
+# named here so that checking a configuration does not import Sionna (a test keeps the two lists equal)
 ITU_MATERIALS = ("vacuum", "concrete", "brick", "plasterboard", "wood", "glass", "clear_acrylic", "ceiling_board",
                  "chipboard", "plywood", "marble", "floorboard", "vinyl_tile", "carpet_tile", "asphalt_concrete",
                  "metal", "very_dry_ground", "medium_dry_ground", "wet_ground")
@@ -149,6 +150,12 @@ class RadioConfig:
         per_call = self.receivers_per_call if receivers is None else min(self.receivers_per_call, receivers)
         ray_receivers_m = self.samples_per_src * per_call / 1e6
         return (4.5 + 0.32 * ray_receivers_m) * (1.0 + 0.1 * max(0, self.max_depth - 5))
+
+    def trace_cpu_s(self, receivers: int) -> float:
+        """What a trace of ``receivers`` takes, roughly, in CPU seconds on one core of the 2-core machine: it grows
+        with rays × receivers (``benchmarks/radio_time_split.py``), 0.65 µs each at depth 5 (P7 at 100,000 rays,
+        1,939 receivers: 126 s), about 1.4 times as much per level of depth past 5 (Bowlus: 489 s against 356)."""
+        return 6.5e-7 * receivers * self.samples_per_src * 1.4 ** max(0, self.max_depth - 5)
 
     @property
     def receivers_per_call(self) -> int:

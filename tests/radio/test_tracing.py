@@ -188,6 +188,8 @@ def test_a_trace_the_machine_cannot_hold_is_refused_before_it_starts(caplog):
     for config, peak_gb in measured:
         assert peak_gb <= config.peak_memory_gb() <= peak_gb + 1.5
     assert RadioConfig(samples_per_src=100_000, rx_chunk=10_000).receivers_per_call == 150  # the cap holds it
+    assert RadioConfig(samples_per_src=100_000).trace_cpu_s(1939) == pytest.approx(126, rel=0.01)  # P7, measured
+    assert RadioConfig(samples_per_src=100_000, max_depth=6).trace_cpu_s(1939) == pytest.approx(1.4 * 126, rel=0.01)
     check_memory(RadioConfig(samples_per_src=100_000), 1939, (24.0, 16.0))
     with pytest.raises(ValueError, match=r"takes about 9\.3 GB and this machine has 8\.0 GB: lower radio\.rx_chunk"):
         check_memory(RadioConfig(samples_per_src=100_000), 1939, (8.0, 7.0))
