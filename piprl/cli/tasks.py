@@ -34,12 +34,17 @@ def _tasks_generate(args: argparse.Namespace) -> int:
 
     entries = _entries(args.maps or ["all"], args.label)
     radio, gen = settings_of(args)[0].radio, TaskGenerator()
+    dropped: dict[str, str] | None = {} if args.keep_going else None
     maps = generate_tasks(entries, radio, gen, Path(args.cache_dir) if args.cache_dir else None,
-                          processes=args.jobs, start=args.start)
-    save_tasks(maps, args.out, radio, gen)
+                          processes=args.jobs, start=args.start, dropped=dropped)
+    if not maps:
+        raise BadValue("no map holds a task set: " + "; ".join(f"{k}: {v}" for k, v in (dropped or {}).items()))
+    save_tasks(maps, args.out, radio, gen, dropped)
     for m in maps:
         print(f"{m.label}: start ({m.start.x_m:.2f}, {m.start.y_m:.2f}) m, {len(m.targets)} targets "
               f"({', '.join(t.id for t in m.targets)})")
+    for label, why in (dropped or {}).items():
+        print(f"{label}: left out: {why}")
     print(f"wrote {args.out}; use it with --tasks {args.out} (piprl tasks list, demo, evaluate, train)")
     return 0
 
@@ -70,6 +75,8 @@ def register(groups) -> None:
     tg.add_argument("--label", help="the maps' label in task ids (one file; default: the file's name)")
     tg.add_argument("--start", type=pose, help="fix the start: X,Y in metres and a heading in degrees")
     tg.add_argument("--jobs", type=jobs, default=2, help="maps generated in parallel")
+    tg.add_argument("--keep-going", action="store_true",
+                    help="leave out a map that holds no task set (the file's 'dropped' says why) instead of stopping")
     tg.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")
     add_settings_options(tg)
     tg.set_defaults(func=_tasks_generate)

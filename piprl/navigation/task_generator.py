@@ -152,9 +152,11 @@ def generate_map_tasks(plan: FloorPlan, entry: MapEntry, radio: RadioConfig = Ra
                        f"4 higher-order NLOS) at {gen.min_geodesic_m} m or more along the floor")
 
 
-def save_tasks(maps: list[MapTasks], path: str | Path, radio: RadioConfig, gen: TaskGenerator) -> None:
+def save_tasks(maps: list[MapTasks], path: str | Path, radio: RadioConfig, gen: TaskGenerator,
+               dropped: dict[str, str] | None = None) -> None:
     """Write a task file. A floor-plan file is stored relative to the task file's folder, so the two can move
-    together (:func:`load_tasks` resolves it the same way)."""
+    together (:func:`load_tasks` resolves it the same way). ``dropped`` (map label: why it holds no task set) is
+    kept in the file beside the maps, so a split says which maps it left out."""
     path = Path(path)
 
     def scene(m: MapTasks) -> str:
@@ -168,23 +170,33 @@ def save_tasks(maps: list[MapTasks], path: str | Path, radio: RadioConfig, gen: 
         "radio_config": radio.digest(),
         "maps": {check_label(m.label): {"scene": scene(m), "start": [m.start.x_m, m.start.y_m, m.start.heading_deg],
                                         "targets": [asdict(t) for t in m.targets]} for m in maps},
+        **({"dropped": dropped} if dropped else {}),
     }
     path.write_text(json.dumps(doc, indent=1) + "\n")
 
 
 def _generate_one(entry: MapEntry, radio: RadioConfig, gen: TaskGenerator, cache_dir: str | None,
-                  start: Pose | None) -> MapTasks:
-    """Worker: one map's tasks (its radio maps traced into the cache on the way)."""
-    return generate_map_tasks(load_scene(entry.scene), entry, radio, gen, Path(cache_dir) if cache_dir else None,
-                              start=start)
+                  start: Pose | None, keep_going: bool = False) -> MapTasks | str:
+    """Worker: one map's tasks (its radio maps traced into the cache on the way); with ``keep_going``, why the
+    map holds none instead of the error."""
+    try:
+        return generate_map_tasks(load_scene(entry.scene), entry, radio, gen, Path(cache_dir) if cache_dir else None,
+                                  start=start)
+    except BadValue as e:
+        if not keep_going:
+            raise
+        return str(e)
 
 
 def generate_tasks(entries: list[MapEntry], radio: RadioConfig = RadioConfig(), gen: TaskGenerator = TaskGenerator(),
-                   cache_dir: Path | None = None, processes: int = 2, start: Pose | None = None) -> list[MapTasks]:
+                   cache_dir: Path | None = None, processes: int = 2, start: Pose | None = None,
+                   dropped: dict[str, str] | None = None) -> list[MapTasks]:
     """Every map's tasks, maps in parallel processes, with a progress bar; in the order of ``entries``.
 
     An entry's ``scene`` is a bundled scene or a floor-plan file; ``start`` fixes the start of every map.
     Each map traces about 11 radio maps (one from the start, one per target, more when a candidate is skipped).
+    A map that cannot hold a task set stops the run, unless ``dropped`` is given: it is then left out and
+    ``dropped[label]`` says why.
     """
     from tqdm import tqdm
 
@@ -193,10 +205,13 @@ def generate_tasks(entries: list[MapEntry], radio: RadioConfig = RadioConfig(), 
     for e in entries:
         check_label(e.label)
     out: dict[str, MapTasks] = {}
-    jobs = [(e, radio, gen, str(cache_dir) if cache_dir else None, start) for e in entries]
+    jobs = [(e, radio, gen, str(cache_dir) if cache_dir else None, start, dropped is not None) for e in entries]
     with tqdm(total=len(entries), unit="map", desc="tasks (ray tracing)") as bar:
         for i, m in run_jobs(_generate_one, jobs, Backend(workers=processes)):
-            out[entries[i].label] = m
+            if isinstance(m, str):
+                dropped[entries[i].label] = m
+            else:
+                out[entries[i].label] = m
             bar.update(1)
             bar.set_postfix_str(entries[i].label)
-    return [out[e.label] for e in entries]
+    return [out[e.label] for e in entries if e.label in out]

@@ -1,4 +1,5 @@
-"""The 21 bundled Gibson scenes of the paper, registered by label (A–U) and scene name, and users' floor-plan files."""
+"""The bundled scenes by label and scene name: the paper's 21 Gibson scenes (A–U), the unseen benchmark split (more
+Gibson scenes and a real SLAM office wing), and users' floor-plan files."""
 
 from __future__ import annotations
 
@@ -11,18 +12,25 @@ from typing import Literal
 
 from piprl.errors import UnknownName
 from piprl.world.floorplan import FloorPlan
-from piprl.world.io import load_floorplan, load_gibson_grid
+from piprl.world.io import load_floorplan
 
-Split = Literal["train", "test"]
+Split = Literal["train", "test", "unseen"]
 
 
 @dataclass(frozen=True)
 class MapEntry:
-    """One bundled scene: the paper's label, the Gibson scene name and its split."""
+    """One bundled scene: its label in task ids, the scene name and its split. ``file`` is the floor plan under
+    ``piprl/world/data`` (default: the Gibson grid ``gibson/SCENE.out.gz``); a user's map entry (``piprl tasks
+    generate FILE``) has the file's path as its scene and no ``file``."""
 
     label: str
     scene: str
     split: Split
+    file: str = ""
+
+    @property
+    def data_file(self) -> str:
+        return self.file or f"gibson/{self.scene}.out.gz"
 
 
 # The paper's Table of map labels; it spells scene C "Andrian", the Gibson scene is "Adrian".
@@ -37,26 +45,74 @@ BUNDLED_MAPS: tuple[MapEntry, ...] = tuple(
     )
 )
 
+# The unseen split (``piprl benchmark``): Gibson scenes of mmwRobotNav beyond the paper's 21 whose grid holds a task
+# set of the generator (docs/benchmark.md says which were left out and why), labelled by their scene names so no
+# task id can be read as one of A1 … U10, and the Willow Garage office wing, a real SLAM map.
+UNSEEN_SCENES: tuple[str, ...] = (
+    "Albertville",
+    "Angiola",
+    "Applewold",
+    "Avonia",
+    "Beach",
+    "Brevort",
+    "Convoy",
+    "Cooperstown",
+    "Eagerville",
+    "Haxtun",
+    "Hillsdale",
+    "Hominy",
+    "Mifflintown",
+    "Mobridge",
+    "Monson",
+    "Mosinee",
+    "Nicut",
+    "Parole",
+    "Placida",
+    "Quantico",
+    "Roane",
+    "Rosser",
+    "Roxboro",
+    "Sasakwa",
+    "Seward",
+    "Shelbiana",
+    "Sodaville",
+    "Soldier",
+    "Spencerville",
+    "Stanleyville",
+    "Stokes",
+    "Sumas",
+)
+UNSEEN_MAPS: tuple[MapEntry, ...] = (
+    *(MapEntry(scene, scene, "unseen", f"unseen/{scene}.out.gz") for scene in UNSEEN_SCENES),
+    MapEntry("willow", "willow_wing", "unseen", "examples/willow_wing.yaml"),
+)
+ALL_MAPS: tuple[MapEntry, ...] = BUNDLED_MAPS + UNSEEN_MAPS
+SPLITS: tuple[Split, ...] = ("train", "test", "unseen")
+
 
 def map_entry(name: str) -> MapEntry:
-    """Look a bundled map up by label (``"A"``) or scene name (``"Bowlus"``, any case)."""
-    for e in BUNDLED_MAPS:
+    """Look a bundled map up by label (``"A"``, ``"willow"``) or scene name (``"Bowlus"``, any case)."""
+    for e in ALL_MAPS:
         if name == e.label or name.lower() in (e.scene.lower(), "andrian" if e.scene == "Adrian" else ""):
             return e
-    names = [e.scene for e in BUNDLED_MAPS]
+    names = [e.scene for e in ALL_MAPS]
     close = difflib.get_close_matches(name.capitalize(), names, n=1)
     hint = f"; did you mean {close[0]!r}?" if close else ""
-    raise UnknownName(f"no bundled map {name!r}{hint} (labels A–U or scene names: {', '.join(names)})")
+    raise UnknownName(f"no bundled map {name!r}{hint} (labels A–U, the unseen split's names, or scene names: "
+                      f"{', '.join(names)})")
 
 
 def parse_map_range(spec: str) -> list[MapEntry]:
-    """Expand ``"A-O"``, ``"P,Q,Bowlus"`` or ``"all"`` into bundled map entries, in label order."""
+    """Expand ``"A-O"``, ``"P,Q,Bowlus"``, ``"all"`` (the paper's 21) or a split's name (``"train"``, ``"test"``,
+    ``"unseen"``) into bundled map entries, in the order given."""
     if spec.strip().lower() == "all":
         return list(BUNDLED_MAPS)
     out: list[MapEntry] = []
     for part in spec.split(","):
         part = part.strip()
-        if len(part) == 3 and part[1] in "-–" and part[0].isupper() and part[2].isupper():
+        if part.lower() in SPLITS:
+            out += [e for e in ALL_MAPS if e.split == part.lower()]
+        elif len(part) == 3 and part[1] in "-–" and part[0].isupper() and part[2].isupper():
             lo, hi = map_entry(part[0]).label, map_entry(part[2]).label
             if lo > hi:
                 raise UnknownName(f"empty map range {part!r}")
@@ -70,13 +126,13 @@ def parse_map_range(spec: str) -> list[MapEntry]:
 
 def load_bundled(name: str) -> FloorPlan:
     """Load a bundled scene by label or name. FloorPlans are immutable, so one copy is shared."""
-    return _load_scene(map_entry(name).scene)
+    return _load_scene(map_entry(name))
 
 
 @lru_cache(maxsize=32)
-def _load_scene(scene: str) -> FloorPlan:
-    with resources.as_file(resources.files("piprl.world") / "data" / "gibson" / f"{scene}.out.gz") as p:
-        return load_gibson_grid(p, name=scene)
+def _load_scene(entry: MapEntry) -> FloorPlan:
+    with resources.as_file(resources.files("piprl.world") / "data" / entry.data_file) as p:
+        return load_floorplan(p, name=entry.scene)
 
 
 def is_bundled(name: str) -> bool:
