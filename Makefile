@@ -3,9 +3,9 @@ PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup llvm test lint bench
+.PHONY: setup llvm browser test lint bench
 
-setup: llvm
+setup: llvm browser
 	command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (set PYTHON=...)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
@@ -17,6 +17,13 @@ llvm:
 	@if ls /usr/lib/*/libLLVM.so.19* >/dev/null 2>&1; then echo "libLLVM 19 found"; \
 	elif [ "$$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq libllvm19 >/dev/null; \
 	else echo "Sionna RT needs libLLVM 19: run 'sudo apt-get install -y libllvm19'"; exit 1; fi
+
+# the HTML report's test opens it in a real headless Chromium, driven by chromedriver (both from Debian)
+browser:
+	@if command -v chromedriver >/dev/null && { command -v chromium-headless-shell || command -v chromium; } >/dev/null; \
+	then echo "Chromium and chromedriver found"; \
+	elif [ "$$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq chromium-headless-shell chromium-driver >/dev/null; \
+	else echo "the HTML report's test needs Chromium: run 'sudo apt-get install -y chromium-headless-shell chromium-driver'"; fi
 
 test: lint
 	$(BIN)/python -m pytest -q

@@ -15,8 +15,8 @@ import argparse
 from pathlib import Path
 
 from piprl.experiments.evaluate import read_episodes_csv
-from piprl.experiments.reproduce import CLASSES, npl_by_target
 from piprl.experiments.stats import difference_interval, mean_interval, per_target_means
+from piprl.experiments.summary import CLASSES, npl_by_target
 
 
 def read(folder: Path, seeds: set[int] | None) -> tuple[int, int, dict[str, dict[str, dict[str, float]]]]:

@@ -6,15 +6,17 @@ import pytest
 from PIL import Image
 
 from piprl.cli import main
+from piprl.world.maps import UNSEEN_MAPS
 
 
 def test_maps_list(capsys):
     assert main(["maps", "list"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0].split()[:3] == ["label", "name", "split"]
-    assert len(out) == 22
+    assert len(out) == 22 + len(UNSEEN_MAPS)
     assert out[1].split()[:4] == ["A", "Bowlus", "train", "108.98"]
-    assert out[-1].split()[:3] == ["U", "Hometown", "test"]
+    assert out[21].split()[:3] == ["U", "Hometown", "test"]
+    assert out[-1].split()[:3] == ["willow", "willow_wing", "unseen"]
 
 
 def test_maps_show_writes_png(tmp_path, capsys):

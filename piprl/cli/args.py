@@ -66,6 +66,10 @@ def xy(text: str) -> tuple[float, float]:
     return x, y
 
 
+TASKS_HELP = ("a task file of your own maps (piprl tasks generate), or a shipped task set by name: paper (A–U, the "
+              "default) or unseen (the benchmark split)")
+
+
 def maps(text: str) -> str:
     """A map list (``A-O``, ``P,Q``, ``all``) that names at least one map (checked against the maps later)."""
     if not any(part.strip() for part in text.split(",")):

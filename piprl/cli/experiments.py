@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from piprl.cli.args import (
+    TASKS_HELP,
     add_settings_options,
     jobs,
     maps,
@@ -168,6 +169,34 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _benchmark(args: argparse.Namespace) -> int:
+    from piprl.experiments.benchmark import AGENTS, BenchmarkConfig, run_benchmark
+    from piprl.jobs import Backend, one_core
+
+    one_core()
+    sim = settings_of(args)[0] if args.config or args.settings else None
+    if sim is not None and (sim.mode, sim.horizon) != (type(sim).mode, type(sim).horizon):
+        raise BadValue("piprl benchmark sets the mode with --mode; leave mode and horizon out of --config and --set")
+    agents = tuple(a.strip() for a in args.agents.split(",")) if args.agents else AGENTS
+    config = BenchmarkConfig(tasks=args.tasks, maps=args.maps, reference_maps=args.reference_maps, agents=agents,
+                             repeats=args.repeats, mode=args.mode, seed=args.seed,
+                             replay_agent=args.replay_agent if args.replay_agent is not None else
+                             ("piprl" if "piprl" in agents else agents[-1]), sim=sim)
+    out = Path(args.out or f"runs/benchmark_{Path(args.tasks).name.split('.')[0]}")
+    t0 = time.monotonic()
+    res = run_benchmark(config, out, Backend(args.backend, args.jobs, args.address), args.max_minutes)
+    for name, d in res["sets"].items():
+        for o in d["orderings"]:
+            print(f"{name:>9} {o['verdict']:>15}: {o['claim']}: {o['estimate']:.2f} [{o['low']:.2f}, "
+                  f"{o['high']:.2f}], {o['n']} targets")
+    if res["missing"]:
+        print("not complete: " + ", ".join(res["missing"]))
+        print("continue with the same command")
+    print(f"wrote {out / 'report' / 'report.md'} and {out / 'report' / 'index.html'} "
+          f"({(time.monotonic() - t0) / 60:.1f} min)")
+    return 0
+
+
 def _compare(args: argparse.Namespace) -> int:
     import json
 
@@ -192,7 +221,7 @@ def register(groups) -> None:
     e.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
     e.add_argument("--maps", type=maps, help="maps, task ids or ranges of them in the task file (default P-U; with "
                                              "--tasks: all of its maps; G5-G7,U: tasks G5 to G7 and map U)")
-    e.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
+    e.add_argument("--tasks", help=TASKS_HELP)
     e.add_argument("--repeats", type=repeats, help=f"episodes per target (default {EvaluateConfig.repeats})")
     e.add_argument("--mode", choices=["full", "fast"], help="simulator fidelity (default: the settings', full)")
     e.add_argument("--seed", type=seed, help=f"the first episode seed (default {EvaluateConfig.seed})")
@@ -226,7 +255,7 @@ def register(groups) -> None:
     d = groups.add_parser("demo", help="the main job: find a transmitter on a test map and draw it")
     d.add_argument("--task", help="task id, A1 … U10 (default R4, first-order NLOS on Dunmor); with --tasks one "
                                   "of that file's")
-    d.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
+    d.add_argument("--tasks", help=TASKS_HELP)
     d.add_argument("--agent", default=None, type=agent_name,
                    help="piprl (default: the shipped policy), nprl, wan, vslam or oracle")
     d.add_argument("--checkpoint", help="a policy.pt or checkpoint.pt from `piprl train` (piprl, nprl)")
@@ -260,3 +289,26 @@ def register(groups) -> None:
                                                    "episode stores) to DIR, e.g. results/reproduce")
     add_settings_options(r)
     r.set_defaults(func=_reproduce)
+    b = groups.add_parser("benchmark", help="the shipped agents, zero-shot, on the unseen buildings, with P-U beside",
+                          description="Evaluates the oracle, WAN, V-SLAM, PiPRL and NPRL (shipped policies) on a split "
+                                      "of buildings none was trained or tested on, and on the paper's test maps the "
+                                      "same way, then writes report/report.md and a browsable report/index.html "
+                                      "with a page per target that plays an episode. Stop it at any time and run "
+                                      "the same command again to continue.")
+    b.add_argument("--tasks", default="unseen", help="the split: a shipped task set (unseen, the default) or a task "
+                                                     "file of your own maps")
+    b.add_argument("--maps", type=maps, default="all", help="which of the split's maps (default all)")
+    b.add_argument("--reference-maps", default="P-U",
+                   help="maps of the paper's task set evaluated beside it (default P-U; '' for none)")
+    b.add_argument("--agents", help="comma-separated, the oracle first (default oracle,wan,vslam,piprl,nprl)")
+    b.add_argument("--replay-agent", help="whose episode each target's page plays (default piprl; '' for none)")
+    b.add_argument("--repeats", type=repeats, default=3, help="episodes per target (default 3)")
+    b.add_argument("--mode", choices=["full", "fast"], default="full", help="simulator fidelity (default full)")
+    b.add_argument("--seed", type=seed, default=0, help="the first episode seed (default 0)")
+    b.add_argument("--out", help="run folder (default runs/benchmark_TASKS); run the same command again to continue")
+    b.add_argument("--max-minutes", type=minutes, help="stop after this long (resume later)")
+    b.add_argument("--jobs", type=jobs, default=None, help="parallel processes (default: all cores)")
+    b.add_argument("--backend", choices=BACKENDS, default="process", help="local processes (default) or Ray")
+    b.add_argument("--address", help="with --backend ray: the cluster to join (default: start a local Ray)")
+    add_settings_options(b)
+    b.set_defaults(func=_benchmark)

@@ -9,15 +9,17 @@ from piprl.cli.args import box, command_group, positive_float
 
 
 def _maps_list(args: argparse.Namespace) -> int:
-    from piprl.world import BUNDLED_MAPS, load_bundled
+    from piprl.world.maps import ALL_MAPS, load_bundled
 
-    print(f"{'label':<6}{'name':<12}{'split':<7}{'free area (m²)':>15}  {'extent (m)':>14}")
-    for e in BUNDLED_MAPS:
-        plan = load_bundled(e.scene)
+    entries = [e for e in ALL_MAPS if args.split in (None, e.split)]
+    width = max(len(e.label) for e in entries) + 2
+    print(f"{'label':<{width}}{'name':<14}{'split':<8}{'free area (m²)':>15}  {'extent (m)':>14}")
+    for e in entries:
+        plan = load_bundled(e.label)
         X, Y = plan.cell_centres_m
         xs, ys = X[plan.free], Y[plan.free]
         extent = f"{xs.max() - xs.min():.1f} × {ys.max() - ys.min():.1f}"
-        print(f"{e.label:<6}{e.scene:<12}{e.split:<7}{plan.navigable_area_m2:>15.2f}  {extent:>14}")
+        print(f"{e.label:<{width}}{e.scene:<14}{e.split:<8}{plan.navigable_area_m2:>15.2f}  {extent:>14}")
     return 0
 
 
@@ -75,8 +77,10 @@ def _maps_crop(args: argparse.Namespace) -> int:
 
 def register(groups) -> None:
     maps = command_group(groups, "maps", "bundled floor plans")
-    maps.add_parser("list", help="label, name, split, free area and extent of every bundled map"
-                    ).set_defaults(func=_maps_list)
+    ls = maps.add_parser("list", help="label, name, split, free area and extent of every bundled map")
+    ls.add_argument("--split", choices=("train", "test", "unseen"),
+                    help="only this split: the paper's training maps A–O, its test maps P–U, or the unseen benchmark")
+    ls.set_defaults(func=_maps_list)
     show = maps.add_parser("show", help="draw a floor plan with its wall polygons and a scale bar")
     show.add_argument("name", help="bundled map label or name (A, Bowlus) or a floor-plan file")
     show.add_argument("--out", help="PNG to write (default NAME.png)")

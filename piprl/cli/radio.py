@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from piprl.cli.args import (
+    TASKS_HELP,
     add_settings_options,
     command_group,
     jobs,
@@ -150,7 +151,7 @@ def register(groups) -> None:
     b.add_argument("--tx", type=xy, help="transmitter X,Y in metres")
     b.add_argument("--all-tasks", action="store_true", help="every target of the task file")
     b.add_argument("--maps", type=maps, default="all", help="with --all-tasks: which maps (A-O, P-U, all)")
-    b.add_argument("--tasks", help="with --all-tasks: a task file of your own maps (default: the shipped one)")
+    b.add_argument("--tasks", help=f"with --all-tasks: {TASKS_HELP}")
     b.add_argument("--jobs", type=jobs, default=2,
                    help="with --all-tasks: floor plans traced at once (processes, or Ray jobs)")
     b.add_argument("--backend", choices=BACKENDS, default="process",
@@ -170,8 +171,7 @@ def register(groups) -> None:
     c.add_argument("--train", action="store_true", help="retrain and write the weights first")
     c.add_argument("--train-maps", default="A-O", help="maps of the task file whose targets it trains on")
     c.add_argument("--test-maps", default="P-U", help="maps of the task file whose targets it is tested on")
-    c.add_argument("--tasks", help="a task file of your own maps, or one made under other radio settings "
-                                   "(default: the shipped one)")
+    c.add_argument("--tasks", help=f"{TASKS_HELP}; or one made under other radio settings")
     c.add_argument("--per-map", type=whole_number(1, 100_000), default=500, help="estimates per radio map")
     c.add_argument("--seed", type=seed, default=0)
     c.add_argument("--weights", help="weights to report on (default: the shipped ones)")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from piprl.cli.args import add_settings_options, command_group, jobs, pose, settings_of
+from piprl.cli.args import TASKS_HELP, add_settings_options, command_group, jobs, pose, settings_of
 from piprl.errors import BadValue
 
 
@@ -67,7 +67,7 @@ def register(groups) -> None:
     tl = tasks.add_parser("list", help="start pose and the 10 targets of maps of a task file")
     tl.add_argument("maps", nargs="?", default="all",
                     help="labels (or for bundled maps names and ranges: A, Bowlus, P-U), or all (default)")
-    tl.add_argument("--tasks", "--file", dest="tasks", help="task file (default: the shipped one)")
+    tl.add_argument("--tasks", "--file", dest="tasks", help=TASKS_HELP)
     tl.set_defaults(func=_tasks_list)
     tg = tasks.add_parser("generate", help="choose a start and 10 targets per map by ray tracing, into a task file")
     tg.add_argument("maps", nargs="*", help="floor-plan files (.out, .yaml, .json) or bundled maps (A-O, all)")

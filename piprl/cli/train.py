@@ -6,7 +6,16 @@ import argparse
 import shlex
 import sys
 
-from piprl.cli.args import add_settings_options, maps, minutes, positive_int, run_config_of, seed, whole_number
+from piprl.cli.args import (
+    TASKS_HELP,
+    add_settings_options,
+    maps,
+    minutes,
+    positive_int,
+    run_config_of,
+    seed,
+    whole_number,
+)
 
 # option -> (TrainConfig or LearnerConfig field); None means "not given", so --resume can keep the stored value
 _OPTIONS = {"agent": "agent", "ablate": "ablate", "maps": "tasks", "tasks": "tasks_file",
@@ -91,7 +100,7 @@ def register(groups) -> None:
                         "imports beside it) instead of the paper's; the run keeps its text")
     t.add_argument("--maps", type=maps, help="maps, task ids and ranges of them (G5-G10) in training order (default "
                                              "A-O; with --tasks: all of its maps)")
-    t.add_argument("--tasks", help="a task file of your own maps (piprl tasks generate); default: the shipped one")
+    t.add_argument("--tasks", help=TASKS_HELP)
     t.add_argument("--out", required=True, help="run folder: checkpoint, policy, training.json, tensorboard/")
     t.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     t.add_argument("--max-episodes", type=whole_number(1, MAX_EPISODES),

@@ -8,8 +8,8 @@ import numpy as np
 
 from piprl.errors import BadValue
 from piprl.experiments.evaluate import read_episodes_csv
-from piprl.experiments.reproduce import CLASSES, npl_by_target
 from piprl.experiments.stats import per_target_means, runs_interval
+from piprl.experiments.summary import CLASSES, npl_by_target
 
 
 def class_means(folder: str | Path, key: str = "npl") -> dict[str, dict[str, float]]:

@@ -30,7 +30,9 @@ from piprl.agents.encoding import DEG_SCALED
 from piprl.agents.learner import LearnerConfig
 from piprl.errors import BadValue
 from piprl.experiments.checkpoints import saved_copies
+from piprl.experiments.provenance import code_version
 from piprl.experiments.settings import changed_settings, radio_world_of, settings_from_dict, settings_to_dict
+from piprl.experiments.summary import CLASSES, evaluation_figures, ordering
 from piprl.experiments.train import TrainConfig
 from piprl.files import read_json
 from piprl.jobs import Backend, JobQueue, one_core
@@ -39,7 +41,6 @@ from piprl.navigation.simulator import SimConfig
 VARIANTS = {"piprl": ("piprl", None), "nprl": ("nprl", None), "piprl-no-snr": ("piprl", "snr"),
             "piprl-no-link-state": ("piprl", "link-state")}
 BASELINES = ("oracle", "wan", "vslam")
-CLASSES = ("LOS", "1-NLOS", "2+-NLOS")
 
 
 @dataclass(frozen=True)
@@ -166,24 +167,6 @@ def _train(name: str, variant: str, seed: int, config: dict, out_dir: str, stop_
     return {"variant": name, "stages_done": trainer.stage_index, "stages": len(trainer.stages)}
 
 
-def code_version() -> str:
-    """piprl's version, and the git commit of its source tree when it runs from a checkout (``+dirty`` when
-    tracked files under ``piprl/`` differ from it)."""
-    import subprocess
-
-    import piprl
-
-    root = Path(piprl.__file__).resolve().parent.parent
-    try:
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "diff", "--quiet", "HEAD", "--", "piprl"],
-                               capture_output=True, timeout=10).returncode != 0
-    except (OSError, subprocess.SubprocessError):
-        return f"piprl {piprl.__version__}"
-    return f"piprl {piprl.__version__} at {head}" + ("+dirty" if dirty else "")
-
-
 def _unfinished_trainings(config: ReproduceConfig, out: Path) -> list[str]:
     """The training runs that have not run through all their stages."""
     return [name for name, _, _ in config.trained() if (s := _status(out, name)) is None or s[0] < s[1]]
@@ -268,9 +251,33 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
 
     with Schedule(config, out, backend, deadline, progress, log) as schedule:
         schedule.run()
+    _record_replays(config, out, backend, deadline, progress)
     results = collect_results(config, out)
     write_report(results, out / "report")
     return results
+
+
+def replay_agent(config: ReproduceConfig) -> str | None:
+    """Whose episode each target's page plays: PiPRL's first training run, else the first baseline after the
+    oracle, else the oracle."""
+    if "piprl" in config.variants:
+        return "piprl"
+    return next((b for b in config.baselines if b != "oracle"), "oracle" if config.baselines else None)
+
+
+def _record_replays(config: ReproduceConfig, out: Path, backend: Backend, deadline: float | None,
+                    progress: bool) -> None:
+    """Once the replay agent's evaluation is complete, its episode with the first seed on every evaluated target."""
+    from piprl.experiments.replay import record_missing
+    from piprl.navigation.tasks import load_tasks, select_map_tasks
+
+    name = replay_agent(config)
+    if name is None or len(_stored_episodes(config, out, name)) < _expected_episodes(config):
+        return
+    agent, checkpoint = _evaluated(config, out, name)
+    sim = replace(config.sim or SimConfig(), mode=config.eval_mode)
+    record_missing(agent, select_map_tasks(config.eval_maps, load_tasks()), config.seed, sim, out / "replays",
+                   checkpoint, backend, deadline, progress)
 
 
 class Schedule:
@@ -442,13 +449,16 @@ def evaluation_report(config: ReproduceConfig, out: Path, name: str) -> dict:
 EXPORTED = {"*": ("config.json", "log.jsonl"),
             "train/*/*": ("training.json", "policy.json", "policy.pt", "settings.yaml"),
             "eval/*/*": ("npl.md", "episodes.csv", "run.json", "settings.yaml"),
-            "report/*": ("report.md", "results.json", "training.png", "npl.png")}
+            "report/*": ("report.md", "results.json", "training.png", "npl.png", "index.html", "style.css",
+                         "player.js"),
+            "report/targets/*": ("*.html", "*.png")}
 
 
 def export(out: Path, dest: Path) -> list[Path]:
     """Copy a run folder's results (:data:`EXPORTED`) to ``dest``, keeping the layout;
     files of ``dest`` that the run no longer has are left alone. Returns the files written."""
     import shutil
+    from fnmatch import fnmatch
 
     out, dest = Path(out), Path(dest)
     if not (out / "config.json").exists():
@@ -456,7 +466,8 @@ def export(out: Path, dest: Path) -> list[Path]:
     if dest.resolve() == out.resolve() or out.resolve() in dest.resolve().parents:
         raise BadValue(f"--export {dest} lies inside the run folder {out}; choose a folder outside it")
     written = []
-    sources = [f for pattern, names in EXPORTED.items() for f in sorted(out.glob(pattern)) if f.name in names]
+    sources = [f for pattern, names in EXPORTED.items() for f in sorted(out.glob(pattern))
+               if any(fnmatch(f.name, n) for n in names)]
     for f in sources:
         target = dest / f.relative_to(out)
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -466,22 +477,9 @@ def export(out: Path, dest: Path) -> list[Path]:
 
 
 # ------------------------------------------------------------------------------------------------ results
-def npl_by_target(episodes, key: str = "npl") -> dict[str, dict[str, list[float]]]:
-    """class -> task -> NPL (or ``key``: ``oracle_npl``) of each repeat; episodes without it are left out."""
-    from piprl.radio.classifier import CLASS_NAMES
-
-    out: dict[str, dict[str, list[float]]] = {c: {} for c in CLASSES}
-    for e in episodes:
-        v = getattr(e, key)
-        if v is not None:
-            out[CLASS_NAMES[e.link_state]].setdefault(e.task, []).append(float(v))
-    return out
-
-
 def collect_results(config: ReproduceConfig, out: Path) -> dict:
     """Everything the report shows, from the run folders as they are (a partial run gives a partial report)."""
-    from piprl.experiments.evaluate import summarise
-    from piprl.experiments.stats import Interval, mean_interval, per_target_means, runs_interval
+    from piprl.experiments.stats import Interval, mean_interval, runs_interval
     from piprl.experiments.train import read_training_json
 
     res: dict = {"config": config.to_dict(), "training": {}, "evaluation": {}, "orderings": [], "missing": [],
@@ -501,21 +499,9 @@ def collect_results(config: ReproduceConfig, out: Path) -> dict:
         episodes = _stored_episodes(config, out, name)
         if len(episodes) < expected:
             res["missing"].append(f"evaluation of {name} ({len(episodes)}/{expected} episodes)")
-        if not episodes:
-            continue
-        means = {c: per_target_means(t) for c, t in npl_by_target(episodes).items()}
-        oracle_means = {c: per_target_means(t) for c, t in npl_by_target(episodes, "oracle_npl").items()}
-        res["evaluation"][name] = {
-            "episodes": len(episodes), "successes": sum(e.success for e in episodes),
-            "summary": summarise(episodes), "per_target": means, "per_target_oracle": oracle_means,
-            "class_mean": {c: asdict(mean_interval(m)) for c, m in means.items() if m},
-            "class_mean_oracle": {c: asdict(mean_interval(m)) for c, m in oracle_means.items() if m}}
+        if episodes:
+            res["evaluation"][name] = evaluation_figures(episodes)
     ev, tr = res["evaluation"], res["training"]
-
-    def ordering(claim: str, interval, want_below: float = 0.0) -> None:
-        lo, hi = interval.low, interval.high
-        verdict = "holds" if hi < want_below else "does not hold" if lo > want_below else "not told apart"
-        res["orderings"].append({"claim": claim, **asdict(interval), "verdict": verdict})
 
     def runs_of(agent: str, have: dict) -> list[str]:
         """An agent's training runs that ``have`` holds (a baseline is its own one run)."""
@@ -539,18 +525,18 @@ def collect_results(config: ReproduceConfig, out: Path) -> dict:
                                ("wan", "nprl", 1.0, "WAN < NPRL in 2+-NLOS (NPL difference)"),
                                ("piprl", "nprl", 0.6, "PiPRL ≤ 0.6 × NPRL in 2+-NLOS (PiPRL − 0.6 · NPRL)")):
         if (d := pair(a, b, "2+-NLOS", ratio)) is not None:
-            ordering(claim, d)
+            res["orderings"].append(ordering(claim, d))
     for abl in ("piprl-no-snr", "piprl-no-link-state"):
         if (d := pair("piprl", abl, "2+-NLOS")) is not None:
-            ordering(f"PiPRL < {abl} in 2+-NLOS (NPL difference)", d)
+            res["orderings"].append(ordering(f"PiPRL < {abl} in 2+-NLOS (NPL difference)", d))
     if (d := at_most(1.15, "per_target")) is not None:
-        ordering("PiPRL's LOS NPL ≤ 1.15 (mean − 1.15)", d)
+        res["orderings"].append(ordering("PiPRL's LOS NPL ≤ 1.15 (mean − 1.15)", d))
         if (d := at_most(1.05, "per_target_oracle")) is not None:
-            ordering("PiPRL's LOS NPL over the oracle's ≤ 1.05 (mean − 1.05)", d)
+            res["orderings"].append(ordering("PiPRL's LOS NPL over the oracle's ≤ 1.05 (mean − 1.05)", d))
     cap = config.train.max_episodes
     episodes = [[_episodes_per_task(tr[n]["records"], cap) for n in runs_of(v, tr)] for v in ("piprl", "nprl")]
     if (d := runs_interval(*episodes, 0.5)) is not None:
-        ordering("PiPRL needs ≤ 0.5 × NPRL's episodes per task (PiPRL − 0.5 · NPRL)", d)
+        res["orderings"].append(ordering("PiPRL needs ≤ 0.5 × NPRL's episodes per task (PiPRL − 0.5 · NPRL)", d))
     return res
 
 
@@ -639,7 +625,8 @@ def write_report(res: dict, folder: Path) -> Path:
         for v, d in tr.items():
             lines.append(f"- {v}: {d['stages_done']}/{d['stages']} stages, "
                          f"{sum(r['seconds'] for r in d['records']) / 3600:.3g} CPU-hours in all")
-        lines += ["", f"![training]({figures['training'].name})", ""]
+        lines += ["", f"![Line charts: episodes to the criterion per training task, and cumulative CPU-hours, for each "
+                      f"trained agent]({figures['training'].name})", ""]
     # Table 2
     ev = res["evaluation"]
     if ev:
@@ -663,7 +650,8 @@ def write_report(res: dict, folder: Path) -> Path:
                 str(_interval(d["class_mean_oracle"][c])) if c in d["class_mean_oracle"] else "-"
                 for c in CLASSES) + " |")
             lines.append("")
-        lines += [f"![NPL per class]({figures['npl'].name})", ""]
+        lines += [f"![Bar chart: each agent's mean NPL per link-state class over the test targets, with 95 % "
+                  f"intervals]({figures['npl'].name})", ""]
         # Table 3
         rows = [n for v in ("wan", "piprl", "piprl-no-snr", "piprl-no-link-state") for n in config.runs(v) if n in ev]
         if rows:
@@ -684,9 +672,45 @@ def write_report(res: dict, folder: Path) -> Path:
             lines.append(f"| {o['claim']} | {o['estimate']:.2f} [{o['low']:.2f}, {o['high']:.2f}] | {o['n']} | "
                          f"{o['verdict']} |")
         lines.append("")
+    lines += _target_lines(res, config, folder)
     path = folder / "report.md"
-    path.write_text("\n".join(lines) + "\n")
+    text = "\n".join(lines) + "\n"
+    path.write_text(text)
+    _write_html(res, config, folder, text)
     return path
+
+
+def _target_lines(res: dict, config: ReproduceConfig, folder: Path) -> list[str]:
+    """The report's last section: every test target, each agent's mean NPL on it, and a link to its page."""
+    from piprl.experiments.html_report import target_link
+    from piprl.navigation.tasks import load_tasks, select_map_tasks
+
+    ev = res["evaluation"]
+    if not ev:
+        return []
+    name = replay_agent(config)
+    lines = ["## Every test target", "", f"Each target's page plays {name}'s episode with seed {config.seed}." if name
+             else "", "", "| target | class | " + " | ".join(ev) + " |", "|---|---|" + "---|" * len(ev)]
+    for t in select_map_tasks(config.eval_maps, load_tasks()):
+        cls = CLASSES[t.target.link_state - 1] if t.target.link_state else "outage"
+        cells = [f"{v:.2f}" if (v := d["per_target"].get(cls, {}).get(t.id)) is not None else "-" for d in ev.values()]
+        lines.append(f"| [{t.id}]({target_link(t.id)}) | {cls} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
+def _write_html(res: dict, config: ReproduceConfig, folder: Path, text: str) -> None:
+    """``index.html`` beside ``report.md``, and a page per test target that plays the replay recorded for it."""
+    from piprl.experiments.html_report import TargetPage, write_html_report
+    from piprl.experiments.summary import target_rows
+    from piprl.navigation.tasks import load_tasks, select_map_tasks
+
+    pages = []
+    if res["evaluation"]:
+        for t in select_map_tasks(config.eval_maps, load_tasks()):
+            replay = folder.parent / "replays" / f"{t.id}.json"
+            pages.append(TargetPage(t, tuple(target_rows(res["evaluation"], t.id, t.target.link_state)),
+                                    config.repeats, replay if replay.exists() else None))
+    write_html_report(folder, "Reproduction of the paper's experiment", text, pages, code_version())
 
 
 def _settings_text(sim: dict | None) -> str:

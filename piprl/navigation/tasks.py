@@ -20,6 +20,8 @@ from piprl.world.robot import Pose
 
 TASKS_VERSION = 2  # 2: targets confirmed on radio maps whose walls let 28 GHz through
 TASK_FILE = f"tasks_v{TASKS_VERSION}.json"
+# the task files that ship, by the name --tasks takes: the paper's A–U, and the unseen benchmark split
+TASK_SETS = {"paper": TASK_FILE, "unseen": f"tasks_unseen_v{TASKS_VERSION}.json"}
 _LABEL = re.compile(r"[A-Za-z0-9_-]*[A-Za-z_-]")  # a task id is its map's label and a number
 
 
@@ -74,14 +76,21 @@ class MapTasks:
         return [Task(self.label, self.scene, self.start, t) for t in self.targets]
 
 
+def task_file(path: str | Path | None = None) -> Path:
+    """A task file's path: ``path``, or a shipped task set by name (:data:`TASK_SETS`; None: the paper's)."""
+    name = "paper" if path is None else str(path)
+    if name in TASK_SETS and not Path(name).is_file():
+        return Path(str(resources.files("piprl.navigation") / "data" / TASK_SETS[name]))
+    return Path(path)
+
+
 def load_tasks(path: str | Path | None = None) -> dict[str, MapTasks]:
-    """The task file (default: the one shipped with piprl), by map label.
+    """The task file ``path``, or a shipped task set by name (default: the paper's), by map label.
 
     Raises:
         InputFileError: the file is not a task file of this version; the message names the file and the key.
     """
-    if path is None:
-        path = Path(str(resources.files("piprl.navigation") / "data" / TASK_FILE))
+    path = task_file(path)
     doc = read_json(path)
     if not isinstance(doc, dict) or doc.get("version") != TASKS_VERSION:
         found = doc.get("version") if isinstance(doc, dict) else type(doc).__name__
@@ -108,8 +117,7 @@ def load_tasks(path: str | Path | None = None) -> dict[str, MapTasks]:
 def check_task_radio(path: str | Path | None, radio: RadioConfig) -> bool:
     """Whether the task file was made under ``radio``; if not, say so (its targets' link-state classes, and so
     the tables' LOS / 1-NLOS / 2+-NLOS columns, were computed under the radio settings it was made with)."""
-    if path is None:
-        path = Path(str(resources.files("piprl.navigation") / "data" / TASK_FILE))
+    path = task_file(path)
     held = read_json(path).get("radio_config")
     if held == radio.digest():
         return True

@@ -237,3 +237,23 @@ def test_a_classifier_trained_on_a_users_task_file(building, tmp_path, capsys):
                  "--test-maps", "offices", "--per-map", "40", "--out", str(out)]) == 0
     assert "link-state classifier on maps offices: accuracy" in capsys.readouterr().out
     assert f"--tasks {building / 'tasks.json'} --train-maps offices" in LinkStateClassifier.load(out).info["command"]
+
+
+def test_a_map_that_holds_no_task_set_is_left_out_and_recorded(tmp_path, capsys):
+    """``--keep-going``: a 2 m closet cannot hold targets 3 m along the floor; it is named with the reason, and a
+    run that leaves no map at all is an error, not an empty task file."""
+    from piprl.navigation.task_generator import generate_tasks
+    from piprl.world import MapEntry
+
+    c = np.full((41, 41), CellClass.NAVIGABLE, dtype=np.int8)
+    c[:2], c[-2:], c[:, :2], c[:, -2:] = CellClass.WALL, CellClass.WALL, CellClass.WALL, CellClass.WALL
+    closet = save_ros_map(FloorPlan(c, 0.05, (0.0, 0.0), "closet"), tmp_path / "closet.yaml")
+    dropped: dict[str, str] = {}
+    assert generate_tasks([MapEntry("closet", str(closet), "test")], processes=1, dropped=dropped) == []
+    assert "3.0 m or more along the floor" in dropped["closet"]
+    with pytest.raises(ValueError, match="3.0 m or more"):
+        generate_tasks([MapEntry("closet", str(closet), "test")], processes=1)
+    assert main(["tasks", "generate", str(closet), "--keep-going", "--jobs", "1", "--out", str(tmp_path / "t.json")]
+                ) != 0
+    assert "no map holds a task set: closet:" in capsys.readouterr().err
+    assert not (tmp_path / "t.json").exists()

@@ -46,3 +46,20 @@ def test_wan_positions_fall_on_free_cells(bowlus):
         rx = np.array([[float(r["x_m"]), float(r["y_m"])] for r in csv.DictReader(f)])
     assert len(rx) == 5071
     assert bowlus.is_free(rx[:, 0], rx[:, 1]).mean() >= 0.98
+
+
+def test_the_unseen_split_never_collides_with_the_papers_maps():
+    """Its labels are scene names: none is (in any case) a label or scene of A–U, none ends in a digit (task ids
+    are label and number), and every map loads as a building of its own."""
+    from piprl.navigation.tasks import check_label
+    from piprl.world.maps import ALL_MAPS, UNSEEN_MAPS
+
+    paper = {e.label.upper() for e in BUNDLED_MAPS} | {e.scene.upper() for e in BUNDLED_MAPS}
+    assert UNSEEN_MAPS and all(e.split == "unseen" for e in UNSEEN_MAPS)
+    assert not {e.label.upper() for e in UNSEEN_MAPS} & paper
+    assert len({e.label.upper() for e in ALL_MAPS}) == len(ALL_MAPS)
+    for e in UNSEEN_MAPS:
+        check_label(e.label)
+        assert map_entry(e.label) == e and load_bundled(e.label).navigable_area_m2 > 0
+    assert parse_map_range("unseen") == list(UNSEEN_MAPS)
+    assert map_entry("willow").scene == "willow_wing" and parse_map_range("test")[0].label == "P"

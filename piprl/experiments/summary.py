@@ -1,0 +1,67 @@
+"""What an agent's evaluation episodes come to: NPL per target and class, class means with intervals, and the
+verdict of an ordering between two agents."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+
+from piprl.experiments.stats import Interval, mean_interval, per_target_means
+
+CLASSES = ("LOS", "1-NLOS", "2+-NLOS")
+
+
+def npl_by_target(episodes, key: str = "npl") -> dict[str, dict[str, list[float]]]:
+    """class -> task -> NPL (or ``key``: ``oracle_npl``) of each repeat; episodes without it are left out."""
+    from piprl.radio.classifier import CLASS_NAMES
+
+    out: dict[str, dict[str, list[float]]] = {c: {} for c in CLASSES}
+    for e in episodes:
+        v = getattr(e, key)
+        if v is not None:
+            out[CLASS_NAMES[e.link_state]].setdefault(e.task, []).append(float(v))
+    return out
+
+
+def evaluation_figures(episodes) -> dict:
+    """One evaluation's figures: episodes and successes, the per-map table (:func:`~piprl.experiments.evaluate.
+    summarise`), each target's mean NPL by class (raw and over the oracle) and [successes, episodes], and each
+    class's mean over targets with its 95 % interval."""
+    from piprl.experiments.evaluate import summarise
+
+    found: dict[str, list[int]] = {}
+    for e in episodes:
+        found.setdefault(e.task, [0, 0])
+        found[e.task][0] += int(e.success)
+        found[e.task][1] += 1
+    means = {c: per_target_means(t) for c, t in npl_by_target(episodes).items()}
+    oracle_means = {c: per_target_means(t) for c, t in npl_by_target(episodes, "oracle_npl").items()}
+    return {"episodes": len(episodes), "successes": sum(e.success for e in episodes),
+            "summary": summarise(episodes), "per_target": means, "per_target_oracle": oracle_means,
+            "found_per_target": dict(sorted(found.items())),
+            "class_mean": {c: asdict(mean_interval(m)) for c, m in means.items() if m},
+            "class_mean_oracle": {c: asdict(mean_interval(m)) for c, m in oracle_means.items() if m}}
+
+
+def ordering(claim: str, interval: Interval, want_below: float = 0.0) -> dict:
+    """A claim with its interval and verdict: it *holds* when the whole interval lies below ``want_below``, *does
+    not hold* when it lies above, and is *not told apart* otherwise."""
+    lo, hi = interval.low, interval.high
+    verdict = "holds" if hi < want_below else "does not hold" if lo > want_below else "not told apart"
+    return {"claim": claim, **asdict(interval), "verdict": verdict}
+
+
+def target_rows(evaluations: dict, task_id: str, link_state: int) -> list:
+    """Every agent's figures on one target, formatted for its page (:class:`~piprl.experiments.html_report.
+    TargetRow`), from ``{agent: evaluation_figures(...)}``."""
+    from piprl.experiments.html_report import TargetRow
+
+    cls = CLASSES[link_state - 1] if link_state else None
+    rows = []
+    for agent, d in evaluations.items():
+        npl = d["per_target"].get(cls, {}).get(task_id)
+        over = d["per_target_oracle"].get(cls, {}).get(task_id)
+        found = d.get("found_per_target", {}).get(task_id)
+        rows.append(TargetRow(agent, f"{npl:.2f}" if npl is not None else "-",
+                              f"{over:.2f}" if over is not None else "-",
+                              f"{found[0]} of {found[1]}" if found else "-"))
+    return rows
