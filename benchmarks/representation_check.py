@@ -33,7 +33,8 @@ def los_tasks(maps: str) -> str:
 
 
 def learner_config(variant: str, seed: int):
-    """A variant ``ENCODING[:scale=S][:order=interleaved][:behaviour]`` as its learner configuration and order."""
+    """A variant ``ENCODING[:scale=S][:order=interleaved][:behaviour][:turn]`` as its learner configuration and
+    order (``turn``: ``LearnerConfig.turn_world``)."""
     from dataclasses import replace
 
     from piprl.agents.learner import LearnerConfig
@@ -46,6 +47,8 @@ def learner_config(variant: str, seed: int):
             learner = replace(learner, ppo=replace(learner.ppo, reward_scale=float(value)))
         elif key == "behaviour":
             learner = replace(learner, ppo=replace(learner.ppo, behaviour_logprob=True))
+        elif key == "turn":
+            learner = replace(learner, turn_world=True)
         elif key == "order" and value in ("protocol", "interleaved"):
             order = value
         else:

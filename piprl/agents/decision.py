@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from piprl.agents.encoding import Encoding, headings_deg
+from piprl.agents.encoding import Encoding, headings_deg, turned_features
 from piprl.agents.guidance import Guided, guide
 from piprl.agents.ppo import RecurrentActorCritic
 from piprl.errors import BadValue
@@ -98,26 +98,38 @@ class Decider:
         self.behaviour_logprob = behaviour_logprob
         self.program = Evaluator(program) if program is not None else None
 
-    def inputs(self, obs: np.ndarray, infos: Sequence[Mapping]) -> np.ndarray:
-        """``(B, encoding.size)`` network inputs for ``(B, 17)`` features and their environments' ``info``."""
+    def inputs(self, obs: np.ndarray, infos: Sequence[Mapping], turns: np.ndarray | None = None) -> np.ndarray:
+        """``(B, encoding.size)`` network inputs for ``(B, 17)`` features and their environments' ``info``; with
+        ``turns`` ``(B,)``, each environment's world as if turned by that many action steps (10° each)."""
         if self.encoding is None:
             return np.asarray(obs, dtype=np.float32).reshape(len(infos), -1)
-        return self.encoding(obs, headings_deg(infos))
+        headings = headings_deg(infos)
+        if turns is not None:
+            obs, headings = turned_features(obs, headings, turns * (360.0 / len(WAYPOINT_ANGLES_DEG)))
+        return self.encoding(obs, headings)
 
     def decide(self, obs: np.ndarray, infos: Sequence[Mapping], starts: np.ndarray, hidden: torch.Tensor,
-               rng: np.random.Generator, explore: bool) -> tuple[list[Decision], torch.Tensor]:
+               rng: np.random.Generator, explore: bool, turns: np.ndarray | None = None
+               ) -> tuple[list[Decision], torch.Tensor]:
         """Decisions for ``B`` environments and the GRU state after them.
 
         ``obs`` is ``(B, 17)``, ``starts`` ``(B,)`` (a new episode of neural decisions), ``hidden``
         ``(1, B, H)``. Exploring draws ε-greedy samples; evaluating samples π. Random numbers come from ``rng``
         in environment order: the sample (and the ε draw when exploring), then the program's choices.
+
+        ``turns`` ``(B,)`` (training with ``LearnerConfig.turn_world``): the network reads environment ``b``'s
+        world turned by ``turns[b]`` action steps and answers in that frame; its distribution is turned back
+        before the program and the environment see it, so a decision's ``probs``, ``sampled`` and ``executed``
+        are in the true frame and only ``inputs`` (what a transition stores) in the turned one.
         """
-        inputs = self.inputs(obs, infos)
+        inputs = self.inputs(obs, infos, turns)
         with torch.no_grad():
             logits, values, new_hidden = self.model(torch.as_tensor(inputs)[None],
                                                      torch.as_tensor(starts, dtype=torch.float32)[None], hidden)
         probs = torch.softmax(logits[0].double(), -1).numpy()
         probs /= probs.sum(axis=1, keepdims=True)
+        if turns is not None:  # the turned frame's action k + turn is the true frame's k
+            probs = np.stack([np.roll(p, -int(t)) for p, t in zip(probs, turns, strict=True)])
         decisions = []
         for b, info in enumerate(infos):
             p = probs[b]

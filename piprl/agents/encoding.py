@@ -127,6 +127,20 @@ def encoding(name: str) -> Encoding:
         raise BadValue(f"unknown observation encoding {name!r}; piprl knows {', '.join(ENCODINGS)}") from None
 
 
+def turned_features(features: np.ndarray, heading_deg: np.ndarray, turn_deg: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """``(B, 17)`` features and ``(B,)`` heading estimates as seen in a world turned by ``turn_deg`` ``(B,)``:
+    every world-frame angle (AoA, AoD, the heading) grows by it, wrapped to (−180, 180]; SNRs and the link state
+    stay. A missing path's angles are turned too, which no encoding reads."""
+    from piprl.world.robot import wrap_deg
+
+    f = np.array(features, dtype=np.float64)
+    t = np.asarray(turn_deg, dtype=np.float64)[:, None]
+    f[:, AOA] = wrap_deg(f[:, AOA] + t)
+    f[:, AOD] = wrap_deg(f[:, AOD] + t)
+    return f.astype(np.asarray(features).dtype), wrap_deg(np.asarray(heading_deg, dtype=np.float64) + t[:, 0])
+
+
 def headings_deg(infos) -> np.ndarray:
     """``(B,)`` heading estimates (deg) from the environments' ``info`` dicts (their ``program_state``)."""
     return np.array([float(i["program_state"]["pose_estimate"][2]) for i in infos])

@@ -113,6 +113,11 @@ class LearnerConfig:
             the ablation's).
         encoding: how the network reads the 17 features (:mod:`piprl.agents.encoding`): ``trig-world`` (the
             default), ``trig-body``, or ``deg-scaled``, what every policy from before encodings used and reads.
+        turn_world: every training episode's world is turned by a random multiple of 10° for the network: its
+            angle inputs and its 36 world-frame headings alike (:meth:`~piprl.agents.decision.Decider.decide`),
+            as if each task came in 36 orientations. A heading that suits one task's start and target is then no
+            policy; one read off the angles of arrival is. Evaluation never turns. The paper says nothing of it,
+            so it is off by default.
     """
 
     agent: str = "piprl"
@@ -123,6 +128,7 @@ class LearnerConfig:
     seed: int = 0
     program: ProgramFiles | None = None
     encoding: str = DEFAULT_ENCODING
+    turn_world: bool = False
 
     RANGES: ClassVar[dict[str, Range]] = {"rollout_steps": whole(1, 1_000_000), "seq_len": whole(1, 10_000),
                                           "seed": SEED_RANGE}
@@ -196,6 +202,7 @@ class Slot:
     symbolic: int = 0
     weights: list = field(default_factory=list)
     policy_return_m: float = 0.0
+    turn: int = 0  # action steps the network's world is turned by this episode (LearnerConfig.turn_world)
 
 
 class Learner:
@@ -218,7 +225,8 @@ class Learner:
     def begin(self, env: WinOptionEnv, seed: int) -> Slot:
         """Start an episode on ``env`` from ``env.reset(seed=seed)``."""
         obs, info = env.reset(seed=seed)
-        return Slot(env, obs, info, self.model.initial_state(1))
+        turn = int(self.rng.integers(NUM_ANGLES)) if self.config.turn_world else 0
+        return Slot(env, obs, info, self.model.initial_state(1), turn=turn)
 
     def advance(self, slots: list[Slot]) -> list[EpisodeLog | None]:
         """One decision in every slot (one batched forward); the log of each episode that ended, else None.
@@ -228,7 +236,9 @@ class Learner:
         obs = np.stack([s.obs for s in slots])
         hidden = torch.cat([s.hidden for s in slots], 1)
         starts = np.array([s.start for s in slots], dtype=np.float32)
-        decisions, hidden = self.decider.decide(obs, [s.info for s in slots], starts, hidden, self.rng, explore=True)
+        turns = np.array([s.turn for s in slots]) if self.config.turn_world else None
+        decisions, hidden = self.decider.decide(obs, [s.info for s in slots], starts, hidden, self.rng, explore=True,
+                                                turns=turns)
         logs: list[EpisodeLog | None] = []
         for b, (s, d) in enumerate(zip(slots, decisions, strict=True)):
             next_obs, r, terminated, truncated, info = s.env.step(d.action)
@@ -239,7 +249,8 @@ class Learner:
             else:
                 cost = -float(r)
                 policy_cost, stop = self.decider.judge(d, cost, int(next_obs[LINK_STATE]))
-                s.transitions.add(d.inputs, s.start, d.executed, d.logprob, d.value, -cost, -policy_cost)
+                action = (d.executed + s.turn) % NUM_ANGLES  # in the frame the network read
+                s.transitions.add(d.inputs, s.start, action, d.logprob, d.value, -cost, -policy_cost)
                 s.neural, s.start, s.policy_return_m = s.neural + 1, False, s.policy_return_m - cost
                 if d.guided is not None and d.guided.replaced:
                     s.weights.append(d.weight)
@@ -248,8 +259,9 @@ class Learner:
                 # A cut episode (horizon, or the link-state prior restarting the search) is not a terminal
                 # state: the value of where the robot got to stays in the target, so ending early is never a
                 # way to dodge cost.
+                turn = np.array([s.turn]) if self.config.turn_world else None
                 s.transitions.end_segment(0.0 if terminated else value_of(
-                    self.model, self.decider.inputs(next_obs[None], [info])[0], s.hidden))
+                    self.model, self.decider.inputs(next_obs[None], [info], turn)[0], s.hidden))
                 self.buffer.extend(s.transitions)
                 ended_by = "success" if terminated else "horizon" if truncated else "link-state prior"
                 logs.append(EpisodeLog(bool(info["success"]), ended_by, int(info["actions"]),

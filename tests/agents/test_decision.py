@@ -93,3 +93,28 @@ def test_an_exploring_sample_can_carry_the_behaviour_policys_probability():
     evaluated, _ = decide(Decider(MODEL, ENCODING, None, epsilon=0.3, behaviour_logprob=True), states, seed=4,
                           explore=False)
     assert all(d.logprob == pytest.approx(np.log(d.probs[d.executed])) for d in evaluated)
+
+
+def test_a_turned_world_is_read_turned_and_answered_in_the_true_frame():
+    """``turns``: the network reads AoA and AoD turned by 10° a step and its distribution is turned back, so the
+    probability it gives the true heading k is the one it gives heading k + turn in the world it read."""
+    from piprl.agents.encoding import turned_features
+    from piprl.radio.features import AOA, AOD, PATH_SNR
+
+    rng = np.random.default_rng(3)
+    obs = np.zeros((4, 17), dtype=np.float32)
+    n = len(obs[0, AOA])
+    obs[:, AOA], obs[:, AOD], obs[:, PATH_SNR] = rng.uniform(-180, 180, (4, n)), rng.uniform(-180, 180, (4, n)), 30.0
+    infos = [{"program_state": win_state(link_state_estimate=3)} for _ in range(4)]
+    turns = np.array([0, 1, 9, 35])
+    nprl = Decider(MODEL, ENCODING, None, epsilon=0.0)
+    turned, _ = turned_features(obs, np.zeros(4), turns * 10.0)
+    assert np.all((turned[:, AOA] > -180) & (turned[:, AOA] <= 180))
+    np.testing.assert_allclose(nprl.inputs(obs, infos, turns), ENCODING(turned, np.zeros(4)), atol=1e-6)
+    np.testing.assert_allclose(nprl.inputs(obs, infos, np.full(4, 36)), nprl.inputs(obs, infos), atol=1e-5)
+    start, hidden = np.ones(4, dtype=np.float32), MODEL.initial_state(4)
+    plain, _ = nprl.decide(turned, infos, start, hidden, np.random.default_rng(0), explore=False)
+    true, _ = nprl.decide(obs, infos, start, hidden, np.random.default_rng(0), explore=False, turns=turns)
+    for p, t, k in zip(plain, true, turns, strict=True):
+        np.testing.assert_allclose(t.probs, np.roll(p.probs, -k), rtol=1e-6)
+        np.testing.assert_allclose(t.inputs, p.inputs, atol=1e-6)  # a transition stores what the network read

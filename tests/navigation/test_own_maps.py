@@ -251,7 +251,7 @@ def test_a_map_that_holds_no_task_set_is_left_out_and_recorded(tmp_path, capsys)
     dropped: dict[str, str] = {}
     assert generate_tasks([MapEntry("closet", str(closet), "test")], processes=1, dropped=dropped) == []
     assert "3.0 m or more along the floor" in dropped["closet"]
-    with pytest.raises(ValueError, match="3.0 m or more"):
+    with pytest.raises(ValueError, match=r"3\.0 m or more"):
         generate_tasks([MapEntry("closet", str(closet), "test")], processes=1)
     assert main(["tasks", "generate", str(closet), "--keep-going", "--jobs", "1", "--out", str(tmp_path / "t.json")]
                 ) != 0
