@@ -50,18 +50,15 @@ BUNDLED_MAPS: tuple[MapEntry, ...] = tuple(
 # task id can be read as one of A1 … U10, and the Willow Garage office wing, a real SLAM map.
 UNSEEN_SCENES: tuple[str, ...] = (
     "Albertville",
-    "Angiola",
     "Applewold",
     "Avonia",
     "Beach",
     "Brevort",
-    "Convoy",
     "Cooperstown",
     "Eagerville",
     "Haxtun",
     "Hillsdale",
     "Hominy",
-    "Mifflintown",
     "Mobridge",
     "Monson",
     "Mosinee",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from piprl.files import read_json
 from piprl.navigation.task_generator import CLASS_QUOTA, TaskGenerator
 from piprl.navigation.tasks import load_tasks, select_map_tasks, task_by_id
 from piprl.radio.radiomap import LinkState
@@ -61,3 +62,21 @@ def test_a_range_of_task_ids_names_one_maps_tasks():
                           ("A1-Z3", "task range 'A1-Z3' ends in no task: no tasks for map 'Z'")):
         with pytest.raises(KeyError, match=message):
             select_map_tasks(spec, maps)
+
+
+def test_the_unseen_split_ships_a_task_file_of_its_own():
+    """``--tasks unseen``: every bundled building of the split has its ten targets (ids label1 … label10, 3 LOS,
+    3 first-order, 4 higher-order NLOS), and every candidate it left out is named with the reason."""
+    from piprl.navigation.tasks import load_tasks, task_by_id, task_file
+    from piprl.world.maps import UNSEEN_MAPS
+
+    maps = load_tasks("unseen")
+    assert list(maps) == [e.label for e in UNSEEN_MAPS]
+    for label, m in maps.items():
+        assert [t.id for t in m.targets] == [f"{label}{i}" for i in range(1, 11)]
+        assert [t.link_state for t in m.targets] == [1] * 3 + [2] * 3 + [3] * 4
+    dropped = read_json(task_file("unseen"))["dropped"]
+    assert len(maps) + len(dropped) == 46  # the 45 Gibson grids beyond the paper's 21, and the Willow wing
+    assert not set(dropped) & set(maps) and all(isinstance(v, str) and v for v in dropped.values())
+    assert task_by_id("willow7", "unseen").scene == "willow_wing"
+    assert load_tasks("paper") == load_tasks()
