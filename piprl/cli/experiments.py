@@ -170,7 +170,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _benchmark(args: argparse.Namespace) -> int:
-    from piprl.experiments.benchmark import AGENTS, BenchmarkConfig, run_benchmark
+    from piprl.experiments.benchmark import AGENTS, BenchmarkConfig, export, run_benchmark
     from piprl.jobs import Backend, one_core
 
     one_core()
@@ -194,6 +194,9 @@ def _benchmark(args: argparse.Namespace) -> int:
         print("continue with the same command")
     print(f"wrote {out / 'report' / 'report.md'} and {out / 'report' / 'index.html'} "
           f"({(time.monotonic() - t0) / 60:.1f} min)")
+    if args.export:
+        written = export(out, Path(args.export))
+        print(f"exported {len(written)} files to {args.export}" + (" (a partial run)" if res["missing"] else ""))
     return 0
 
 
@@ -307,6 +310,8 @@ def register(groups) -> None:
     b.add_argument("--seed", type=seed, default=0, help="the first episode seed (default 0)")
     b.add_argument("--out", help="run folder (default runs/benchmark_TASKS); run the same command again to continue")
     b.add_argument("--max-minutes", type=minutes, help="stop after this long (resume later)")
+    b.add_argument("--export", metavar="DIR", help="then copy the results users need (the report, npl.md, "
+                                                   "episodes.csv; no episode stores or replays) to DIR")
     b.add_argument("--jobs", type=jobs, default=None, help="parallel processes (default: all cores)")
     b.add_argument("--backend", choices=BACKENDS, default="process", help="local processes (default) or Ray")
     b.add_argument("--address", help="with --backend ray: the cluster to join (default: start a local Ray)")

@@ -30,7 +30,11 @@ from piprl.jobs import Backend
 from piprl.navigation.simulator import SimConfig
 
 AGENTS = ("oracle", "wan", "vslam", "piprl", "nprl")
-SETS = ("split", "reference")
+# what a benchmark folder holds that users need; the episode stores, replays and locks stay in the run folder
+EXPORTED = {"*": ("config.json", "log.jsonl", "timings.jsonl"),
+            "eval/*/*/*": ("npl.md", "episodes.csv", "run.json", "settings.yaml"),
+            "report/*": ("report.md", "results.json", "npl.png", "index.html", "style.css", "player.js"),
+            "report/targets/*": ("*.html", "*.png")}
 
 
 @dataclass(frozen=True)
@@ -186,6 +190,13 @@ def run_benchmark(config: BenchmarkConfig, out: Path, backend: Backend = Backend
     results = collect_results(config, out)
     write_report(results, config, out)
     return results
+
+
+def export(out: Path, dest: Path) -> list[Path]:
+    """Copy a benchmark's results (:data:`EXPORTED`) to ``dest``, keeping the layout; the files written."""
+    from piprl.experiments.export import export_results
+
+    return export_results(out, dest, EXPORTED, "piprl benchmark")
 
 
 def _timed(out: Path, backend: Backend, stage: str, episodes: int | None, wall_s: float) -> None:

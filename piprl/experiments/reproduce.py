@@ -455,25 +455,11 @@ EXPORTED = {"*": ("config.json", "log.jsonl"),
 
 
 def export(out: Path, dest: Path) -> list[Path]:
-    """Copy a run folder's results (:data:`EXPORTED`) to ``dest``, keeping the layout;
-    files of ``dest`` that the run no longer has are left alone. Returns the files written."""
-    import shutil
-    from fnmatch import fnmatch
+    """Copy a reproduction's results (:data:`EXPORTED`) to ``dest``, keeping the layout
+    (:func:`~piprl.experiments.export.export_results`). Returns the files written."""
+    from piprl.experiments.export import export_results
 
-    out, dest = Path(out), Path(dest)
-    if not (out / "config.json").exists():
-        raise BadValue(f"{out} is not a piprl reproduce folder (no config.json)")
-    if dest.resolve() == out.resolve() or out.resolve() in dest.resolve().parents:
-        raise BadValue(f"--export {dest} lies inside the run folder {out}; choose a folder outside it")
-    written = []
-    sources = [f for pattern, names in EXPORTED.items() for f in sorted(out.glob(pattern))
-               if any(fnmatch(f.name, n) for n in names)]
-    for f in sources:
-        target = dest / f.relative_to(out)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(f, target)
-        written.append(target)
-    return written
+    return export_results(out, dest, EXPORTED, "piprl reproduce")
 
 
 # ------------------------------------------------------------------------------------------------ results

@@ -67,3 +67,14 @@ def test_the_command_line_refuses_a_split_that_names_no_map(tmp_path, capsys):
     assert main(["benchmark", "--tasks", "paper", "--maps", "Z9", "--out", str(tmp_path / "b")]) != 0
     assert "no tasks for map 'Z'" in capsys.readouterr().err
     assert not (tmp_path / "b").exists()
+
+
+def test_the_export_keeps_the_report_and_the_episodes_not_the_working_state(tiny_benchmark, tmp_path):
+    from piprl.experiments.benchmark import export
+
+    out, _ = tiny_benchmark
+    written = {p.relative_to(tmp_path / "r").as_posix() for p in export(out, tmp_path / "r")}
+    assert {"config.json", "log.jsonl", "eval/split/wan/episodes.csv", "eval/reference/oracle/npl.md",
+            "report/report.md", "report/index.html", "report/player.js", "report/targets/U7.html",
+            "report/targets/U7.png"} <= written
+    assert not [w for w in written if w.endswith(("episodes.jsonl", ".lock")) or w.startswith("replays")]

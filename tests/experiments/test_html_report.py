@@ -77,3 +77,19 @@ def test_the_report_opens_in_a_browser_without_errors(tiny_benchmark, tmp_path):
         assert browser.get_log("browser") == []
     finally:
         browser.quit()
+
+
+def test_a_broken_replay_is_recorded_again_not_trusted(tiny_benchmark, tmp_path):
+    """A replay cut short, of another version, or without its picture reads as none (the run records it again)."""
+    from piprl.experiments.replay import load_replay
+
+    out, _ = tiny_benchmark
+    good = out / "replays" / "split" / "U7.json"
+    assert load_replay(good) is not None and load_replay(good).task == "U7"
+    for name, text in (("cut.json", good.read_text()[:100]), ("old.json", good.read_text().replace(
+            '"version": 1', '"version": 0')), ("list.json", "[1, 2]")):
+        (tmp_path / name).write_text(text)
+        shutil.copyfile(good.with_suffix(".png"), (tmp_path / name).with_suffix(".png"))
+        assert load_replay(tmp_path / name) is None, name
+    (tmp_path / "alone.json").write_text(good.read_text())
+    assert load_replay(tmp_path / "alone.json") is None  # no picture beside it
