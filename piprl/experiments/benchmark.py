@@ -24,7 +24,7 @@ import numpy as np
 
 from piprl.errors import BadValue
 from piprl.experiments.protocol import check_seeds
-from piprl.experiments.summary import CLASSES, evaluation_figures, ordering
+from piprl.experiments.summary import CLASSES, class_bars, evaluation_figures, ordering
 from piprl.files import read_json
 from piprl.jobs import Backend
 from piprl.navigation.simulator import SimConfig
@@ -139,25 +139,15 @@ def run_benchmark(config: BenchmarkConfig, out: Path, backend: Backend = Backend
     """Run what is missing (each agent on the split, then on the reference maps, in the order of ``agents``; then
     the replays), then write the report; returns its figures (``results.json``)."""
     from piprl.experiments.evaluate import evaluate, evaluation_folder, in_task_order, write_reports
-    from piprl.experiments.provenance import code_version
+    from piprl.experiments.provenance import hold_configuration, log_start
     from piprl.navigation.tasks import check_task_radio
 
     out = Path(out)
-    stamp = out / "config.json"
-    if stamp.exists():
-        held = BenchmarkConfig.from_dict(read_json(stamp))
-        if held != config:
-            diff = [k for k, v in config.to_dict().items() if held.to_dict()[k] != v]
-            raise BadValue(f"{out} holds a benchmark with another configuration ({', '.join(diff)}); run it with the "
-                           "same options, or choose another --out")
     for name, (task_set, _) in config.sets().items():
         _tasks(config, name)  # a split or maps that name no task fail before the folder is stamped
         check_task_radio(task_set, config.sim_config().radio)
-    out.mkdir(parents=True, exist_ok=True)
-    stamp.write_text(json.dumps(config.to_dict(), indent=1) + "\n")
-    with open(out / "log.jsonl", "a") as f:
-        f.write(json.dumps({"started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "code": code_version(),
-                            "max_minutes": max_minutes, "left": _missing(config, out)}) + "\n")
+    hold_configuration(out, config, "a benchmark")
+    log_start(out, max_minutes, _missing(config, out))
     deadline = time.monotonic() + max_minutes * 60 if max_minutes else None
     sim = config.sim_config()
     for agent in config.agents:
@@ -381,20 +371,8 @@ def _figure(res: dict, path: Path) -> None:
     sets = res["sets"]
     fig, axes = plt.subplots(1, len(sets), figsize=(6.5 * len(sets), 4.2), sharey=True, squeeze=False)
     for ax, (s, d) in zip(axes[0], sets.items(), strict=True):
-        names = list(d["evaluation"])
-        width = 0.8 / max(len(names), 1)
-        for i, n in enumerate(names):
-            cm = d["evaluation"][n]["class_mean"]
-            x = [k + i * width for k, c in enumerate(CLASSES) if c in cm]
-            m = [cm[c]["estimate"] for c in CLASSES if c in cm]
-            err = [[cm[c]["estimate"] - cm[c]["low"] for c in CLASSES if c in cm],
-                   [cm[c]["high"] - cm[c]["estimate"] for c in CLASSES if c in cm]]
-            ax.bar(x, m, width, yerr=err, capsize=2, label=n)
-        ax.set_xticks([k + 0.4 - width / 2 for k in range(len(CLASSES))], CLASSES)
+        class_bars(ax, d["evaluation"])
         ax.set_title(f"{SET_TITLES[s]} ({d['targets']} targets)")
-        ax.axhline(1.0, color="#888888", lw=0.8)
-        if names:
-            ax.legend(fontsize=8, ncols=2)
     axes[0][0].set_ylabel("NPL, mean over targets (95 % interval)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)

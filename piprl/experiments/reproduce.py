@@ -30,11 +30,10 @@ from piprl.agents.encoding import DEG_SCALED
 from piprl.agents.learner import LearnerConfig
 from piprl.errors import BadValue
 from piprl.experiments.checkpoints import saved_copies
-from piprl.experiments.provenance import code_version
+from piprl.experiments.provenance import code_version, hold_configuration, log_start
 from piprl.experiments.settings import changed_settings, radio_world_of, settings_from_dict, settings_to_dict
-from piprl.experiments.summary import CLASSES, evaluation_figures, ordering
+from piprl.experiments.summary import CLASSES, class_bars, evaluation_figures, ordering
 from piprl.experiments.train import TrainConfig
-from piprl.files import read_json
 from piprl.jobs import Backend, JobQueue, one_core
 from piprl.navigation.simulator import SimConfig
 
@@ -234,20 +233,9 @@ def reproduce(config: ReproduceConfig, out: Path, backend: Backend = Backend(), 
               progress: bool = True, log=print) -> dict:
     """Run what is missing, then write the report; returns the report's figures (``results.json``)."""
     out = Path(out)
-    stamp = out / "config.json"
-    if stamp.exists():
-        held = ReproduceConfig.from_dict(read_json(stamp))
-        if held != config:
-            diff = [k for k, v in config.to_dict().items() if held.to_dict()[k] != v]
-            raise BadValue(f"{out} holds a reproduction with another configuration ({', '.join(diff)}); "
-                             "run it with the same options, or choose another --out")
-    else:
-        out.mkdir(parents=True, exist_ok=True)
-        stamp.write_text(json.dumps(config.to_dict(), indent=1) + "\n")
+    hold_configuration(out, config, "a reproduction")
     deadline = time.monotonic() + max_minutes * 60 if max_minutes else None
-    with open(out / "log.jsonl", "a") as f:  # which code ran which part: a run may span several commits
-        f.write(json.dumps({"started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "code": code_version(),
-                            "max_minutes": max_minutes, "left": _missing_parts(config, out)}) + "\n")
+    log_start(out, max_minutes, _missing_parts(config, out))
 
     with Schedule(config, out, backend, deadline, progress, log) as schedule:
         schedule.run()
@@ -742,22 +730,10 @@ def _figures(res: dict, folder: Path) -> dict[str, Path]:
     fig.savefig(paths["training"], dpi=100)
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(10, 4.5))
-    names = list(res["evaluation"])
-    width = 0.8 / max(len(names), 1)
     full = max((d["episodes"] for d in res["evaluation"].values()), default=0)
-    for i, n in enumerate(names):
-        cm = res["evaluation"][n]["class_mean"]
-        x = [k + i * width for k, c in enumerate(CLASSES) if c in cm]
-        m = [cm[c]["estimate"] for c in CLASSES if c in cm]
-        err = [[cm[c]["estimate"] - cm[c]["low"] for c in CLASSES if c in cm],
-               [cm[c]["high"] - cm[c]["estimate"] for c in CLASSES if c in cm]]
-        done = res["evaluation"][n]["episodes"]
-        ax.bar(x, m, width, yerr=err, capsize=2, label=n if done == full else f"{n} ({done} of {full} episodes)")
-    ax.set_xticks([k + 0.4 - width / 2 for k in range(len(CLASSES))], CLASSES)
+    class_bars(ax, res["evaluation"], {n: f"{n} ({d['episodes']} of {full} episodes)"
+                                       for n, d in res["evaluation"].items() if d["episodes"] < full})
     ax.set_ylabel("NPL, mean over test targets (95 % interval)")
-    ax.axhline(1.0, color="#888888", lw=0.8)
-    if names:
-        ax.legend(fontsize=8, ncols=2)
     fig.tight_layout()
     fig.savefig(paths["npl"], dpi=100)
     plt.close(fig)

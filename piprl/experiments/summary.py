@@ -1,5 +1,5 @@
-"""What an agent's evaluation episodes come to: NPL per target and class, class means with intervals, and the
-verdict of an ordering between two agents."""
+"""What an agent's evaluation episodes come to: NPL per target and class, class means with intervals (and their bar
+chart), and the verdict of an ordering between two agents."""
 
 from __future__ import annotations
 
@@ -65,3 +65,20 @@ def target_rows(evaluations: dict, task_id: str, link_state: int) -> list:
                               f"{over:.2f}" if over is not None else "-",
                               f"{found[0]} of {found[1]}" if found else "-"))
     return rows
+
+
+def class_bars(ax, evaluations: dict, labels: dict[str, str] | None = None) -> None:
+    """Each agent's class means of ``{agent: evaluation_figures(...)}`` as bars with their 95 % intervals, a group
+    per class; ``labels`` renames agents in the legend."""
+    width = 0.8 / max(len(evaluations), 1)
+    for i, (n, d) in enumerate(evaluations.items()):
+        cm = d["class_mean"]
+        x = [k + i * width for k, c in enumerate(CLASSES) if c in cm]
+        m = [cm[c]["estimate"] for c in CLASSES if c in cm]
+        err = [[cm[c]["estimate"] - cm[c]["low"] for c in CLASSES if c in cm],
+               [cm[c]["high"] - cm[c]["estimate"] for c in CLASSES if c in cm]]
+        ax.bar(x, m, width, yerr=err, capsize=2, label=(labels or {}).get(n, n))
+    ax.set_xticks([k + 0.4 - width / 2 for k in range(len(CLASSES))], CLASSES)
+    ax.axhline(1.0, color="#888888", lw=0.8)
+    if evaluations:
+        ax.legend(fontsize=8, ncols=2)
