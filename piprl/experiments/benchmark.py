@@ -215,7 +215,8 @@ def collect_results(config: BenchmarkConfig, out: Path) -> dict:
     for name, (task_set, _) in config.sets().items():
         tasks = _tasks(config, name)
         maps = load_tasks(task_set)
-        ev = {a: evaluation_figures(eps) for a in config.agents if (eps := _stored(config, out, name, a))}
+        stored = {a: eps for a in config.agents if (eps := _stored(config, out, name, a))}  # each store read once
+        ev = {a: evaluation_figures(eps) for a, eps in stored.items()}
         orderings = []
         for a, b, ratio, claim in (("piprl", "wan", 1.0, "PiPRL < WAN in 2+-NLOS (NPL difference)"),
                                    ("wan", "nprl", 1.0, "WAN < NPRL in 2+-NLOS (NPL difference)"),
@@ -228,14 +229,13 @@ def collect_results(config: BenchmarkConfig, out: Path) -> dict:
         for label in dict.fromkeys(t.label for t in tasks):
             ids = [t.id for t in tasks if t.label == label]
             row = {"scene": Path(maps[label].scene).name.split(".")[0], "targets": len(ids), "agents": {}}
-            for a in config.agents:
-                eps = [e for e in _stored(config, out, name, a) if e.task in ids]
-                if eps:
+            for a, episodes in stored.items():
+                if eps := [e for e in episodes if e.task in ids]:
                     row["agents"][a] = {"npl": round(float(np.mean([e.npl for e in eps])), 3),
                                         "found": round(float(np.mean([e.success for e in eps])), 3),
                                         "episodes": len(eps)}
             buildings[label] = row
-        cpu = {a: round(sum(e.seconds for e in _stored(config, out, name, a)), 1) for a in config.agents}
+        cpu = {a: round(sum(e.seconds for e in stored.get(a, [])), 1) for a in config.agents}
         res["sets"][name] = {"episode_seconds": cpu, "tasks": config.sets()[name][0], "maps": config.sets()[name][1],
                              "targets": len(tasks),
                              "buildings": buildings, "evaluation": ev, "orderings": orderings}
@@ -248,9 +248,8 @@ SET_TITLES = {"split": "the split", "reference": "the paper's test maps"}
 
 def write_report(res: dict, config: BenchmarkConfig, out: Path) -> Path:
     """``report.md``, ``npl.png``, ``results.json`` and the HTML report into ``out/report``."""
-    from piprl.experiments.html_report import TargetPage, target_link, write_html_report
+    from piprl.experiments.html_report import target_section, write_html_report
     from piprl.experiments.provenance import code_version
-    from piprl.experiments.summary import target_rows
 
     folder = out / "report"
     folder.mkdir(parents=True, exist_ok=True)
@@ -315,20 +314,12 @@ def write_report(res: dict, config: BenchmarkConfig, out: Path) -> Path:
         lines.append("")
     pages = []
     for s in sets:
-        lines += [f"## Every target: {SET_TITLES[s]}", "", "Each target's page plays "
-                  + (f"{config.replay_agent}'s episode with seed {config.seed}." if config.replay_agent else
-                     "no episode (no replay agent was chosen)."), "",
-                  "| target | class | " + " | ".join(config.agents) + " |", "|---|---|" + "---|" * len(config.agents)]
-        ev = sets[s]["evaluation"]
-        for t in _tasks(config, s):
-            cls = CLASSES[t.target.link_state - 1] if t.target.link_state else "outage"
-            lines.append(f"| [{t.id}]({target_link(t.id)}) | {cls} | "
-                         + " | ".join(f"{ev[a]['per_target'][cls][t.id]:.2f}" if a in ev and t.id in
-                                      ev[a]["per_target"].get(cls, {}) else "-" for a in config.agents) + " |")
-            rows = target_rows(ev, t.id, t.target.link_state)
-            replay = out / "replays" / s / f"{t.id}.json"
-            pages.append(TargetPage(t, tuple(rows), config.repeats, replay if replay.exists() else None))
-        lines.append("")
+        note = (f"Each target's page plays {config.replay_agent}'s episode with seed {config.seed}."
+                if config.replay_agent else "No episode is recorded for the targets' pages.")
+        more, set_pages = target_section(f"Every target: {SET_TITLES[s]}", _tasks(config, s), sets[s]["evaluation"],
+                                         config.repeats, out / "replays" / s, note)
+        lines += more
+        pages += set_pages
     path = folder / "report.md"
     text = "\n".join(lines) + "\n"
     path.write_text(text)

@@ -44,6 +44,39 @@ def target_link(task_id: str) -> str:
     return f"targets/{task_id}.html"
 
 
+def target_section(title: str, tasks: list[Task], evaluations: dict, repeats: int, replays: Path,
+                   replay_note: str) -> tuple[list[str], list[TargetPage]]:
+    """A report's table of every target (each agent's mean NPL on it, the target linked to its page) as Markdown
+    lines, and the pages, from ``{agent: evaluation_figures(...)}``; ``replays`` is the folder of the recorded
+    episodes (``TASK.json``) the pages play."""
+    from piprl.radio.classifier import CLASS_NAMES
+
+    lines = [f"## {title}", "", replay_note, "", "| target | class | " + " | ".join(evaluations) + " |",
+             "|---|---|" + "---|" * len(evaluations)]
+    pages = []
+    for t in tasks:
+        cls = CLASS_NAMES[t.target.link_state]
+        cells = [f"{v:.2f}" if (v := d["per_target"].get(cls, {}).get(t.id)) is not None else "-"
+                 for d in evaluations.values()]
+        lines.append(f"| [{t.id}]({target_link(t.id)}) | {cls} | " + " | ".join(cells) + " |")
+        replay = replays / f"{t.id}.json"
+        pages.append(TargetPage(t, tuple(_rows(evaluations, t.id, cls)), repeats, replay if replay.exists() else None))
+    return [*lines, ""], pages
+
+
+def _rows(evaluations: dict, task_id: str, cls: str) -> list[TargetRow]:
+    """Every agent's figures on one target, formatted for its page."""
+    rows = []
+    for agent, d in evaluations.items():
+        npl = d["per_target"].get(cls, {}).get(task_id)
+        over = d["per_target_oracle"].get(cls, {}).get(task_id)
+        found = d.get("found_per_target", {}).get(task_id)
+        rows.append(TargetRow(agent, f"{npl:.2f}" if npl is not None else "-",
+                              f"{over:.2f}" if over is not None else "-",
+                              f"{found[0]} of {found[1]}" if found else "-"))
+    return rows
+
+
 def write_html_report(folder: Path, title: str, markdown_text: str, targets: list[TargetPage] = (),
                       code: str = "piprl") -> Path:
     """``folder/index.html`` from the report's Markdown, ``folder/targets/TASK.html`` per target, and the style
@@ -130,18 +163,13 @@ def _asset(name: str) -> str:
 
 
 def _render(template: str, **context) -> str:
+    """A template of ``html/`` with everything escaped but our own HTML (a page's body) and the episode's JSON."""
     from jinja2 import Environment, StrictUndefined
+    from markupsafe import Markup
 
     env = Environment(autoescape=True, undefined=StrictUndefined, keep_trailing_newline=True)
-    if "body" in context:
-        from markupsafe import Markup
-
-        context["body"] = Markup(context["body"])  # our own HTML: the Markdown's, or a rendered page body
-    if "episode_json" in context:
-        from markupsafe import Markup
-
-        context["episode_json"] = Markup(context["episode_json"])
-    return env.from_string(_asset(template)).render(**context)
+    ours = {k: Markup(v) for k, v in context.items() if k in ("body", "episode_json")}
+    return env.from_string(_asset(template)).render(**{**context, **ours})
 
 
 def _write(path: Path, text: str) -> None:

@@ -524,8 +524,11 @@ def _episodes_per_task(records: list[dict], cap: int) -> dict[str, float]:
 
 # ------------------------------------------------------------------------------------------------- report
 def write_report(res: dict, folder: Path) -> Path:
-    """``report.md``, the figures and ``results.json`` into ``folder``."""
+    """``report.md``, the figures and ``results.json`` into ``folder``, and the same as ``index.html`` with a page
+    per test target."""
     from piprl.experiments import paper
+    from piprl.experiments.html_report import target_section, write_html_report
+    from piprl.navigation.tasks import load_tasks, select_map_tasks
 
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "results.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
@@ -646,45 +649,19 @@ def write_report(res: dict, folder: Path) -> Path:
             lines.append(f"| {o['claim']} | {o['estimate']:.2f} [{o['low']:.2f}, {o['high']:.2f}] | {o['n']} | "
                          f"{o['verdict']} |")
         lines.append("")
-    lines += _target_lines(res, config, folder)
+    pages: list = []
+    if res["evaluation"]:
+        name = replay_agent(config)
+        more, pages = target_section("Every test target", select_map_tasks(config.eval_maps, load_tasks()),
+                                     res["evaluation"], config.repeats, folder.parent / "replays",
+                                     f"Each target's page plays {name}'s episode with seed {config.seed}." if name
+                                     else "No episode is recorded for the targets' pages.")
+        lines += more
     path = folder / "report.md"
     text = "\n".join(lines) + "\n"
     path.write_text(text)
-    _write_html(res, config, folder, text)
-    return path
-
-
-def _target_lines(res: dict, config: ReproduceConfig, folder: Path) -> list[str]:
-    """The report's last section: every test target, each agent's mean NPL on it, and a link to its page."""
-    from piprl.experiments.html_report import target_link
-    from piprl.navigation.tasks import load_tasks, select_map_tasks
-
-    ev = res["evaluation"]
-    if not ev:
-        return []
-    name = replay_agent(config)
-    lines = ["## Every test target", "", f"Each target's page plays {name}'s episode with seed {config.seed}." if name
-             else "", "", "| target | class | " + " | ".join(ev) + " |", "|---|---|" + "---|" * len(ev)]
-    for t in select_map_tasks(config.eval_maps, load_tasks()):
-        cls = CLASSES[t.target.link_state - 1] if t.target.link_state else "outage"
-        cells = [f"{v:.2f}" if (v := d["per_target"].get(cls, {}).get(t.id)) is not None else "-" for d in ev.values()]
-        lines.append(f"| [{t.id}]({target_link(t.id)}) | {cls} | " + " | ".join(cells) + " |")
-    return [*lines, ""]
-
-
-def _write_html(res: dict, config: ReproduceConfig, folder: Path, text: str) -> None:
-    """``index.html`` beside ``report.md``, and a page per test target that plays the replay recorded for it."""
-    from piprl.experiments.html_report import TargetPage, write_html_report
-    from piprl.experiments.summary import target_rows
-    from piprl.navigation.tasks import load_tasks, select_map_tasks
-
-    pages = []
-    if res["evaluation"]:
-        for t in select_map_tasks(config.eval_maps, load_tasks()):
-            replay = folder.parent / "replays" / f"{t.id}.json"
-            pages.append(TargetPage(t, tuple(target_rows(res["evaluation"], t.id, t.target.link_state)),
-                                    config.repeats, replay if replay.exists() else None))
     write_html_report(folder, "Reproduction of the paper's experiment", text, pages, code_version())
+    return path
 
 
 def _settings_text(sim: dict | None) -> str:

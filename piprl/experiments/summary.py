@@ -50,23 +50,6 @@ def ordering(claim: str, interval: Interval, want_below: float = 0.0) -> dict:
     return {"claim": claim, **asdict(interval), "verdict": verdict}
 
 
-def target_rows(evaluations: dict, task_id: str, link_state: int) -> list:
-    """Every agent's figures on one target, formatted for its page (:class:`~piprl.experiments.html_report.
-    TargetRow`), from ``{agent: evaluation_figures(...)}``."""
-    from piprl.experiments.html_report import TargetRow
-
-    cls = CLASSES[link_state - 1] if link_state else None
-    rows = []
-    for agent, d in evaluations.items():
-        npl = d["per_target"].get(cls, {}).get(task_id)
-        over = d["per_target_oracle"].get(cls, {}).get(task_id)
-        found = d.get("found_per_target", {}).get(task_id)
-        rows.append(TargetRow(agent, f"{npl:.2f}" if npl is not None else "-",
-                              f"{over:.2f}" if over is not None else "-",
-                              f"{found[0]} of {found[1]}" if found else "-"))
-    return rows
-
-
 def class_bars(ax, evaluations: dict, labels: dict[str, str] | None = None) -> None:
     """Each agent's class means of ``{agent: evaluation_figures(...)}`` as bars with their 95 % intervals, a group
     per class; ``labels`` renames agents in the legend."""
