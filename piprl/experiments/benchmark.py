@@ -248,8 +248,8 @@ SET_TITLES = {"split": "the split", "reference": "the paper's test maps"}
 
 def write_report(res: dict, config: BenchmarkConfig, out: Path) -> Path:
     """``report.md``, ``npl.png``, ``results.json`` and the HTML report into ``out/report``."""
-    from piprl.experiments.html_report import target_section, write_html_report
-    from piprl.experiments.provenance import code_version
+    from piprl.experiments import html_report
+    from piprl.experiments.html_report import target_section
 
     folder = out / "report"
     folder.mkdir(parents=True, exist_ok=True)
@@ -314,17 +314,11 @@ def write_report(res: dict, config: BenchmarkConfig, out: Path) -> Path:
         lines.append("")
     pages = []
     for s in sets:
-        note = (f"Each target's page plays {config.replay_agent}'s episode with seed {config.seed}."
-                if config.replay_agent else "No episode is recorded for the targets' pages.")
         more, set_pages = target_section(f"Every target: {SET_TITLES[s]}", _tasks(config, s), sets[s]["evaluation"],
-                                         config.repeats, out / "replays" / s, note)
+                                         config.repeats, out / "replays" / s, config.replay_agent, config.seed)
         lines += more
         pages += set_pages
-    path = folder / "report.md"
-    text = "\n".join(lines) + "\n"
-    path.write_text(text)
-    write_html_report(folder, "Zero-shot benchmark", text, pages, code_version())
-    return path
+    return html_report.write_report(folder, "Zero-shot benchmark", lines, pages)
 
 
 def _cost_lines(res: dict, config: BenchmarkConfig) -> list[str]:

@@ -45,13 +45,15 @@ def target_link(task_id: str) -> str:
 
 
 def target_section(title: str, tasks: list[Task], evaluations: dict, repeats: int, replays: Path,
-                   replay_note: str) -> tuple[list[str], list[TargetPage]]:
+                   replay_agent: str | None, seed: int) -> tuple[list[str], list[TargetPage]]:
     """A report's table of every target (each agent's mean NPL on it, the target linked to its page) as Markdown
-    lines, and the pages, from ``{agent: evaluation_figures(...)}``; ``replays`` is the folder of the recorded
-    episodes (``TASK.json``) the pages play."""
+    lines, and the pages, from ``{agent: evaluation_figures(...)}``; ``replays`` is the folder of the episodes of
+    ``replay_agent`` with ``seed`` (``TASK.json``) that the pages play."""
     from piprl.radio.classifier import CLASS_NAMES
 
-    lines = [f"## {title}", "", replay_note, "", "| target | class | " + " | ".join(evaluations) + " |",
+    note = (f"Each target's page plays {replay_agent}'s episode with seed {seed}." if replay_agent
+            else "No episode is recorded for the targets' pages.")
+    lines = [f"## {title}", "", note, "", "| target | class | " + " | ".join(evaluations) + " |",
              "|---|---|" + "---|" * len(evaluations)]
     pages = []
     for t in tasks:
@@ -75,6 +77,18 @@ def _rows(evaluations: dict, task_id: str, cls: str) -> list[TargetRow]:
                               f"{over:.2f}" if over is not None else "-",
                               f"{found[0]} of {found[1]}" if found else "-"))
     return rows
+
+
+def write_report(folder: Path, title: str, lines: list[str], targets: list[TargetPage] = ()) -> Path:
+    """``folder/report.md`` from the report's Markdown lines, and the same as HTML (:func:`write_html_report`,
+    stamped with the piprl that wrote it); the path of ``report.md``."""
+    from piprl.experiments.provenance import code_version
+
+    text = "\n".join(lines) + "\n"
+    path = folder / "report.md"
+    path.write_text(text)
+    write_html_report(folder, title, text, targets, code_version())
+    return path
 
 
 def write_html_report(folder: Path, title: str, markdown_text: str, targets: list[TargetPage] = (),

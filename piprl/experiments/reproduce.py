@@ -30,7 +30,7 @@ from piprl.agents.encoding import DEG_SCALED
 from piprl.agents.learner import LearnerConfig
 from piprl.errors import BadValue
 from piprl.experiments.checkpoints import saved_copies
-from piprl.experiments.provenance import code_version, hold_configuration, log_start
+from piprl.experiments.provenance import hold_configuration, log_start
 from piprl.experiments.settings import changed_settings, radio_world_of, settings_from_dict, settings_to_dict
 from piprl.experiments.summary import CLASSES, class_bars, evaluation_figures, ordering
 from piprl.experiments.train import TrainConfig
@@ -526,8 +526,8 @@ def _episodes_per_task(records: list[dict], cap: int) -> dict[str, float]:
 def write_report(res: dict, folder: Path) -> Path:
     """``report.md``, the figures and ``results.json`` into ``folder``, and the same as ``index.html`` with a page
     per test target."""
-    from piprl.experiments import paper
-    from piprl.experiments.html_report import target_section, write_html_report
+    from piprl.experiments import html_report, paper
+    from piprl.experiments.html_report import target_section
     from piprl.navigation.tasks import load_tasks, select_map_tasks
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -651,17 +651,11 @@ def write_report(res: dict, folder: Path) -> Path:
         lines.append("")
     pages: list = []
     if res["evaluation"]:
-        name = replay_agent(config)
         more, pages = target_section("Every test target", select_map_tasks(config.eval_maps, load_tasks()),
                                      res["evaluation"], config.repeats, folder.parent / "replays",
-                                     f"Each target's page plays {name}'s episode with seed {config.seed}." if name
-                                     else "No episode is recorded for the targets' pages.")
+                                     replay_agent(config), config.seed)
         lines += more
-    path = folder / "report.md"
-    text = "\n".join(lines) + "\n"
-    path.write_text(text)
-    write_html_report(folder, "Reproduction of the paper's experiment", text, pages, code_version())
-    return path
+    return html_report.write_report(folder, "Reproduction of the paper's experiment", lines, pages)
 
 
 def _settings_text(sim: dict | None) -> str:
