@@ -49,6 +49,26 @@ def _tasks_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tasks_relabel(args: argparse.Namespace) -> int:
+    from piprl.files import read_json
+    from piprl.navigation.task_generator import TaskGenerator, relabel_tasks, save_tasks
+    from piprl.navigation.tasks import load_tasks, select_maps, task_file
+    from piprl.radio.classifier import CLASS_NAMES
+
+    source = task_file(args.tasks)
+    doc, radio = read_json(source), settings_of(args)[0].radio
+    maps, changed = relabel_tasks(select_maps(args.maps, load_tasks(source)), radio,
+                                  Path(args.cache_dir) if args.cache_dir else None)
+    gen = TaskGenerator(**doc.get("generator", {}))
+    relabelled = {"from": source.name, "from_radio_config": doc.get("radio_config"), "changed": changed}
+    save_tasks(maps, args.out, radio, gen, doc.get("dropped"), relabelled)
+    for task_id, (before, after) in changed.items():
+        print(f"{task_id}: {CLASS_NAMES[before]} -> {CLASS_NAMES[after]}")
+    n = sum(len(m.targets) for m in maps)
+    print(f"{len(changed)} of {n} targets changed class; wrote {args.out}; use it with --tasks {args.out}")
+    return 0
+
+
 def _tasks_list(args: argparse.Namespace) -> int:
     from piprl.navigation.tasks import load_tasks, select_maps
     from piprl.radio.classifier import CLASS_NAMES
@@ -80,3 +100,11 @@ def register(groups) -> None:
     tg.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")
     add_settings_options(tg)
     tg.set_defaults(func=_tasks_generate)
+    tr = tasks.add_parser("relabel", help="the same starts and targets, each target's link state read again under "
+                                         "other radio settings (another radio world), into a task file")
+    tr.add_argument("maps", nargs="?", default="all", help="labels of the task file's maps, or all (default)")
+    tr.add_argument("--tasks", "--file", dest="tasks", help=TASKS_HELP)
+    tr.add_argument("--out", required=True, help="task file to write")
+    tr.add_argument("--cache-dir", help="radio-map cache (default $PIPRL_CACHE_DIR or ~/.cache/piprl)")
+    add_settings_options(tr)
+    tr.set_defaults(func=_tasks_relabel)

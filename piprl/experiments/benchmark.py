@@ -79,10 +79,13 @@ class BenchmarkConfig:
             raise BadValue("the benchmark sets the mode itself; leave mode and horizon out of its settings")
 
     def sets(self) -> dict[str, tuple[str, str]]:
-        """Each evaluated set by folder name: (task set, maps)."""
+        """Each evaluated set by folder name: (task set, maps); the reference is the paper's targets as made under
+        the benchmark's radio (:func:`piprl.navigation.tasks.paper_task_set`)."""
+        from piprl.navigation.tasks import paper_task_set
+
         out = {"split": (self.tasks, self.maps)}
         if self.reference_maps:
-            out["reference"] = ("paper", self.reference_maps)
+            out["reference"] = (paper_task_set(self.sim_config().radio), self.reference_maps)
         return out
 
     def sim_config(self) -> SimConfig:

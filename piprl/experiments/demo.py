@@ -50,7 +50,7 @@ def run_demo(task_id: str = "R4", agent: str | None = None, mode: Mode | None = 
     config = config or SimConfig()
     config = replace(config, mode=mode) if mode is not None else config
     if task is None:
-        task = task_by_id(task_id, tasks_file)
+        task = task_by_id(task_id, tasks_file, config.radio)
         check_task_radio(tasks_file, config.radio)
     env = WinOptionEnv(task, cache_dir=cache_dir, config=config,
                        render_mode="rgb_array" if animate else None)

@@ -263,7 +263,7 @@ def evaluate(agent: str, maps: str, repeats: int = 20, mode: Mode | None = None,
     ck = str(checkpoint) if checkpoint else None
     config = config or SimConfig()
     config = dataclasses.replace(config, mode=mode) if mode is not None else config
-    all_tasks = load_tasks(tasks_file)
+    all_tasks = load_tasks(tasks_file, config.radio)
     check_task_radio(tasks_file, config.radio)
     tasks = select_map_tasks(maps, all_tasks)
     seeds = list(range(seed, seed + repeats))

@@ -197,10 +197,19 @@ def _evaluated(config: ReproduceConfig, out: Path, name: str) -> tuple[str, Path
     return (VARIANTS[variant][0], out / "train" / name / "policy.pt") if variant else (name, None)
 
 
-def _expected_episodes(config: ReproduceConfig) -> int:
-    from piprl.navigation.tasks import load_tasks, select_map_tasks
+def _paper_tasks(config: ReproduceConfig) -> dict:
+    """The paper's maps and targets, as made under the run's radio (a radio world's own classes where it ships a
+    set: :func:`piprl.navigation.tasks.paper_task_set`)."""
+    from piprl.navigation.tasks import load_tasks
 
-    return len(select_map_tasks(config.eval_maps, load_tasks())) * config.repeats  # maps or task ids, as evaluate
+    return load_tasks(None, (config.sim or SimConfig()).radio)
+
+
+def _expected_episodes(config: ReproduceConfig) -> int:
+    from piprl.navigation.tasks import select_map_tasks
+
+    # maps or task ids, as evaluate reads them
+    return len(select_map_tasks(config.eval_maps, _paper_tasks(config))) * config.repeats
 
 
 def train_command(cfg, out: Path) -> str:
@@ -257,14 +266,14 @@ def _record_replays(config: ReproduceConfig, out: Path, backend: Backend, deadli
                     progress: bool) -> None:
     """Once the replay agent's evaluation is complete, its episode with the first seed on every evaluated target."""
     from piprl.experiments.replay import record_missing
-    from piprl.navigation.tasks import load_tasks, select_map_tasks
+    from piprl.navigation.tasks import select_map_tasks
 
     name = replay_agent(config)
     if name is None or len(_stored_episodes(config, out, name)) < _expected_episodes(config):
         return
     agent, checkpoint = _evaluated(config, out, name)
     sim = replace(config.sim or SimConfig(), mode=config.eval_mode)
-    record_missing(agent, select_map_tasks(config.eval_maps, load_tasks()), config.seed, sim, out / "replays",
+    record_missing(agent, select_map_tasks(config.eval_maps, _paper_tasks(config)), config.seed, sim, out / "replays",
                    checkpoint, backend, deadline, progress)
 
 
@@ -281,12 +290,12 @@ class Schedule:
 
     def __init__(self, config: ReproduceConfig, out: Path, backend: Backend, deadline: float | None,
                  progress: bool, log):
-        from piprl.navigation.tasks import check_task_radio, load_tasks, select_map_tasks
+        from piprl.navigation.tasks import check_task_radio, select_map_tasks
 
         self.config, self.out, self.deadline, self.log = config, out, deadline, log
         self.sim = replace(config.sim or SimConfig(), mode=config.eval_mode)
         check_task_radio(None, self.sim.radio)
-        self.tasks = select_map_tasks(config.eval_maps, load_tasks())
+        self.tasks = select_map_tasks(config.eval_maps, _paper_tasks(config))
         self.seeds = list(range(config.seed, config.seed + config.repeats))
         self.expected = len(self.tasks) * len(self.seeds)  # episodes of a complete evaluation
         self.runs = {name: (v, seed) for name, v, seed in config.trained()}
@@ -528,7 +537,7 @@ def write_report(res: dict, folder: Path) -> Path:
     per test target."""
     from piprl.experiments import html_report, paper
     from piprl.experiments.html_report import target_section
-    from piprl.navigation.tasks import load_tasks, select_map_tasks
+    from piprl.navigation.tasks import select_map_tasks
 
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "results.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
@@ -651,7 +660,7 @@ def write_report(res: dict, folder: Path) -> Path:
         lines.append("")
     pages: list = []
     if res["evaluation"]:
-        more, pages = target_section("Every test target", select_map_tasks(config.eval_maps, load_tasks()),
+        more, pages = target_section("Every test target", select_map_tasks(config.eval_maps, _paper_tasks(config)),
                                      res["evaluation"], config.repeats, folder.parent / "replays",
                                      replay_agent(config), config.seed)
         lines += more

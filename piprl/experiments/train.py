@@ -140,15 +140,15 @@ class StageRecord:
     window: list = field(default_factory=list)
 
 
-def select_tasks(spec: str, tasks_file: str | Path | None = None) -> list[str]:
+def select_tasks(spec: str, tasks_file: str | Path | None = None, radio=None) -> list[str]:
     """Task ids in order from map labels/ranges and task ids, comma-separated (``"A-O"``, ``"A,B3,U1"``,
-    ``"willow"``)."""
-    return [t.id for t in select_map_tasks(spec, load_tasks(tasks_file))]
+    ``"willow"``), of ``tasks_file`` (None: the paper's, as made under ``radio``)."""
+    return [t.id for t in select_map_tasks(spec, load_tasks(tasks_file, radio))]
 
 
 def plan_stages(cfg: TrainConfig) -> list[Stage]:
     """The whole sequence, fixed by the configuration: tasks in order, NPRL's rotation after each one."""
-    tasks = select_tasks(cfg.tasks, cfg.tasks_file)
+    tasks = select_tasks(cfg.tasks, cfg.tasks_file, cfg.sim_config.radio)
     rng = np.random.default_rng([cfg.learner.seed, 1])  # its own stream: the plan never depends on training
     stages: list[Stage] = []
     for i, t in enumerate(tasks):

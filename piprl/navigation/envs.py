@@ -50,9 +50,9 @@ class _WinEnv(gym.Env):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode {render_mode!r}: this environment renders 'rgb_array' (or None)")
         self.render_mode = render_mode
-        self.task = task_by_id(task, tasks_file) if isinstance(task, str) else task
         # one source for the mode: the keyword when given (gym.make(..., mode="fast")), else the config's
         cfg = config or SimConfig()
+        self.task = task_by_id(task, tasks_file, cfg.radio) if isinstance(task, str) else task
         if mode is not None:
             cfg = replace(cfg, mode=mode)
         self.sim = WinSimulator(self.task, cfg, Path(cache_dir) if cache_dir else None, classifier, plan)

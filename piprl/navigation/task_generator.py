@@ -152,11 +152,39 @@ def generate_map_tasks(plan: FloorPlan, entry: MapEntry, radio: RadioConfig = Ra
                        f"4 higher-order NLOS) at {gen.min_geodesic_m} m or more along the floor")
 
 
+def relabel_tasks(maps: list[MapTasks], radio: RadioConfig, cache_dir: Path | None = None
+                  ) -> tuple[list[MapTasks], dict[str, list[int]]]:
+    """The same starts and targets, each target's link state read again from its own radio map under ``radio``
+    (traced into the cache where missing, one at a time: ``piprl radio build --all-tasks`` traces them in
+    parallel beforehand). Returns the maps and, for every target whose class changed, ``[before, after]``.
+
+    This is how one set of targets is carried into another radio world: the targets stay where they are, so an
+    agent's NPL on each can be compared across worlds, and only the class a target counts under may change (the
+    3 / 3 / 4 split of a map then no longer holds)."""
+    from tqdm import tqdm
+
+    out, changed = [], {}
+    with tqdm(total=sum(len(m.targets) for m in maps), unit="target", desc="link states (radio maps)") as bar:
+        for m in maps:
+            plan, targets = load_scene(m.scene), []
+            for t in m.targets:
+                state = int(load_or_build(plan, (t.x_m, t.y_m), radio, cache_dir).link_state_at(m.start.x_m,
+                                                                                               m.start.y_m))
+                if state != t.link_state:
+                    changed[t.id] = [t.link_state, state]
+                targets.append(Target(t.id, t.x_m, t.y_m, state, t.geodesic_m))
+                bar.update(1)
+                bar.set_postfix_str(t.id)
+            out.append(MapTasks(m.label, m.scene, m.start, tuple(targets)))
+    return out, changed
+
+
 def save_tasks(maps: list[MapTasks], path: str | Path, radio: RadioConfig, gen: TaskGenerator,
-               dropped: dict[str, str] | None = None) -> None:
+               dropped: dict[str, str] | None = None, relabelled: dict | None = None) -> None:
     """Write a task file. A floor-plan file is stored relative to the task file's folder, so the two can move
     together (:func:`load_tasks` resolves it the same way). ``dropped`` (map label: why it holds no task set) is
-    kept in the file beside the maps, so a split says which maps it left out."""
+    kept in the file beside the maps, so a split says which maps it left out; ``relabelled`` says which task file
+    the targets came from and which changed class (:func:`relabel_tasks`)."""
     path = Path(path)
 
     def scene(m: MapTasks) -> str:
@@ -171,6 +199,7 @@ def save_tasks(maps: list[MapTasks], path: str | Path, radio: RadioConfig, gen: 
         "maps": {check_label(m.label): {"scene": scene(m), "start": [m.start.x_m, m.start.y_m, m.start.heading_deg],
                                         "targets": [asdict(t) for t in m.targets]} for m in maps},
         **({"dropped": dropped} if dropped else {}),
+        **({"relabelled": relabelled} if relabelled is not None else {}),
     }
     path.write_text(json.dumps(doc, indent=1) + "\n")
 

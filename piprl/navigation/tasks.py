@@ -20,8 +20,10 @@ from piprl.world.robot import Pose
 
 TASKS_VERSION = 2  # 2: targets confirmed on radio maps whose walls let 28 GHz through
 TASK_FILE = f"tasks_v{TASKS_VERSION}.json"
-# the task files that ship, by the name --tasks takes: the paper's A–U, and the unseen benchmark split
+# the task files that ship, by the name --tasks takes: the paper's A–U, the unseen benchmark split, and the paper's
+# targets carried into a bundled radio world by `piprl tasks relabel` (named as the world)
 TASK_SETS = {"paper": TASK_FILE, "unseen": f"tasks_unseen_v{TASKS_VERSION}.json"}
+PAPER_SETS = ("paper",)  # the sets that hold the paper's starts and targets, each made under its own radio
 _LABEL = re.compile(r"[A-Za-z0-9_-]*[A-Za-z_-]")  # a task id is its map's label and a number
 
 
@@ -76,21 +78,34 @@ class MapTasks:
         return [Task(self.label, self.scene, self.start, t) for t in self.targets]
 
 
-def task_file(path: str | Path | None = None) -> Path:
-    """A task file's path: ``path``, or a shipped task set by name (:data:`TASK_SETS`; None: the paper's)."""
-    name = "paper" if path is None else str(path)
+def paper_task_set(radio: RadioConfig | None = None) -> str:
+    """The name of the shipped set of the paper's targets made under ``radio``: ``paper`` for the default radio,
+    a radio world's name (``physical``) for that world's; ``paper`` when none was made under it (the tables then
+    warn that a target's class may not hold, :func:`check_task_radio`)."""
+    if radio is not None:
+        for name in PAPER_SETS:
+            if read_json(task_file(name)).get("radio_config") == radio.digest():
+                return name
+    return "paper"
+
+
+def task_file(path: str | Path | None = None, radio: RadioConfig | None = None) -> Path:
+    """A task file's path: ``path``, or a shipped task set by name (:data:`TASK_SETS`); None: the paper's
+    targets, as made under ``radio`` where a set was (:func:`paper_task_set`)."""
+    name = paper_task_set(radio) if path is None else str(path)
     if name in TASK_SETS and not Path(name).is_file():
         return Path(str(resources.files("piprl.navigation") / "data" / TASK_SETS[name]))
     return Path(path)
 
 
-def load_tasks(path: str | Path | None = None) -> dict[str, MapTasks]:
-    """The task file ``path``, or a shipped task set by name (default: the paper's), by map label.
+def load_tasks(path: str | Path | None = None, radio: RadioConfig | None = None) -> dict[str, MapTasks]:
+    """The task file ``path``, or a shipped task set by name (default: the paper's targets, made under ``radio``
+    where a set was: :func:`task_file`), by map label.
 
     Raises:
         InputFileError: the file is not a task file of this version; the message names the file and the key.
     """
-    path = task_file(path)
+    path = task_file(path, radio)
     doc = read_json(path)
     if not isinstance(doc, dict) or doc.get("version") != TASKS_VERSION:
         found = doc.get("version") if isinstance(doc, dict) else type(doc).__name__
@@ -117,7 +132,7 @@ def load_tasks(path: str | Path | None = None) -> dict[str, MapTasks]:
 def check_task_radio(path: str | Path | None, radio: RadioConfig) -> bool:
     """Whether the task file was made under ``radio``; if not, say so (its targets' link-state classes, and so
     the tables' LOS / 1-NLOS / 2+-NLOS columns, were computed under the radio settings it was made with)."""
-    path = task_file(path)
+    path = task_file(path, radio)
     held = read_json(path).get("radio_config")
     if held == radio.digest():
         return True
@@ -131,7 +146,7 @@ def _scene(path, where: str, scene: str) -> str:
     """A bundled scene name, or a floor-plan file resolved against the task file's folder."""
     if is_bundled(scene):
         return scene
-    p = Path(scene) if Path(scene).is_absolute() else Path(path).resolve().parent / scene
+    p = (Path(scene) if Path(scene).is_absolute() else Path(path).resolve().parent / scene).resolve()
     if not p.is_file():
         raise InputFileError(path, f"{where}.scene {scene!r} is neither a bundled map nor a floor-plan file "
                                    f"(looked for {p})")
@@ -186,10 +201,10 @@ def split_task_id(task_id: str, labels) -> tuple[str, int]:
     return by_case[m.group(1).upper()], int(m.group(2))
 
 
-def task_by_id(task_id: str, path: str | Path | None = None) -> Task:
+def task_by_id(task_id: str, path: str | Path | None = None, radio: RadioConfig | None = None) -> Task:
     """A task by id (``"P7"``; ``"willow7"`` in a user's task file), in the task file ``path`` (default: the
-    shipped one)."""
-    return find_task(task_id, load_tasks(path))
+    paper's, as made under ``radio``: :func:`task_file`)."""
+    return find_task(task_id, load_tasks(path, radio))
 
 
 def find_task(task_id: str, maps: dict[str, MapTasks]) -> Task:

@@ -257,3 +257,28 @@ def test_a_map_that_holds_no_task_set_is_left_out_and_recorded(tmp_path, capsys)
                 ) != 0
     assert "no map holds a task set: closet:" in capsys.readouterr().err
     assert not (tmp_path / "t.json").exists()
+
+
+def test_relabel_keeps_the_targets_and_reads_their_classes_under_other_radio_settings(building, tmp_path, capsys):
+    """A task file carried into other radio settings: same start and targets, classes from each target's own
+    radio map under them, and the file says where it came from and what changed."""
+    out = tmp_path / "relabelled.json"
+    assert main(["tasks", "relabel", "--tasks", str(building / "tasks.json"), "--out", str(out),
+                 "--set", "radio.crossing_order=none"]) == 0
+    printed = capsys.readouterr().out
+    before, after = load_tasks(building / "tasks.json")["offices"], load_tasks(out)["offices"]
+    assert after.start == before.start and after.scene == before.scene
+    assert [(t.id, t.x_m, t.y_m, t.geodesic_m) for t in after.targets] == [
+        (t.id, t.x_m, t.y_m, t.geodesic_m) for t in before.targets]
+    doc = json.loads(out.read_text())
+    changed = {i: tuple(v) for i, v in doc["relabelled"]["changed"].items()}
+    # crossings count for nothing under crossing_order none: the straight path to offices7 through two walls is
+    # then line of sight; offices1 is heard first by a bounce either way
+    assert changed == {"offices7": (3, 1)}
+    assert {t.id: t.link_state for t in after.targets} == {
+        t.id: changed.get(t.id, (t.link_state, t.link_state))[1] for t in before.targets}
+    assert doc["relabelled"]["from"] == "tasks.json"
+    assert doc["radio_config"] == RadioConfig(crossing_order="none").digest() != doc["relabelled"]["from_radio_config"]
+    assert f"{len(changed)} of 2 targets changed class" in printed
+    for task_id in changed:
+        assert task_id in printed
