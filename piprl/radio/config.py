@@ -37,6 +37,7 @@ RADIO_RANGES = {
     "max_refractions": whole(0, 10),
     "wall_core_db_per_m": Range(0, 10_000),
     "samples_per_src": whole(1, 10_000_000, why="the solver's time and memory grow with the rays"),
+    "ray_elevation_deg": positive(90, why="below 90 only with tx_height_m == rx_height_m and no floor and ceiling"),
     "rx_spacing_cells": whole(1, 100),
     "rx_chunk": whole(1, 1_000_000, why="a call takes fewer when rays × receivers would pass 15,000,000"),
     "max_paths": whole(1, 100, why="a radio map holds max_paths slots per receiver"),
@@ -97,6 +98,12 @@ class RadioConfig:
         crossing_order: what a crossing of a wall or furniture adds to a path's NLOS order: second, one or none.
         wall_core_db_per_m: extra loss per metre a path runs inside a wall region, dB/m.
         samples_per_src: rays shot per transmitter.
+        ray_elevation_deg: the rays leave within this elevation of the horizontal, on Sionna RT's Fibonacci
+            lattice squeezed into that band of the sphere; 90 is the whole sphere, Sionna RT's own. Between
+            antennas at one height, with vertical walls and no floor or ceiling, every path is horizontal, and a
+            ray that leaves steeply only finds again, over a shorter reach, the walls a flatter one finds; so a
+            narrow band finds the same paths with fewer rays (``docs/radio.md``, "Convergence"). Below 90 it
+            needs ``tx_height_m == rx_height_m`` and no floor and ceiling.
         seed: the solver's random seed. Rays leave on a fixed Fibonacci lattice, but which wedge a ray that hits
             near an edge diffracts on is drawn at random (Sionna RT samples diffraction candidates), so two seeds
             differ where a diffracted path was found by few rays: how much is a measure of convergence
@@ -133,6 +140,7 @@ class RadioConfig:
     crossing_order: str = "second"
     wall_core_db_per_m: float = 0.0
     samples_per_src: int = 3_000
+    ray_elevation_deg: float = 90.0
     seed: int = 42
     rx_spacing_cells: int = 3
     rx_offset_cells: tuple[int, int] = (2, 1)
@@ -172,6 +180,10 @@ class RadioConfig:
             if getattr(self, name) not in ITU_MATERIALS and getattr(self, name) not in FIXED_MATERIALS:
                 raise BadValue(f"RadioConfig.{name}: one of {', '.join(ITU_MATERIALS + tuple(FIXED_MATERIALS))}, "
                                f"got {getattr(self, name)!r}")
+        if self.ray_elevation_deg < 90 and (self.floor_and_ceiling or self.tx_height_m != self.rx_height_m):
+            raise BadValue(f"RadioConfig.ray_elevation_deg {self.ray_elevation_deg:g}: a band narrower than the "
+                           "whole sphere (90) needs tx_height_m == rx_height_m and no floor and ceiling, where "
+                           "every path is horizontal; these paths are not, so rays far off the horizontal are needed")
         if self.crossing_order not in CROSSING_ORDERS:
             raise BadValue(f"RadioConfig.crossing_order: one of {', '.join(CROSSING_ORDERS)}, got "
                              f"{self.crossing_order!r}")
@@ -204,5 +216,5 @@ def _hashed(fields: dict) -> dict:
     return {k: v for k, v in fields.items() if k not in _BEFORE or _BEFORE[k] != v}
 
 
-_BEFORE = {"crossing_order": "second", "seed": 42, "max_refractions": 10}
+_BEFORE = {"crossing_order": "second", "seed": 42, "max_refractions": 10, "ray_elevation_deg": 90.0}
 _NOT_TRACED = frozenset({"bandwidth_hz", "noise_figure_db", "outage_snr_db"})

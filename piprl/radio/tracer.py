@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,6 +61,36 @@ def receiver_grid(plan: FloorPlan, config: RadioConfig) -> np.ndarray:
     return np.c_[x, y]
 
 
+@contextmanager
+def rays_within(elevation_deg: float):
+    """While inside, Sionna RT's solver shoots its rays within ``elevation_deg`` of the horizontal
+    (``RadioConfig.ray_elevation_deg``): its Fibonacci lattice on the unit square, whose second coordinate
+    sets the height z = 1 - 2y of a direction on the sphere, squeezed to |z| <= sin(elevation). Sionna RT
+    offers no option for the directions, so the deterministic candidate generator's lattice is swapped for the
+    call and put back after it, also on an error. 90 leaves Sionna RT as it is."""
+    if elevation_deg >= 90:
+        yield
+        return
+    mi, _ = import_sionna()
+    import sionna.rt.path_solvers.sb_deterministic as generator
+
+    sphere = getattr(generator, "fibonacci_lattice", None)
+    if sphere is None:
+        raise BadValue("radio.ray_elevation_deg below 90 needs the ray lattice of sionna-rt 2.2 "
+                       "(sionna.rt.path_solvers.sb_deterministic.fibonacci_lattice), which this sionna-rt lacks")
+    band = math.sin(math.radians(elevation_deg))
+
+    def lattice(num_points: int):
+        p = sphere(num_points)
+        return mi.Point2f(p.x, 0.5 + (p.y - 0.5) * band)
+
+    generator.fibonacci_lattice = lattice
+    try:
+        yield
+    finally:
+        generator.fibonacci_lattice = sphere
+
+
 def trace(plan: FloorPlan, tx_xy_m: tuple[float, float], rx_xy_m: np.ndarray, config: RadioConfig,
           progress: Callable[[int], None] | None = None, scene=None) -> TracedPaths:
     """Trace paths from a transmitter at ``tx_xy_m`` to every receiver in ``rx_xy_m`` (``(N, 2)`` metres).
@@ -86,9 +118,10 @@ def trace(plan: FloorPlan, tx_xy_m: tuple[float, float], rx_xy_m: np.ndarray, co
         receivers = [rt.Receiver(f"rx{i}", position=mi.Point3f(float(x), float(y), config.rx_height_m))
                      for i, (x, y) in enumerate(chunk)]
         scene.add(receivers)
-        paths = solver(scene, max_depth=config.max_depth, los=True, specular_reflection=True,
-                       diffuse_reflection=False, refraction=config.refraction, diffraction=config.diffraction,
-                       samples_per_src=config.samples_per_src, max_num_paths_per_src=10**7, seed=config.seed)
+        with rays_within(config.ray_elevation_deg):
+            paths = solver(scene, max_depth=config.max_depth, los=True, specular_reflection=True,
+                           diffuse_reflection=False, refraction=config.refraction, diffraction=config.diffraction,
+                           samples_per_src=config.samples_per_src, max_num_paths_per_src=10**7, seed=config.seed)
         ids = {name: o.object_id for name, o in scene.objects.items()}
         rx_xyz = np.c_[chunk, np.full(len(chunk), config.rx_height_m)]
         parts.append(_strongest(paths, len(chunk), config, (float(tx_xy_m[0]), float(tx_xy_m[1]), config.tx_height_m),

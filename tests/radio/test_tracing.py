@@ -10,7 +10,7 @@ import shapely
 
 from piprl.radio.cache import load_or_build, radio_map_key, radio_map_path
 from piprl.radio.config import FIXED_MATERIALS, ITU_MATERIALS, RadioConfig
-from piprl.radio.radiomap import LinkState
+from piprl.radio.radiomap import LinkState, true_link_state
 from piprl.radio.tracer import NONE, REFRACTION, SPECULAR, path_order, receiver_grid, trace
 from piprl.world import CellClass, FloorPlan
 from tests.conftest import box_room
@@ -197,3 +197,43 @@ def test_a_trace_the_machine_cannot_hold_is_refused_before_it_starts(caplog):
         check_memory(RadioConfig(samples_per_src=100_000), 1939, (24.0, 6.0))  # others hold memory now: said
     assert "takes about 9.3 GB and 6.0 GB are free now" in caplog.text
     check_memory(RadioConfig(), 10, (8.0, None))  # a few receivers take little; unknown free memory is no error
+
+
+def test_rays_within_a_band_leave_within_it_and_the_solver_is_put_back():
+    import drjit as dr
+    import mitsuba as mi
+    import sionna.rt.path_solvers.sb_deterministic as generator
+
+    from piprl.radio.tracer import rays_within
+
+    sphere = generator.fibonacci_lattice
+    with rays_within(2.0):
+        z = dr.ravel(mi.warp.square_to_uniform_sphere(generator.fibonacci_lattice(10_000)).z)
+    assert generator.fibonacci_lattice is sphere
+    z = np.asarray(z)
+    assert np.abs(z).max() <= np.sin(np.radians(2.0)) + 1e-6 and z.min() < 0 < z.max()
+    with pytest.raises(RuntimeError), rays_within(2.0):
+        raise RuntimeError("a trace that fails")
+    assert generator.fibonacci_lattice is sphere
+    with rays_within(90.0):  # the whole sphere is Sionna RT's own lattice
+        assert generator.fibonacci_lattice is sphere
+
+
+def test_a_band_of_rays_finds_what_the_whole_sphere_finds_with_fewer_rays():
+    """Between antennas at one height every path is horizontal: 1,000 rays within 2° of it find the two rooms'
+    line of sight and the door's first-order paths, which 1,000 rays over the whole sphere partly miss."""
+    plan = two_rooms()
+    rx = receiver_grid(plan, CONFIG)
+    reference = trace(plan, (1.5, -1.0), rx, RadioConfig(samples_per_src=10_000))
+    band = trace(plan, (1.5, -1.0), rx, RadioConfig(samples_per_src=1_000, ray_elevation_deg=2.0))
+    sphere = trace(plan, (1.5, -1.0), rx, RadioConfig(samples_per_src=1_000))
+    same = {name: (true_link_state(p, CONFIG) == true_link_state(reference, CONFIG)).mean()
+            for name, p in (("band", band), ("sphere", sphere))}
+    assert same["band"] > 0.99 and same["band"] > same["sphere"]
+
+
+def test_a_band_of_rays_needs_horizontal_paths():
+    assert RadioConfig(ray_elevation_deg=2.0).digest() != RadioConfig().digest()
+    for bad in ({"tx_height_m": 2.0}, {"floor_and_ceiling": True}):
+        with pytest.raises(ValueError, match="ray_elevation_deg 2: a band narrower than the whole sphere"):
+            RadioConfig(ray_elevation_deg=2.0, **bad)

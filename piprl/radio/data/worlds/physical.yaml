@@ -1,6 +1,10 @@
 # The physical radio world: interior walls as layered drywall (two 12.5 mm ITU plasterboards around the stud
 # cavity, 5.5-9 dB a wall at 28 GHz, the range measured for interior drywall), furniture as 12.5 mm of ITU wood
 # per face, depth 5, at the ray count where link states have converged (docs/radio.md, "Two radio worlds").
+# The rays leave within 2 degrees of the horizontal: between antennas at one height every path is horizontal,
+# and 25,000 rays in that band change fewer than 0.4 % of link states with the solver's seed or on doubling
+# (docs/radio.md, "Convergence").
 # Use it with --config physical; every other setting keeps its default.
 radio:
-  samples_per_src: 100000
+  samples_per_src: 25000
+  ray_elevation_deg: 2.0

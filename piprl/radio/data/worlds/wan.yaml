@@ -3,11 +3,14 @@
 # where link states have converged. The wall faces' thickness is fitted to WAN's Bowlus labels (transmitter 3):
 # at 0.2 m a face and 100,000 rays, 94.2 % of receivers are in WAN's class, 0.93 of WAN's outage and its outage
 # share are met; 44 % of WAN's higher-order receivers go silent (thinner faces keep them and lose WAN's outage:
-# docs/radio.md, "Two radio worlds").
+# docs/radio.md, "Two radio worlds"). The rays leave within 2 degrees of the horizontal, where every path between
+# antennas at one height runs: 25,000 of them change fewer than 0.8 % of link states on doubling, and fewer with
+# the solver's seed than 100,000 over the whole sphere (docs/radio.md, "Convergence").
 # Use it with --config wan; every other setting keeps its default.
 radio:
   wall_material: wan_drywall
   furniture_material: wan_drywall
   wall_thickness_m: 0.2
   max_depth: 6
-  samples_per_src: 100000
+  samples_per_src: 25000
+  ray_elevation_deg: 2.0
