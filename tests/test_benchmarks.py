@@ -19,7 +19,9 @@ def _load(path: Path):
 
 
 @pytest.mark.parametrize("path", sorted(BENCHMARKS.glob("*.py")), ids=lambda p: p.stem)
-def test_every_benchmark_imports(path):
+def test_every_benchmark_imports(path, monkeypatch):
+    # `python benchmarks/NAME.py` puts the benchmarks' folder first on the path, so one may import another
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
     _load(path)
 
 
