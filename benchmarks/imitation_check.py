@@ -40,13 +40,12 @@ def collect(encoding_name: str, episodes: int, epsilon: float, seed: int) -> lis
     ``(T, size)`` and the teacher's headings ``(T,)`` (-1 where no path was heard: no label there)."""
     from tqdm import tqdm
 
-    from piprl.agents.decision import Decider
-    from piprl.agents.encoding import encoding
+    from piprl.agents.encoding import encoding, headings_deg
     from piprl.experiments.train import select_tasks
     from piprl.navigation.envs import ANGLE, WinOptionEnv
     from piprl.navigation.simulator import SimConfig
 
-    decider = Decider(None, encoding(encoding_name), None, 0.0)  # only its inputs(): the network's encoding
+    encode = encoding(encoding_name)
     rng, out = np.random.default_rng([seed, 5]), []
     tasks = select_tasks(los_tasks(TRAIN_MAPS))
     with tqdm(total=len(tasks) * episodes, unit="episode", desc=f"teacher ({encoding_name})") as bar:
@@ -57,7 +56,7 @@ def collect(encoding_name: str, episodes: int, epsilon: float, seed: int) -> lis
                 inputs, labels, done = [], [], False
                 while not done:
                     label = teacher_heading(obs)
-                    inputs.append(decider.inputs(obs[None], [info])[0])
+                    inputs.append(encode(obs[None], headings_deg([info]))[0])
                     labels.append(-1 if label is None else label)
                     act = int(rng.integers(36)) if label is None or rng.random() < epsilon else label
                     obs, _, terminated, truncated, info = env.step((ANGLE, act))

@@ -50,16 +50,19 @@ def _tasks_generate(args: argparse.Namespace) -> int:
 
 
 def _tasks_relabel(args: argparse.Namespace) -> int:
-    from piprl.files import read_json
+    from piprl.files import InputFileError, read_json
     from piprl.navigation.task_generator import TaskGenerator, relabel_tasks, save_tasks
     from piprl.navigation.tasks import load_tasks, select_maps, task_file
     from piprl.radio.classifier import CLASS_NAMES
 
     source = task_file(args.tasks)
     doc, radio = read_json(source), settings_of(args)[0].radio
+    try:  # the settings the targets were chosen with, carried over as they are (checked before any tracing)
+        gen = TaskGenerator(**doc.get("generator", {}))
+    except TypeError as e:
+        raise InputFileError(source, f"'generator' holds settings this piprl's task generator lacks ({e})") from None
     maps, changed = relabel_tasks(select_maps(args.maps, load_tasks(source)), radio,
                                   Path(args.cache_dir) if args.cache_dir else None)
-    gen = TaskGenerator(**doc.get("generator", {}))
     relabelled = {"from": source.name, "from_radio_config": doc.get("radio_config"), "changed": changed}
     save_tasks(maps, args.out, radio, gen, doc.get("dropped"), relabelled)
     for task_id, (before, after) in changed.items():

@@ -113,23 +113,24 @@ def trace(plan: FloorPlan, tx_xy_m: tuple[float, float], rx_xy_m: np.ndarray, co
     rx_xy_m = np.asarray(rx_xy_m, dtype=float).reshape(-1, 2)
     parts = []
     per_call = config.receivers_per_call
-    for start in range(0, len(rx_xy_m), per_call):
-        chunk = rx_xy_m[start:start + per_call]
-        receivers = [rt.Receiver(f"rx{i}", position=mi.Point3f(float(x), float(y), config.rx_height_m))
-                     for i, (x, y) in enumerate(chunk)]
-        scene.add(receivers)
-        with rays_within(config.ray_elevation_deg):
+    tx_xyz = (float(tx_xy_m[0]), float(tx_xy_m[1]), config.tx_height_m)
+    with rays_within(config.ray_elevation_deg):  # once for every solver call of this trace
+        for start in range(0, len(rx_xy_m), per_call):
+            chunk = rx_xy_m[start:start + per_call]
+            receivers = [rt.Receiver(f"rx{i}", position=mi.Point3f(float(x), float(y), config.rx_height_m))
+                         for i, (x, y) in enumerate(chunk)]
+            scene.add(receivers)
             paths = solver(scene, max_depth=config.max_depth, los=True, specular_reflection=True,
                            diffuse_reflection=False, refraction=config.refraction, diffraction=config.diffraction,
                            samples_per_src=config.samples_per_src, max_num_paths_per_src=10**7, seed=config.seed)
-        ids = {name: o.object_id for name, o in scene.objects.items()}
-        rx_xyz = np.c_[chunk, np.full(len(chunk), config.rx_height_m)]
-        parts.append(_strongest(paths, len(chunk), config, (float(tx_xy_m[0]), float(tx_xy_m[1]), config.tx_height_m),
-                                rx_xyz, ids.get("walls", -1), ids.get("furniture", -1)))
-        for r in receivers:
-            scene.remove(r.name)
-        if progress is not None:
-            progress(len(chunk))
+            ids = {name: o.object_id for name, o in scene.objects.items()}
+            rx_xyz = np.c_[chunk, np.full(len(chunk), config.rx_height_m)]
+            parts.append(_strongest(paths, len(chunk), config, tx_xyz, rx_xyz, ids.get("walls", -1),
+                                    ids.get("furniture", -1)))
+            for r in receivers:
+                scene.remove(r.name)
+            if progress is not None:
+                progress(len(chunk))
     if not parts:  # no receivers: empty arrays of the right shapes
         p, d = config.max_paths, config.max_depth
         nan = np.full((0, p), np.nan)

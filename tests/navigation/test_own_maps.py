@@ -282,3 +282,16 @@ def test_relabel_keeps_the_targets_and_reads_their_classes_under_other_radio_set
     assert f"{len(changed)} of 2 targets changed class" in printed
     for task_id in changed:
         assert task_id in printed
+
+
+def test_relabel_refuses_a_task_file_whose_generator_settings_it_cannot_carry(building, tmp_path, capsys):
+    doc = json.loads((building / "tasks.json").read_text())
+    doc["generator"]["nonsense"] = 1
+    source, out = tmp_path / "tasks.json", tmp_path / "relabelled.json"
+    source.write_text(json.dumps(doc))
+    shutil.copy(building / "offices.yaml", tmp_path)
+    shutil.copy(building / "offices.pgm", tmp_path)
+    assert main(["tasks", "relabel", "--tasks", str(source), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "'generator' holds settings this piprl's task generator lacks" in err and "nonsense" in err
+    assert "link states" not in err and not out.exists()  # refused before any radio map is read
