@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+from pathlib import Path
 
 import pytest
 
@@ -206,6 +207,15 @@ def test_the_radio_worlds_ship_and_load_by_name():
     assert physical.radio.digest() != wan.radio.digest() != SimConfig().radio.digest()
     with pytest.raises(BadValue, match=r"no radio world of that name .*physical, wan"):
         load_settings("wann")
+
+
+def test_the_physical_world_carries_its_own_link_state_classifier():
+    """Its full mode reads link states with a classifier trained on its own radio maps, named beside the file."""
+    from piprl.experiments.settings import check_classifier
+
+    physical = load_settings("physical")[0]
+    assert Path(physical.classifier).name == "physical_classifier.pt" and Path(physical.classifier).is_file()
+    assert check_classifier(physical)
 
 
 def test_config_show_prints_a_world(capsys):
