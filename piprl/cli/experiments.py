@@ -214,6 +214,14 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _side_by_side(args: argparse.Namespace) -> int:
+    from piprl.experiments.side_by_side import write_side_by_side
+
+    path = write_side_by_side(args.runs, args.out, args.label)
+    print(f"wrote {path} and {path.parent / 'index.html'}")
+    return 0
+
+
 def register(groups) -> None:
     from piprl.experiments.protocol import EvaluateConfig
 
@@ -292,6 +300,16 @@ def register(groups) -> None:
                                                    "episode stores) to DIR, e.g. results/reproduce")
     add_settings_options(r)
     r.set_defaults(func=_reproduce)
+    s = groups.add_parser("side-by-side", help="reproductions side by side, one column each (e.g. one per radio "
+                                               "world): orderings, NPL by class, and what the radio changes",
+                          description="Reads each reproduction's report/results.json and writes report.md and "
+                                      "index.html with a column per reproduction, named by its radio world. The "
+                                      "last table pairs every agent's NPL by target against the first column.")
+    s.add_argument("runs", nargs="+", help="run folders of `piprl reproduce --out`, or their --export folders")
+    s.add_argument("--out", required=True, help="folder to write report.md and index.html into")
+    s.add_argument("--label", action="append", help="a column's name, once per run in order (default: the run's "
+                                                    "radio world, or default)")
+    s.set_defaults(func=_side_by_side)
     b = groups.add_parser("benchmark", help="the shipped agents, zero-shot, on the unseen buildings, with P-U beside",
                           description="Evaluates the oracle, WAN, V-SLAM, PiPRL and NPRL (shipped policies) on a split "
                                       "of buildings none was trained or tested on, and on the paper's test maps the "

@@ -1,0 +1,60 @@
+"""Reproductions side by side: a column per run, named by its radio world, and each agent's change by target."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import pytest
+
+from piprl.cli import main
+from piprl.errors import BadValue
+from piprl.experiments.settings import load_settings, settings_to_dict
+from piprl.experiments.side_by_side import read_reproduction, write_side_by_side
+from piprl.files import InputFileError
+
+SHIPPED = Path(__file__).resolve().parents[2] / "results" / "reproduce"
+
+
+def _physical_copy(tmp_path: Path, piprl_shift: float) -> Path:
+    """The shipped reproduction as if run in the physical world, with PiPRL ``piprl_shift`` worse on every target."""
+    res = copy.deepcopy(read_reproduction(SHIPPED))
+    res["config"]["sim"] = settings_to_dict(load_settings("physical")[0])
+    for per in res["evaluation"]["piprl"]["per_target"].values():
+        for t in per:
+            per[t] += piprl_shift
+    run = tmp_path / "reproduce_physical"
+    (run / "report").mkdir(parents=True)
+    (run / "report" / "results.json").write_text(json.dumps(res))
+    return run
+
+
+def test_two_worlds_side_by_side(tmp_path):
+    physical = _physical_copy(tmp_path, 0.5)
+    report = write_side_by_side([SHIPPED, physical], tmp_path / "out")
+    text = report.read_text()
+    assert "| claim | default | physical |" in text and (tmp_path / "out" / "index.html").is_file()
+    assert "| PiPRL < WAN in 2+-NLOS (NPL difference) | -1.20 [-1.79, -0.64]: holds | -1.20 [-1.79, -0.64]: holds |" \
+        in text  # the orderings are read as each run wrote them
+    assert "the radio world `physical` (`--config physical`)" in text
+    change = text.split("## What the radio changes")[1]
+    assert "| piprl | 0.50 [0.50, 0.50] (60): higher |" in change
+    assert "| wan | 0.00 [0.00, 0.00] (60): not told apart |" in change
+
+
+def test_the_command_and_its_errors(tmp_path, capsys):
+    physical = _physical_copy(tmp_path, 0.0)
+    assert main(["side-by-side", str(SHIPPED), str(physical), "--out", str(tmp_path / "o"), "--label", "paper's",
+                 "--label", "drywall"]) == 0
+    assert "| claim | paper's | drywall |" in (tmp_path / "o" / "report.md").read_text()
+    with pytest.raises(BadValue, match="--label was given 1 times for 2"):
+        write_side_by_side([SHIPPED, physical], tmp_path / "o", ["one"])
+    with pytest.raises(BadValue, match=r"no report/results\.json"):
+        write_side_by_side([tmp_path], tmp_path / "o")
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "results.json").write_text("[1, 2]")
+    with pytest.raises(InputFileError, match="not the results of `piprl reproduce`"):
+        read_reproduction(tmp_path / "bad")
+    assert main(["side-by-side", str(tmp_path / "bad"), "--out", str(tmp_path / "o")]) != 0
+    assert "not the results" in capsys.readouterr().err
