@@ -132,16 +132,19 @@ def load_settings(path: str | Path | None = None, overrides: Sequence[str] = ())
     a default from a choice."""
     path = settings_file(path) if path is not None else None
     given = read_settings_file(path) if path is not None else {}
-    if isinstance(given.get("classifier"), str):  # a file names its classifier relative to itself
-        given["classifier"] = str((Path(path).parent / given["classifier"]).resolve())
+    from piprl.radio.classifier import SHIPPED, classifier_file
+
+    if isinstance(given.get("classifier"), str) and given["classifier"] not in SHIPPED:
+        given["classifier"] = str((Path(path).parent / given["classifier"]).resolve())  # relative to the file
     over = parse_overrides(overrides)
-    if isinstance(over.get("classifier"), str):
+    if isinstance(over.get("classifier"), str) and over["classifier"] not in SHIPPED:
         over["classifier"] = str(Path(over["classifier"]).resolve())
     given = _merge(given, over)
     source = f"{path} with --set" if path is not None and overrides else str(path) if path else "--set"
     config = settings_from_dict(given, source)
-    if config.classifier is not None and not Path(config.classifier).is_file():
-        raise BadValue(f"{source}: classifier: no such file {config.classifier}")
+    if config.classifier is not None and not classifier_file(config.classifier).is_file():
+        raise BadValue(f"{source}: classifier: no such file {config.classifier} (a path, or a shipped classifier's "
+                       f"name: {', '.join(SHIPPED)})")
     return config, given
 
 

@@ -78,7 +78,7 @@ class SimConfig:
         depth: the depth camera that SLAM maps with.
         detector: the camera's object detector (``info["detection"]``; V-SLAM's sensor), None for none.
         classifier: the link-state classifier's weights in full mode (``piprl radio classifier --train --out
-            FILE``), None for the shipped ones.
+            FILE``), a radio world's shipped ones by name (``physical``), None for the default ones.
         link_state_bias: log-odds the classifier adds to LOS and first-order NLOS before it decides, in full
             mode and in fast mode's measured readings: above 0, a receiver is read more readily as one whose
             strongest path can be walked back along (``piprl.radio.classifier.decide``); 0 is the plain argmax.

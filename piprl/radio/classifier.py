@@ -19,6 +19,9 @@ NUM_PATHS = 5
 NUM_INPUTS = 3 * NUM_PATHS + 4 * NUM_PATHS + 2 * (NUM_PATHS - 1)  # WAN 15, then 28 of geometry
 LAYER_SIZES = (NUM_INPUTS, 10, 6, 4)
 _DEFAULT = "link_state_classifier.pt"
+# the classifiers that ship beside the default, by the name a settings file's ``classifier:`` may give instead of
+# a path: each radio world's, trained on its own radio maps (a stored run then names it portably)
+SHIPPED = {"physical": "worlds/physical_classifier.pt"}
 WALK_BACK = [LinkState.LOS, LinkState.NLOS1]  # the classes reverse AoA acts on
 
 
@@ -109,6 +112,7 @@ class LinkStateClassifier:
         if path is None:
             with resources.as_file(resources.files("piprl.radio") / "data" / _DEFAULT) as p:
                 return cls.load(p)
+        path = classifier_file(path)
         ckpt = load_weights(path, "link-state classifier", max_bytes=1024 * 1024)  # the shipped one is 5 kB
         n = len(LAYER_SIZES) - 1
         try:
@@ -143,6 +147,13 @@ def decide(probabilities: np.ndarray, bias: float = 0.0) -> np.ndarray:
         score = np.log(np.asarray(probabilities, dtype=float))
     score[:, WALK_BACK] += bias
     return np.argmax(score, axis=1)
+
+
+def classifier_file(name_or_path: str | Path) -> Path:
+    """A ``classifier`` setting as a file: a shipped classifier by name (:data:`SHIPPED`), or the path itself."""
+    if str(name_or_path) in SHIPPED:
+        return Path(str(resources.files("piprl.radio") / "data" / SHIPPED[str(name_or_path)]))
+    return Path(name_or_path)
 
 
 def default_weights_path() -> Path:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import logging
-from pathlib import Path
 
 import pytest
 
@@ -212,10 +211,16 @@ def test_the_radio_worlds_ship_and_load_by_name():
 def test_the_physical_world_carries_its_own_link_state_classifier():
     """Its full mode reads link states with a classifier trained on its own radio maps, named beside the file."""
     from piprl.experiments.settings import check_classifier
+    from piprl.radio.classifier import LinkStateClassifier, classifier_file
 
     physical = load_settings("physical")[0]
-    assert Path(physical.classifier).name == "physical_classifier.pt" and Path(physical.classifier).is_file()
-    assert check_classifier(physical)
+    assert physical.classifier == "physical"  # by name, so a stored run's settings load on any checkout
+    assert classifier_file("physical").name == "physical_classifier.pt" and check_classifier(physical)
+    assert settings_from_dict(settings_to_dict(physical)) == physical
+    assert load_settings(None, ["classifier=physical"])[0].classifier == "physical"
+    assert LinkStateClassifier.load("physical").info["radio_config"] == physical.radio.digest()
+    with pytest.raises(BadValue, match=r"no such file \S*physicall \(a path, or a shipped classifier.s name: phys"):
+        load_settings(None, ["classifier=physicall"])
 
 
 def test_config_show_prints_a_world(capsys):

@@ -9,5 +9,5 @@ radio:
   samples_per_src: 25000
   ray_elevation_deg: 2.0
 # Full mode's link-state classifier, trained on this world's radio maps of A-O (`piprl radio classifier --train
-# --config physical`; docs/radio.md, "Two radio worlds").
-classifier: physical_classifier.pt
+# --config physical`; docs/radio.md, "Two radio worlds"): the shipped one by name, physical_classifier.pt here.
+classifier: physical
