@@ -98,7 +98,7 @@ def write_html_report(folder: Path, title: str, markdown_text: str, targets: lis
     import markdown
 
     folder.mkdir(parents=True, exist_ok=True)
-    for name in _ASSETS:
+    for name in _ASSETS if targets else _ASSETS[:1]:  # the player only where a target page plays an episode
         write_atomically(folder / name, lambda f, n=name: f.write(_asset(n).encode()))
     body = _accessible(markdown.markdown(markdown_text, extensions=["tables"], output_format="html"))
     index = folder / "index.html"

@@ -35,6 +35,7 @@ def test_two_worlds_side_by_side(tmp_path):
     report = write_side_by_side([SHIPPED, physical], tmp_path / "out")
     text = report.read_text()
     assert "| claim | default | physical |" in text and (tmp_path / "out" / "index.html").is_file()
+    assert (tmp_path / "out" / "style.css").is_file() and not (tmp_path / "out" / "player.js").exists()
     assert "| PiPRL < WAN in 2+-NLOS (NPL difference) | -1.20 [-1.79, -0.64]: holds | -1.20 [-1.79, -0.64]: holds |" \
         in text  # the orderings are read as each run wrote them
     assert "the radio world `physical` (`--config physical`)" in text
