@@ -33,8 +33,9 @@ def los_tasks(maps: str) -> str:
 
 
 def learner_config(variant: str, seed: int):
-    """A variant ``ENCODING[:scale=S][:order=interleaved][:behaviour][:turn]`` as its learner configuration and
-    order (``turn``: ``LearnerConfig.turn_world``)."""
+    """A variant ``ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M]`` as its learner
+    configuration and order (``turn``: ``LearnerConfig.turn_world``; ``actions``: ``LearnerConfig.action_cost_m``,
+    metres of cost per low-level action)."""
     from dataclasses import replace
 
     from piprl.agents.learner import LearnerConfig
@@ -49,6 +50,8 @@ def learner_config(variant: str, seed: int):
             learner = replace(learner, ppo=replace(learner.ppo, behaviour_logprob=True))
         elif key == "turn":
             learner = replace(learner, turn_world=True)
+        elif key == "actions":
+            learner = replace(learner, action_cost_m=float(value))
         elif key == "order" and value in ("protocol", "interleaved"):
             order = value
         else:
@@ -158,7 +161,8 @@ def main() -> None:
     torch.set_num_threads(1)
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--variants", nargs="+", default=["trig-world", "deg-scaled"],
-                   help="ENCODING[:scale=S][:order=interleaved][:behaviour] (the learner's defaults otherwise)")
+                   help="ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M] "
+                        "(the learner's defaults otherwise)")
     p.add_argument("--episodes", type=int, default=100, help="training episodes per LOS task")
     p.add_argument("--repeats", type=int, default=3, help="evaluation repeats per LOS test target")
     p.add_argument("--seed", type=int, default=0)

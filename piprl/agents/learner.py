@@ -118,6 +118,12 @@ class LearnerConfig:
             as if each task came in 36 orientations. A heading that suits one task's start and target is then no
             policy; one read off the angles of arrival is. Evaluation never turns. The paper says nothing of it,
             so it is off by default.
+        action_cost_m: metres added to a neural transition's cost for every low-level action its Option took
+            (``info["low_level_actions"]``). The paper's cost c, the waypoint's floor distance to the
+            transmitter, hardly tells a heading 20° off the AoA from the AoA (2.5 m at 20° comes 0.15 m less
+            close), while NPL counts every action, the turns of a heading that swings among them. 0.25 prices an
+            action as a forward step. Both losses see it; the episode logs' ``policy_return_m`` stays the
+            paper's cost. The paper's cost is 0, the default.
     """
 
     agent: str = "piprl"
@@ -129,9 +135,10 @@ class LearnerConfig:
     program: ProgramFiles | None = None
     encoding: str = DEFAULT_ENCODING
     turn_world: bool = False
+    action_cost_m: float = 0.0
 
     RANGES: ClassVar[dict[str, Range]] = {"rollout_steps": whole(1, 1_000_000), "seq_len": whole(1, 10_000),
-                                          "seed": SEED_RANGE}
+                                          "seed": SEED_RANGE, "action_cost_m": Range(0.0, 10.0)}
 
     def __post_init__(self):
         meta_program_file(self.agent, self.ablate)  # refuses unknown agents and ablations, and NPRL's ablations
@@ -248,9 +255,10 @@ class Learner:
                 s.symbolic += 1
             else:
                 cost = -float(r)
-                policy_cost, stop = self.decider.judge(d, cost, int(next_obs[LINK_STATE]))
+                learned = cost + self.config.action_cost_m * len(info["low_level_actions"])
+                policy_cost, stop = self.decider.judge(d, learned, int(next_obs[LINK_STATE]))
                 action = (d.executed + s.turn) % NUM_ANGLES  # in the frame the network read
-                s.transitions.add(d.inputs, s.start, action, d.logprob, d.value, -cost, -policy_cost)
+                s.transitions.add(d.inputs, s.start, action, d.logprob, d.value, -learned, -policy_cost)
                 s.neural, s.start, s.policy_return_m = s.neural + 1, False, s.policy_return_m - cost
                 if d.guided is not None and d.guided.replaced:
                     s.weights.append(d.weight)

@@ -28,7 +28,8 @@ from piprl.navigation.tasks import load_tasks, select_map_tasks
 # training's configuration comes from its options: the tasks, and a program of one's own (--program)
 PROTOCOL_FIELDS = ("max_episodes", "window", "min_successes", "min_episodes", "rotation_tasks",
                    "rotation_max_episodes", "checkpoint_every", "num_envs")
-LEARNER_FIELDS = ("agent", "ablate", "ppo", "rollout_steps", "seq_len", "seed", "encoding", "turn_world")
+LEARNER_FIELDS = ("agent", "ablate", "ppo", "rollout_steps", "seq_len", "seed", "encoding", "turn_world",
+                  "action_cost_m")
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 
+import pytest
 import torch
 
 from piprl.agents.learner import Learner, LearnerConfig
@@ -120,3 +121,32 @@ def test_a_batch_of_episodes_stores_each_as_one_segment():
     again = Learner(LearnerConfig(agent="piprl", rollout_steps=10_000))
     logs2 = run_batch(again, envs, (0, 1, 2))
     assert logs == logs2
+
+
+class ActionCountingEnv(WinOptionEnv):
+    """The real Option environment, remembering each step's cost and low-level action count."""
+
+    def reset(self, **kw):
+        self.costs = []
+        return super().reset(**kw)
+
+    def step(self, action):
+        out = super().step(action)
+        self.costs.append((-out[1], len(out[4]["low_level_actions"])))
+        return out
+
+
+def test_action_cost_prices_every_low_level_action_in_both_losses_but_not_in_the_log():
+    env = short_env(cls=ActionCountingEnv, horizon=60)
+    plain = Learner(LearnerConfig(agent="nprl", rollout_steps=10_000))
+    log = plain.run_episode(env, 0)
+    paper_costs = list(env.costs)
+    priced = Learner(LearnerConfig(agent="nprl", rollout_steps=10_000, action_cost_m=0.25))
+    log2 = priced.run_episode(env, 0)
+    assert env.costs == paper_costs  # the same episode: the cost changes what is learned, not what is done
+    assert plain.buffer.rewards == [-c for c, _ in paper_costs]
+    assert priced.buffer.rewards == priced.buffer.policy_rewards == [-(c + 0.25 * n) for c, n in paper_costs]
+    assert log2.policy_return_m == log.policy_return_m  # the log keeps the paper's cost
+    assert LearnerConfig.from_dict(priced.config.to_dict()).action_cost_m == 0.25
+    with pytest.raises(ValueError, match=r"LearnerConfig.action_cost_m: must be a number in \[0, 10\]"):
+        LearnerConfig(action_cost_m=-1.0)
