@@ -66,7 +66,8 @@ def _tasks_relabel(args: argparse.Namespace) -> int:
     relabelled = {"from": source.name, "from_radio_config": doc.get("radio_config"), "changed": changed}
     save_tasks(maps, args.out, radio, gen, doc.get("dropped"), relabelled)
     for task_id, (before, after) in changed.items():
-        print(f"{task_id}: {CLASS_NAMES[before]} -> {CLASS_NAMES[after]}")
+        print(f"{task_id}: {CLASS_NAMES[before]} -> {CLASS_NAMES[after]}"
+              + (" (silent at the start: reports count it with the higher-order targets)" if after == 0 else ""))
     n = sum(len(m.targets) for m in maps)
     print(f"{len(changed)} of {n} targets changed class; wrote {args.out}; use it with --tasks {args.out}")
     return 0

@@ -313,14 +313,17 @@ def append_episodes(store: Path, episodes: list[Episode]) -> None:
 
 
 def summarise(episodes: list[Episode]) -> list[dict]:
-    """Per map and link-state class: NPL mean ± std, success rate, episodes."""
+    """Per map and class (:func:`~piprl.experiments.summary.report_class`): NPL mean ± std, success rate,
+    episodes."""
+    from piprl.experiments.summary import CLASSES, report_class
+
     rows = []
     for m in sorted({e.map for e in episodes}):
-        for c in (1, 2, 3):
-            sel = [e for e in episodes if e.map == m and e.link_state == c]
+        for c in CLASSES:
+            sel = [e for e in episodes if e.map == m and report_class(e.link_state) == c]
             if sel:
                 v = np.array([e.npl for e in sel])
-                row = {"map": m, "class": CLASS_NAMES[c], "npl_mean": round(float(v.mean()), 3),
+                row = {"map": m, "class": c, "npl_mean": round(float(v.mean()), 3),
                        "npl_std": round(float(v.std()), 3),
                        "success_rate": round(float(np.mean([e.success for e in sel])), 3), "episodes": len(sel)}
                 o = np.array([e.oracle_npl for e in sel if e.oracle_npl is not None])

@@ -49,7 +49,7 @@ def target_section(title: str, tasks: list[Task], evaluations: dict, repeats: in
     """A report's table of every target (each agent's mean NPL on it, the target linked to its page) as Markdown
     lines, and the pages, from ``{agent: evaluation_figures(...)}``; ``replays`` is the folder of the episodes of
     ``replay_agent`` with ``seed`` (``TASK.json``) that the pages play."""
-    from piprl.radio.classifier import CLASS_NAMES
+    from piprl.experiments.summary import report_class
 
     note = (f"Each target's page plays {replay_agent}'s episode with seed {seed}." if replay_agent
             else "No episode is recorded for the targets' pages.")
@@ -57,7 +57,7 @@ def target_section(title: str, tasks: list[Task], evaluations: dict, repeats: in
              "|---|---|" + "---|" * len(evaluations)]
     pages = []
     for t in tasks:
-        cls = CLASS_NAMES[t.target.link_state]
+        cls = report_class(t.target.link_state)
         cells = [f"{v:.2f}" if (v := d["per_target"].get(cls, {}).get(t.id)) is not None else "-"
                  for d in evaluations.values()]
         lines.append(f"| [{t.id}]({target_link(t.id)}) | {cls} | " + " | ".join(cells) + " |")

@@ -10,15 +10,22 @@ from piprl.experiments.stats import Interval, mean_interval, per_target_means
 CLASSES = ("LOS", "1-NLOS", "2+-NLOS")
 
 
-def npl_by_target(episodes, key: str = "npl") -> dict[str, dict[str, list[float]]]:
-    """class -> task -> NPL (or ``key``: ``oracle_npl``) of each repeat; episodes without it are left out."""
-    from piprl.radio.classifier import CLASS_NAMES
+def report_class(link_state: int) -> str:
+    """The class a target counts under in every report: its link state at the start, and a start in outage (a
+    target carried into a radio world where nothing is heard there: ``piprl tasks relabel``) with the
+    higher-order ones. The robot must first find a path it can hear, so the task is at least as hard as
+    higher-order NLOS, and the target keeps its place beside the same target in other worlds."""
+    return CLASSES[2] if link_state in (0, 3) else CLASSES[link_state - 1]
 
+
+def npl_by_target(episodes, key: str = "npl") -> dict[str, dict[str, list[float]]]:
+    """class (:func:`report_class`) -> task -> NPL (or ``key``: ``oracle_npl``) of each repeat; episodes
+    without it are left out."""
     out: dict[str, dict[str, list[float]]] = {c: {} for c in CLASSES}
     for e in episodes:
         v = getattr(e, key)
         if v is not None:
-            out[CLASS_NAMES[e.link_state]].setdefault(e.task, []).append(float(v))
+            out[report_class(e.link_state)].setdefault(e.task, []).append(float(v))
     return out
 
 

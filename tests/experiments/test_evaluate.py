@@ -22,6 +22,18 @@ def test_summary_per_map_and_class():
     assert {(r["map"], r["class"]) for r in rows} == {("P", "LOS"), ("P", "2+-NLOS"), ("Q", "1-NLOS")}
 
 
+def test_a_target_silent_at_its_start_counts_with_the_higher_order_ones():
+    # a target carried into a radio world where its start hears nothing (``piprl tasks relabel``) is not dropped
+    from piprl.experiments.summary import evaluation_figures
+
+    silent = [*episodes(), Episode("P8", "P", 0, 0, True, 200, 50, 4.0, 1.0)]
+    p_far = next(r for r in summarise(silent) if r["map"] == "P" and r["class"] == "2+-NLOS")
+    assert p_far["episodes"] == 2 and p_far["npl_mean"] == 12.0
+    figures = evaluation_figures(silent)
+    assert figures["per_target"]["2+-NLOS"] == {"P7": 20.0, "P8": 4.0}
+    assert sum(len(t) for t in figures["per_target"].values()) == 4  # every target, none lost
+
+
 def test_reports(tmp_path):
     paths = write_reports(episodes(), tmp_path, {"agent": "wan", "mode": "full", "repeats": 2, "seeds": [0, 1]})
     md = paths["md"].read_text()
