@@ -61,6 +61,14 @@ def test_tasks_list(capsys):
     assert len(out) == 12 and out[2].split()[0] == "P1" and out[-1].split()[0] == "P10"
 
 
+def test_tasks_list_under_a_radio_world_lists_its_classes(capsys):
+    # Q10 is higher-order in the paper's set and first-order in the physical world's (tasks_physical_v2.json)
+    assert main(["tasks", "list", "Q"]) == 0
+    assert capsys.readouterr().out.splitlines()[-1].split()[3] == "2+-NLOS"
+    assert main(["tasks", "list", "Q", "--config", "physical"]) == 0
+    assert capsys.readouterr().out.splitlines()[-1].split()[3] == "1-NLOS"
+
+
 def test_radio_build_and_show_on_a_small_plan(tmp_path, capsys):
     import json
 

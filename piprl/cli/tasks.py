@@ -77,7 +77,8 @@ def _tasks_list(args: argparse.Namespace) -> int:
     from piprl.navigation.tasks import load_tasks, select_maps
     from piprl.radio.classifier import CLASS_NAMES
 
-    for m in select_maps(args.maps, load_tasks(args.tasks)):
+    radio = settings_of(args)[0].radio if args.tasks is None else None  # no file given: the set of the radio's
+    for m in select_maps(args.maps, load_tasks(args.tasks, radio)):
         s = m.start
         print(f"{m.label} {m.scene}: start ({s.x_m:.2f}, {s.y_m:.2f}) m, heading {s.heading_deg:.0f}°")
         print(f"  {'task':<12}{'x (m)':>8}{'y (m)':>8}  {'link state':<10}{'geodesic (m)':>13}")
@@ -92,6 +93,7 @@ def register(groups) -> None:
     tl.add_argument("maps", nargs="?", default="all",
                     help="labels (or for bundled maps names and ranges: A, Bowlus, P-U), or all (default)")
     tl.add_argument("--tasks", "--file", dest="tasks", help=TASKS_HELP)
+    add_settings_options(tl)
     tl.set_defaults(func=_tasks_list)
     tg = tasks.add_parser("generate", help="choose a start and 10 targets per map by ray tracing, into a task file")
     tg.add_argument("maps", nargs="*", help="floor-plan files (.out, .yaml, .json) or bundled maps (A-O, all)")
