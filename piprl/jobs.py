@@ -99,8 +99,12 @@ class JobQueue:
     leaving it waits for the running jobs and drops the rest.
     """
 
-    def __init__(self, backend: Backend = Backend(), most_jobs: int | None = None):
-        self.backend = backend
+    def __init__(self, backend: Backend = Backend(), most_jobs: int | None = None, fresh_process: bool = False):
+        """``fresh_process``: every job runs in a process of its own, started for it and ended after it, even with
+        one worker (more than one job), so what a job leaves in memory goes with it. Sionna RT's needs this: a
+        process that traced floor plan after floor plan grew from 10.2 to 12.2 GB over five of them, and two
+        such builds filled this 24 GiB machine."""
+        self.backend, self._fresh = backend, fresh_process
         self._pending: dict = {}  # future or Ray reference -> key
         self._inline: list[tuple[Any, Callable, tuple]] = []  # one worker: run here, in order
         self._pool: ProcessPoolExecutor | None = None
@@ -123,13 +127,14 @@ class JobQueue:
             self.workers = backend.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         else:
             self.workers = min(backend.workers or os.cpu_count() or 1, most_jobs or 1 << 30)
-            if self.workers > 1:
+            if self.workers > 1 or (fresh_process and (most_jobs or 2) > 1):
                 # spawn, not fork: a parent that has loaded Dr.Jit's LLVM or PyTorch's thread pools cannot be
                 # forked safely
                 # each worker ends with this process (the pool starts them from the thread that submits)
                 self._pool = ProcessPoolExecutor(max_workers=self.workers,
                                                  mp_context=multiprocessing.get_context("spawn"),
-                                                 initializer=_die_with, initargs=(os.getpid(),))
+                                                 initializer=_die_with, initargs=(os.getpid(),),
+                                                 max_tasks_per_child=1 if fresh_process else None)
 
     def submit(self, key: Any, fn: Callable, *args) -> None:
         """Queue ``fn(*args)`` (a top-level function, picklable arguments); :meth:`results` yields
@@ -138,7 +143,7 @@ class JobQueue:
             if fn not in self._remote:
                 import ray
 
-                self._remote[fn] = ray.remote(num_cpus=1)(fn)
+                self._remote[fn] = ray.remote(num_cpus=1, **({"max_calls": 1} if self._fresh else {}))(fn)
             self._pending[self._remote[fn].remote(*args)] = key
         elif self._pool is not None:
             self._pending[self._pool.submit(fn, *args)] = key
@@ -194,12 +199,13 @@ class JobQueue:
         self.close()
 
 
-def run_jobs(fn: Callable, jobs: Sequence[tuple], backend: Backend = Backend()) -> Iterator[tuple[int, Any]]:
-    """``(index, fn(*jobs[index]))`` for every job, in the order they finish. Closing the iterator early cancels
-    the jobs that have not started."""
+def run_jobs(fn: Callable, jobs: Sequence[tuple], backend: Backend = Backend(), fresh_process: bool = False
+             ) -> Iterator[tuple[int, Any]]:
+    """``(index, fn(*jobs[index]))`` for every job, in the order they finish (``fresh_process``: each in a process
+    of its own, :class:`JobQueue`). Closing the iterator early cancels the jobs that have not started."""
     if not jobs:
         return
-    with JobQueue(backend, most_jobs=len(jobs)) as queue:
+    with JobQueue(backend, most_jobs=len(jobs), fresh_process=fresh_process) as queue:
         for i, args in enumerate(jobs):
             queue.submit(i, fn, *args)
         yield from queue.results()

@@ -45,6 +45,22 @@ def test_process_backend_returns_every_job_once():
     assert dict(run_jobs(square_plus, JOBS, Backend(workers=1))) == got
 
 
+def worker_pid(_: int) -> int:
+    import os
+
+    return os.getpid()
+
+
+def test_fresh_processes_run_each_job_in_a_process_of_its_own():
+    import os
+
+    for workers in (1, 2):
+        pids = dict(run_jobs(worker_pid, [(i,) for i in range(4)], Backend(workers=workers), fresh_process=True))
+        assert len(set(pids.values())) == 4 and os.getpid() not in pids.values()
+    # one job needs no process of its own: it runs here, as without fresh processes
+    assert dict(run_jobs(worker_pid, [(0,)], Backend(workers=1), fresh_process=True)) == {0: os.getpid()}
+
+
 def test_jobs_queued_while_results_come_in_run_too():
     for workers in (1, 2):
         got = {}

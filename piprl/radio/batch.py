@@ -127,7 +127,7 @@ def build_many(jobs: dict[str, list[tuple[float, float]]], config: RadioConfig =
              backend.kind == "ray" and backend.address is not None, stop_at) for scene in scenes]
     results: list[BuildResult] = []
     with tqdm(total=total, unit="tx", desc="radio maps") as bar:
-        for i, done in run_jobs(_build_plan, args, backend):
+        for i, done in run_jobs(_build_plan, args, backend, fresh_process=True):  # a trace's memory goes with it
             results += [_keep(r, data, cache_dir) for r, data in done]
             bar.update(len(jobs[scenes[i]]))
             bar.set_postfix_str(f"{scenes[i]} {sum(r.seconds for r, _ in done if not r.cached):.0f} s")
