@@ -67,8 +67,8 @@ def xy(text: str) -> tuple[float, float]:
 
 
 TASKS_HELP = ("a task file of your own maps (piprl tasks generate), or a shipped task set by name: paper (A–U, the "
-              "default; under --config physical, its targets as that world classes them), physical (those) or "
-              "unseen (the benchmark split)")
+              "default; under --config physical or wan, its targets as that world classes them), physical, wan "
+              "(those) or unseen (the benchmark split)")
 
 
 def maps(text: str) -> str:

@@ -20,12 +20,12 @@ from piprl.world.robot import Pose
 
 TASKS_VERSION = 2  # 2: targets confirmed on radio maps whose walls let 28 GHz through
 TASK_FILE = f"tasks_v{TASKS_VERSION}.json"
-# the task files that ship, by the name --tasks takes: the paper's A–U, the same starts and targets under the
-# physical radio world (their classes relabelled by `piprl tasks relabel`), and the unseen benchmark split
+# the task files that ship, by the name --tasks takes: the paper's A–U, the same starts and targets under each
+# radio world (their classes relabelled by `piprl tasks relabel`), and the unseen benchmark split
 TASK_SETS = {"paper": TASK_FILE, "physical": f"tasks_physical_v{TASKS_VERSION}.json",
-             "unseen": f"tasks_unseen_v{TASKS_VERSION}.json"}
+             "wan": f"tasks_wan_v{TASKS_VERSION}.json", "unseen": f"tasks_unseen_v{TASKS_VERSION}.json"}
 # the sets that hold the paper's starts and targets, each made under its own radio (paper_task_set picks by it)
-PAPER_SETS = ("paper", "physical")
+PAPER_SETS = ("paper", "physical", "wan")
 _LABEL = re.compile(r"[A-Za-z0-9_-]*[A-Za-z_-]")  # a task id is its map's label and a number
 
 

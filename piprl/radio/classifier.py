@@ -21,7 +21,7 @@ LAYER_SIZES = (NUM_INPUTS, 10, 6, 4)
 _DEFAULT = "link_state_classifier.pt"
 # the classifiers that ship beside the default, by the name a settings file's ``classifier:`` may give instead of
 # a path: each radio world's, trained on its own radio maps (a stored run then names it portably)
-SHIPPED = {"physical": "worlds/physical_classifier.pt"}
+SHIPPED = {"physical": "worlds/physical_classifier.pt", "wan": "worlds/wan_classifier.pt"}
 WALK_BACK = [LinkState.LOS, LinkState.NLOS1]  # the classes reverse AoA acts on
 
 

@@ -208,17 +208,18 @@ def test_the_radio_worlds_ship_and_load_by_name():
         load_settings("wann")
 
 
-def test_the_physical_world_carries_its_own_link_state_classifier():
+@pytest.mark.parametrize("world", ["physical", "wan"])
+def test_each_radio_world_carries_its_own_link_state_classifier(world):
     """Its full mode reads link states with a classifier trained on its own radio maps, named beside the file."""
     from piprl.experiments.settings import check_classifier
     from piprl.radio.classifier import LinkStateClassifier, classifier_file
 
-    physical = load_settings("physical")[0]
-    assert physical.classifier == "physical"  # by name, so a stored run's settings load on any checkout
-    assert classifier_file("physical").name == "physical_classifier.pt" and check_classifier(physical)
+    physical = load_settings(world)[0]
+    assert physical.classifier == world  # by name, so a stored run's settings load on any checkout
+    assert classifier_file(world).name == f"{world}_classifier.pt" and check_classifier(physical)
     assert settings_from_dict(settings_to_dict(physical)) == physical
-    assert load_settings(None, ["classifier=physical"])[0].classifier == "physical"
-    assert LinkStateClassifier.load("physical").info["radio_config"] == physical.radio.digest()
+    assert load_settings(None, [f"classifier={world}"])[0].classifier == world
+    assert LinkStateClassifier.load(world).info["radio_config"] == physical.radio.digest()
     with pytest.raises(BadValue, match=r"no such file \S*physicall \(a path, or a shipped classifier.s name: phys"):
         load_settings(None, ["classifier=physicall"])
 

@@ -82,16 +82,17 @@ def test_the_unseen_split_ships_a_task_file_of_its_own():
     assert load_tasks("paper") == load_tasks()
 
 
-def test_the_physical_world_ships_the_papers_targets_as_it_classes_them():
-    """``--config physical`` takes the paper's starts and targets, each target's class read under that world's
+@pytest.mark.parametrize("world", ["physical", "wan"])
+def test_each_radio_world_ships_the_papers_targets_as_it_classes_them(world):
+    """``--config WORLD`` takes the paper's starts and targets, each target's class read under that world's
     radio (``piprl tasks relabel``); the default radio keeps the paper's set."""
     from piprl.experiments.settings import load_settings
     from piprl.navigation.tasks import check_task_radio, paper_task_set, task_file
     from piprl.radio.config import RadioConfig
 
-    radio = load_settings("physical")[0].radio
-    paper, physical = load_tasks("paper"), load_tasks("physical")
-    doc = read_json(task_file("physical"))
+    radio = load_settings(world)[0].radio
+    paper, physical = load_tasks("paper"), load_tasks(world)
+    doc = read_json(task_file(world))
     assert doc["radio_config"] == radio.digest() and doc["relabelled"]["from"] == "tasks_v2.json"
     assert doc["relabelled"]["from_radio_config"] == read_json(task_file("paper"))["radio_config"]
     assert list(physical) == list(paper)
@@ -104,6 +105,6 @@ def test_the_physical_world_ships_the_papers_targets_as_it_classes_them():
             if a.link_state != b.link_state:
                 changed[a.id] = [a.link_state, b.link_state]
     assert changed == doc["relabelled"]["changed"]
-    assert paper_task_set(radio) == "physical" and load_tasks(None, radio) == physical
+    assert paper_task_set(radio) == world and load_tasks(None, radio) == physical
     assert check_task_radio(None, radio)
     assert paper_task_set(RadioConfig()) == "paper" and load_tasks(None, RadioConfig()) == paper

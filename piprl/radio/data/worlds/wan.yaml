@@ -14,3 +14,6 @@ radio:
   max_depth: 6
   samples_per_src: 25000
   ray_elevation_deg: 2.0
+# Full mode's link-state classifier, trained on this world's radio maps of A-O (`piprl radio classifier --train
+# --config wan`; docs/radio.md, "Two radio worlds"): the shipped one by name, wan_classifier.pt here.
+classifier: wan
