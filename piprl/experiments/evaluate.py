@@ -313,9 +313,9 @@ def append_episodes(store: Path, episodes: list[Episode]) -> None:
 
 
 def summarise(episodes: list[Episode]) -> list[dict]:
-    """Per map and class (:func:`~piprl.experiments.summary.report_class`): NPL mean ± std, success rate,
+    """Per map and class (:func:`~piprl.experiments.classes.report_class`): NPL mean ± std, success rate,
     episodes."""
-    from piprl.experiments.summary import CLASSES, report_class
+    from piprl.experiments.classes import CLASSES, report_class
 
     rows = []
     for m in sorted({e.map for e in episodes}):

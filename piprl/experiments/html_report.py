@@ -49,7 +49,7 @@ def target_section(title: str, tasks: list[Task], evaluations: dict, repeats: in
     """A report's table of every target (each agent's mean NPL on it, the target linked to its page) as Markdown
     lines, and the pages, from ``{agent: evaluation_figures(...)}``; ``replays`` is the folder of the episodes of
     ``replay_agent`` with ``seed`` (``TASK.json``) that the pages play."""
-    from piprl.experiments.summary import report_class
+    from piprl.experiments.classes import report_class
 
     note = (f"Each target's page plays {replay_agent}'s episode with seed {seed}." if replay_agent
             else "No episode is recorded for the targets' pages.")
