@@ -12,6 +12,11 @@ a waypoint 2.5 m along the AoA from the same pose estimate. The last line is JSO
 
     python benchmarks/where_actions_go.py --agents piprl,wan --classes 3 --repeats 3
     python benchmarks/where_actions_go.py --agents piprl --checkpoint runs/train/policy.pt --maps P,Q
+    python benchmarks/where_actions_go.py --agents piprl --config wan --classes 0,3 \
+        --checkpoint results/reproduce_wan/train/piprl/policy.pt
+
+``--config`` (a settings file or a radio world) and ``--set`` run the episodes under other settings, on the task
+set made under their radio where one ships.
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ from piprl.world.maps import parse_map_range
 STATES = ("outage", "LOS", "1-NLOS", "2+-NLOS")
 
 
-def _attribute(task_id: str, agent_name: str, checkpoint: str | None, mode: str, seeds: list[int]) -> dict:
+def _attribute(task, agent_name: str, checkpoint: str | None, config, seeds: list[int]) -> dict:
     """Actions by ``(why, estimate, truth)`` over ``seeds`` of one task, with the episodes' totals."""
     import math
 
@@ -39,7 +44,7 @@ def _attribute(task_id: str, agent_name: str, checkpoint: str | None, mode: str,
     from piprl.world.robot import wrap_deg
 
     one_core()
-    env = WinOptionEnv(task_id, mode=mode)
+    env = WinOptionEnv(task, config=config)
     agent = make_agent(agent_name, checkpoint)
     by: collections.Counter = collections.Counter()
     decisions: collections.Counter = collections.Counter()
@@ -79,14 +84,20 @@ def against_reverse_aoa(rows: list[tuple[float, float, float]]) -> dict:
 
 
 def run(agents: list[str], checkpoint: str | None, maps: str, classes: set[int], mode: str, repeats: int,
-        jobs: int) -> dict:
-    tasks = [t.id for e in parse_map_range(maps) for t in load_tasks()[e.label].tasks()
+        jobs: int, config=None) -> dict:
+    """``classes``: the targets' link states at the start as the task set holds them (0: silent there)."""
+    import dataclasses
+
+    from piprl.navigation.simulator import SimConfig
+
+    config = dataclasses.replace(config or SimConfig(), mode=mode)
+    tasks = [t for e in parse_map_range(maps) for t in load_tasks(None, config.radio)[e.label].tasks()
              if t.target.link_state in classes]
     out: dict = {"maps": maps, "classes": sorted(classes), "mode": mode, "repeats": repeats, "agents": {}}
     with ProcessPoolExecutor(jobs) as pool:
         for name in agents:
             ck = checkpoint if name in ("piprl", "nprl") else None
-            parts = list(pool.map(_attribute, tasks, [name] * len(tasks), [ck] * len(tasks), [mode] * len(tasks),
+            parts = list(pool.map(_attribute, tasks, [name] * len(tasks), [ck] * len(tasks), [config] * len(tasks),
                                   [list(range(repeats))] * len(tasks)))
             by = sum((p["by"] for p in parts), collections.Counter())
             total, fewest = sum(p["actions"] for p in parts), sum(p["fewest"] for p in parts)
@@ -123,11 +134,16 @@ if __name__ == "__main__":
     ap.add_argument("--agents", default="piprl,wan", help="comma-separated agent names (piprl evaluate's)")
     ap.add_argument("--checkpoint", help="a policy.pt for piprl/nprl (default: the shipped one)")
     ap.add_argument("--maps", default="P-U")
-    ap.add_argument("--classes", default="3", help="link-state classes of the targets: 1 LOS, 2 1-NLOS, 3 2+-NLOS")
+    ap.add_argument("--classes", default="3", help="link-state classes of the targets: 1 LOS, 2 1-NLOS, 3 2+-NLOS, "
+                                                   "0 silent at the start")
     ap.add_argument("--mode", default="full", choices=("full", "fast"))
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--config", default=None, help="a settings file or a radio world (physical, wan)")
+    ap.add_argument("--set", action="append", default=[], dest="settings", metavar="KEY=VALUE")
     args = ap.parse_args()
+    from piprl.experiments.settings import load_settings
+
     classes = {int(c) for c in args.classes.split(",")}
     print(json.dumps(run(args.agents.split(","), args.checkpoint, args.maps, classes, args.mode, args.repeats,
-                         args.jobs)))
+                         args.jobs, load_settings(args.config, args.settings)[0])))
