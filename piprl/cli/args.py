@@ -114,19 +114,20 @@ def add_settings_options(parser: argparse.ArgumentParser) -> None:
                              "(repeatable)")
 
 
-def settings_of(args: argparse.Namespace):
+def settings_of(args: argparse.Namespace, classifier_exists: bool = True):
     """The simulator and radio settings ``--config`` and ``--set`` give (defaults for the rest), and the nested
-    data given; the whole file is checked, its learner, training and evaluation sections too."""
-    run, given = run_config_of(args)
+    data given; the whole file is checked, its learner, training and evaluation sections too
+    (``classifier_exists``: :func:`~piprl.experiments.settings.load_settings`)."""
+    run, given = run_config_of(args, classifier_exists)
     return run.sim, given
 
 
-def run_config_of(args: argparse.Namespace):
+def run_config_of(args: argparse.Namespace, classifier_exists: bool = True):
     """Every setting ``--config`` and ``--set`` give (:class:`~piprl.experiments.run_config.RunConfig`), and the
     nested data given."""
     from piprl.experiments.run_config import load_run_config
 
-    return load_run_config(getattr(args, "config", None), getattr(args, "settings", []))
+    return load_run_config(getattr(args, "config", None), getattr(args, "settings", []), classifier_exists)
 
 
 def settings_command(args: argparse.Namespace) -> str:

@@ -94,7 +94,7 @@ def _classifier(args: argparse.Namespace) -> int:
     from piprl.radio.training import evaluate, fit, sample_estimates
     from piprl.world import load_scene
 
-    sim = settings_of(args)[0]
+    sim = settings_of(args, classifier_exists=not args.train)[0]  # --train makes the classifier the settings name
     config = sim.radio
     cache = Path(args.cache_dir) if args.cache_dir else None
 

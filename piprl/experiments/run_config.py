@@ -102,10 +102,12 @@ def run_config_from_dict(data: Any, source: str = "settings") -> RunConfig:
     return RunConfig(sim=sim, **parts)
 
 
-def load_run_config(path: str | Path | None = None, overrides: Sequence[str] = ()) -> tuple[RunConfig, dict]:
+def load_run_config(path: str | Path | None = None, overrides: Sequence[str] = (), classifier_exists: bool = True
+                    ) -> tuple[RunConfig, dict]:
     """Every setting of ``path`` (a YAML file, or None for the defaults) with ``overrides`` (``KEY=VALUE``) on
-    top; returns them and the nested data that was given, so a caller can tell a default from a choice."""
-    sim, given = settings.load_settings(path, overrides)  # the simulator's part, its classifier's path resolved
+    top; returns them and the nested data that was given, so a caller can tell a default from a choice
+    (``classifier_exists``: :func:`~piprl.experiments.settings.load_settings`)."""
+    sim, given = settings.load_settings(path, overrides, classifier_exists)  # its classifier's path resolved
     source = f"{path} with --set" if path is not None and overrides else str(path) if path else "--set"
     run = run_config_from_dict({**{k: v for k, v in given.items() if k in SECTIONS}}, source)
     return replace(run, sim=sim), given

@@ -126,10 +126,12 @@ def settings_file(path: str | Path) -> Path:
                    f"ship: {', '.join(worlds)})")
 
 
-def load_settings(path: str | Path | None = None, overrides: Sequence[str] = ()) -> tuple[SimConfig, dict]:
+def load_settings(path: str | Path | None = None, overrides: Sequence[str] = (), classifier_exists: bool = True
+                  ) -> tuple[SimConfig, dict]:
     """The settings of ``path`` (a YAML file, a bundled radio world's name, or None for the defaults) with
     ``overrides`` (``KEY=VALUE``) on top; returns them and the nested data that was given, so a caller can tell
-    a default from a choice."""
+    a default from a choice. A ``classifier`` that names no file is refused, unless ``classifier_exists`` is
+    False: training the classifier a settings file names (``piprl radio classifier --train``) makes it."""
     path = settings_file(path) if path is not None else None
     given = read_settings_file(path) if path is not None else {}
     from piprl.radio.classifier import SHIPPED, classifier_file
@@ -142,7 +144,7 @@ def load_settings(path: str | Path | None = None, overrides: Sequence[str] = ())
     given = _merge(given, over)
     source = f"{path} with --set" if path is not None and overrides else str(path) if path else "--set"
     config = settings_from_dict(given, source)
-    if config.classifier is not None and not classifier_file(config.classifier).is_file():
+    if classifier_exists and config.classifier is not None and not classifier_file(config.classifier).is_file():
         raise BadValue(f"{source}: classifier: no such file {config.classifier} (a path, or a shipped classifier's "
                        f"name: {', '.join(SHIPPED)})")
     return config, given

@@ -230,13 +230,23 @@ def test_gymnasium_makes_an_environment_of_a_users_task(building):
 
 
 def test_a_classifier_trained_on_a_users_task_file(building, tmp_path, capsys):
+    """The settings file may name the classifier before it exists: training it is how it comes to."""
+    from piprl.experiments.settings import load_settings
     from piprl.radio.classifier import LinkStateClassifier
 
-    out = tmp_path / "weights.pt"
+    out, run = tmp_path / "weights.pt", tmp_path / "run.yaml"
+    run.write_text("classifier: weights.pt\n")
+    with pytest.raises(ValueError, match="classifier: no such file"):
+        load_settings(run)
     assert main(["radio", "classifier", "--train", "--tasks", str(building / "tasks.json"), "--train-maps", "offices",
-                 "--test-maps", "offices", "--per-map", "40", "--out", str(out)]) == 0
+                 "--test-maps", "offices", "--per-map", "40", "--out", str(out), "--config", str(run)]) == 0
     assert "link-state classifier on maps offices: accuracy" in capsys.readouterr().out
     assert f"--tasks {building / 'tasks.json'} --train-maps offices" in LinkStateClassifier.load(out).info["command"]
+    assert load_settings(run)[0].classifier == str(out)
+    capsys.readouterr()
+    assert main(["radio", "classifier", "--report", "--tasks", str(building / "tasks.json"), "--config", str(run),
+                 "--set", "classifier=none.pt"]) != 0  # reporting on a classifier needs it
+    assert "classifier: no such file" in capsys.readouterr().err
 
 
 def test_a_map_that_holds_no_task_set_is_left_out_and_recorded(tmp_path, capsys):
