@@ -127,7 +127,7 @@ class JobQueue:
             self.workers = backend.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         else:
             self.workers = min(backend.workers or os.cpu_count() or 1, most_jobs or 1 << 30)
-            if self.workers > 1 or (fresh_process and (most_jobs or 2) > 1):
+            if self.workers > 1 or (fresh_process and (most_jobs is None or most_jobs > 1)):
                 # spawn, not fork: a parent that has loaded Dr.Jit's LLVM or PyTorch's thread pools cannot be
                 # forked safely
                 # each worker ends with this process (the pool starts them from the thread that submits)

@@ -23,7 +23,6 @@ from piprl.jobs import Backend, one_core, run_jobs
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
 from piprl.navigation.tasks import Task, check_task_radio, load_tasks, select_map_tasks, split_task_id
-from piprl.radio.classifier import CLASS_NAMES
 from piprl.radio.features import AOA, LINK_STATE, MISSING_SNR_DB, PATH_SNR
 
 
@@ -350,25 +349,27 @@ def read_episodes_csv(path: Path) -> list[Episode]:
 
 def write_reports(episodes: list[Episode], out_dir: Path, config: dict) -> dict[str, Path]:
     """``npl.md`` (the table), ``episodes.csv`` and ``npl.json`` (table, episodes, configuration, seeds)."""
+    from piprl.experiments.classes import CLASSES
+
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = summarise(episodes)
     maps = sorted({r["map"] for r in rows})
     lines = [f"# NPL of {config['agent']} ({config['mode']} mode, {config['repeats']} repeats per target)", "",
-             "| map | " + " | ".join(f"{c} NPL" for c in CLASS_NAMES[1:]) + " | success |",
+             "| map | " + " | ".join(f"{c} NPL" for c in CLASSES) + " | success |",
              "|---|" + "---|" * 4]
     for m in maps:
         cells = []
-        for c in CLASS_NAMES[1:]:
+        for c in CLASSES:
             r = next((r for r in rows if r["map"] == m and r["class"] == c), None)
             cells.append(f"{r['npl_mean']:.2f} ± {r['npl_std']:.2f}" if r else "-")
         sel = [e for e in episodes if e.map == m]
         lines.append(f"| {m} | " + " | ".join(cells) + f" | {np.mean([e.success for e in sel]):.0%} |")
     if any("oracle_npl_mean" in r for r in rows):
         lines += ["", "Against the known-target oracle on the same tasks and seeds (actions / oracle's actions):", "",
-                  "| map | " + " | ".join(f"{c} / oracle" for c in CLASS_NAMES[1:]) + " |", "|---|" + "---|" * 3]
+                  "| map | " + " | ".join(f"{c} / oracle" for c in CLASSES) + " |", "|---|" + "---|" * 3]
         for m in maps:
             cells = []
-            for c in CLASS_NAMES[1:]:
+            for c in CLASSES:
                 r = next((r for r in rows if r["map"] == m and r["class"] == c and "oracle_npl_mean" in r), None)
                 cells.append(f"{r['oracle_npl_mean']:.2f} ± {r['oracle_npl_std']:.2f}" if r else "-")
             lines.append(f"| {m} | " + " | ".join(cells) + " |")

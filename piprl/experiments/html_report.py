@@ -15,7 +15,7 @@ from pathlib import Path
 from piprl.files import write_atomically
 from piprl.navigation.tasks import Task
 
-_ASSETS = ("style.css", "player.js")
+_STYLE, _PLAYER = "style.css", "player.js"
 
 
 @dataclass(frozen=True)
@@ -98,7 +98,7 @@ def write_html_report(folder: Path, title: str, markdown_text: str, targets: lis
     import markdown
 
     folder.mkdir(parents=True, exist_ok=True)
-    for name in _ASSETS if targets else _ASSETS[:1]:  # the player only where a target page plays an episode
+    for name in (_STYLE, _PLAYER) if targets else (_STYLE,):  # the player only where a page plays an episode
         write_atomically(folder / name, lambda f, n=name: f.write(_asset(n).encode()))
     body = _accessible(markdown.markdown(markdown_text, extensions=["tables"], output_format="html"))
     index = folder / "index.html"
@@ -148,7 +148,7 @@ def _write_target(folder: Path, report_title: str, page: TargetPage, code: str) 
     body = _render("target.html", **context)
     _write(folder / target_link(t.id), _render("page.html", title=f"{t.id}: {report_title}", report_title=report_title,
                                                crumb=f"target {t.id}", root="../", body=body, code=code,
-                                               script="player.js" if replay is not None else None))
+                                               script=_PLAYER if replay is not None else None))
 
 
 def _star(x: float, y: float, r: float) -> str:
