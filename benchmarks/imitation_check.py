@@ -12,6 +12,7 @@ of P–U in full mode beside reverse AoA and the oracle. Prints a table and, las
 
     python benchmarks/imitation_check.py --repeats 3
     python benchmarks/imitation_check.py --encodings trig-world deg-scaled --repeats 3 --jobs 1
+    python benchmarks/imitation_check.py --waypoint-to-wall
 """
 
 from __future__ import annotations
@@ -35,9 +36,10 @@ def teacher_heading(obs: np.ndarray) -> int | None:
     return int(np.argmin(np.abs(off)))
 
 
-def collect(encoding_name: str, episodes: int, epsilon: float, seed: int) -> list[dict]:
+def collect(encoding_name: str, episodes: int, epsilon: float, seed: int, to_wall: bool = False) -> list[dict]:
     """``episodes`` teacher-walked episodes per LOS task of A–O in fast mode: per episode the network's inputs
-    ``(T, size)`` and the teacher's headings ``(T,)`` (-1 where no path was heard: no label there)."""
+    ``(T, size)`` and the teacher's headings ``(T,)`` (-1 where no path was heard: no label there). ``to_wall``:
+    every waypoint stops at the wall (``LearnerConfig.waypoint_to_wall``), as the cloned network's will."""
     from tqdm import tqdm
 
     from piprl.agents.encoding import encoding, headings_deg
@@ -52,7 +54,7 @@ def collect(encoding_name: str, episodes: int, epsilon: float, seed: int) -> lis
         for task in tasks:
             env = WinOptionEnv(task, config=SimConfig(mode="fast"))
             for _ in range(episodes):
-                obs, info = env.reset(seed=int(rng.integers(2**31)))
+                obs, info = env.reset(seed=int(rng.integers(2**31)), options={"waypoint_to_wall": to_wall})
                 inputs, labels, done = [], [], False
                 while not done:
                     label = teacher_heading(obs)
@@ -66,7 +68,7 @@ def collect(encoding_name: str, episodes: int, epsilon: float, seed: int) -> lis
     return out
 
 
-def fit(encoding_name: str, data: list[dict], epochs: int, seed: int, out: Path) -> Path:
+def fit(encoding_name: str, data: list[dict], epochs: int, seed: int, out: Path, to_wall: bool = False) -> Path:
     """NPRL's recurrent actor-critic (the learner's own, same size and initialisation as PPO's) fitted to the
     teacher's headings by cross-entropy, whole episodes 32 at a time; saved as a policy, whose path it returns."""
     import torch
@@ -77,7 +79,8 @@ def fit(encoding_name: str, data: list[dict], epochs: int, seed: int, out: Path)
     from piprl.experiments.checkpoints import atomic_save
     from piprl.experiments.train import TrainConfig
 
-    config = TrainConfig(learner=LearnerConfig(agent="nprl", encoding=encoding_name, seed=seed),
+    config = TrainConfig(learner=LearnerConfig(agent="nprl", encoding=encoding_name, seed=seed,
+                                               waypoint_to_wall=to_wall),
                          tasks=los_tasks(TRAIN_MAPS), rotation_tasks=0)
     model = Learner(config.learner).model
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
@@ -121,17 +124,18 @@ def fit(encoding_name: str, data: list[dict], epochs: int, seed: int, out: Path)
 
 
 def run(encodings: list[str], episodes: int, epsilon: float, epochs: int, repeats: int, out: Path, seed: int,
-        jobs: int) -> dict:
+        jobs: int, to_wall: bool = False) -> dict:
     oracle = evaluate_los("oracle", None, repeats, out / "eval" / "oracle", jobs)
     reverse_aoa = evaluate_los("piprl", None, repeats, out / "eval" / "piprl", jobs, oracle)
     rows = {"oracle": summary(oracle), "reverse AoA (piprl)": summary(reverse_aoa)}
     for name in encodings:
-        folder = out / "train" / name
+        label = name + ("-to-wall" if to_wall else "")
+        folder = out / "train" / label
         if not (folder / "policy.pt").exists():
-            fit(name, collect(name, episodes, epsilon, seed), epochs, seed, folder)
+            fit(name, collect(name, episodes, epsilon, seed, to_wall), epochs, seed, folder, to_wall)
         fitted = json.loads((folder / "policy.json").read_text())["fit"]
-        rows[f"nprl cloned, {name}"] = {
-            **summary(evaluate_los("nprl", folder / "policy.pt", repeats, out / "eval" / f"nprl-{name}", jobs,
+        rows[f"nprl cloned, {label}"] = {
+            **summary(evaluate_los("nprl", folder / "policy.pt", repeats, out / "eval" / f"nprl-{label}", jobs,
                                    oracle), reverse_aoa),
             "train_mode_agreement": round(fitted["train_mode_agreement"], 3)}
     return {"train": f"reverse AoA's headings on {los_tasks(TRAIN_MAPS)}, fast mode, {episodes} episodes per task, "
@@ -150,12 +154,14 @@ def main() -> None:
     p.add_argument("--epsilon", type=float, default=0.3, help="share of the teacher's decisions taken at random")
     p.add_argument("--epochs", type=int, default=200)
     p.add_argument("--repeats", type=int, default=3, help="evaluation repeats per LOS test target")
+    p.add_argument("--waypoint-to-wall", action="store_true",
+                   help="teacher and network put their waypoints at the wall (LearnerConfig.waypoint_to_wall)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--out", type=Path, default=Path("runs/imitation_check"))
     args = p.parse_args()
     result = run(args.encodings, args.episodes, args.epsilon, args.epochs, args.repeats, args.out, args.seed,
-                 args.jobs)
+                 args.jobs, args.waypoint_to_wall)
     print(f"{result['train']}; tested on {result['test']}")
     print(f"{'agent':<32} {'LOS NPL [95 %]':>20} {'found':>6}  {'minus reverse AoA':<22} mode = teacher's (train)")
     for name, r in result["rows"].items():

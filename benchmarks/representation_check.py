@@ -33,9 +33,9 @@ def los_tasks(maps: str) -> str:
 
 
 def learner_config(variant: str, seed: int):
-    """A variant ``ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M]`` as its learner
+    """A variant ``ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M][:to-wall]`` as its learner
     configuration and order (``turn``: ``LearnerConfig.turn_world``; ``actions``: ``LearnerConfig.action_cost_m``,
-    metres of cost per low-level action)."""
+    metres of cost per low-level action; ``to-wall``: ``LearnerConfig.waypoint_to_wall``)."""
     from dataclasses import replace
 
     from piprl.agents.learner import LearnerConfig
@@ -52,6 +52,8 @@ def learner_config(variant: str, seed: int):
             learner = replace(learner, turn_world=True)
         elif key == "actions":
             learner = replace(learner, action_cost_m=float(value))
+        elif key == "to-wall" and not value:
+            learner = replace(learner, waypoint_to_wall=True)
         elif key == "order" and value in ("protocol", "interleaved"):
             order = value
         else:
@@ -161,7 +163,7 @@ def main() -> None:
     torch.set_num_threads(1)
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--variants", nargs="+", default=["trig-world", "deg-scaled"],
-                   help="ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M] "
+                   help="ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M][:to-wall] "
                         "(the learner's defaults otherwise)")
     p.add_argument("--episodes", type=int, default=100, help="training episodes per LOS task")
     p.add_argument("--repeats", type=int, default=3, help="evaluation repeats per LOS test target")

@@ -83,6 +83,11 @@ def meta_program(config: LearnerConfig) -> Program | None:
         return load_program(Path(folder) / config.program[0][0])
 
 
+def reset_options(config: LearnerConfig) -> dict:
+    """The environment's reset options a learner's episodes run with, in training and evaluation alike."""
+    return {"waypoint_to_wall": True} if config.waypoint_to_wall else {}
+
+
 def agent_name(config: LearnerConfig) -> str:
     """``piprl``, ``piprl-no-snr``, ``piprl-no-link-state``, ``nprl``, or ``piprl-`` and the stem of the
     learner's own meta-program file (``piprl-my_meta``)."""
@@ -124,6 +129,11 @@ class LearnerConfig:
             close), while NPL counts every action, the turns of a heading that swings among them. 0.25 prices an
             action as a forward step. Both losses see it; the episode logs' ``policy_return_m`` stays the
             paper's cost. The paper's cost is 0, the default.
+        waypoint_to_wall: the neural policy's waypoint stops where the free run along its heading ends, as
+            reverse AoA's does (``min(D, aoa_clearance)``), instead of 2.5 m along it whatever is in the way:
+            every episode, in training and evaluation, resets its environment with the option
+            ``waypoint_to_wall`` (:class:`~piprl.navigation.envs.WinWaypointEnv`). The paper's waypoint is
+            2.5 m along the angle, the default.
     """
 
     agent: str = "piprl"
@@ -136,6 +146,7 @@ class LearnerConfig:
     encoding: str = DEFAULT_ENCODING
     turn_world: bool = False
     action_cost_m: float = 0.0
+    waypoint_to_wall: bool = False
 
     RANGES: ClassVar[dict[str, Range]] = {"rollout_steps": whole(1, 1_000_000), "seq_len": whole(1, 10_000),
                                           "seed": SEED_RANGE, "action_cost_m": Range(0.0, 10.0)}
@@ -146,6 +157,9 @@ class LearnerConfig:
         if not isinstance(self.ppo, PPOConfig):
             raise BadValue(f"LearnerConfig.ppo: must be PPO settings, got {brief(self.ppo)}")
         check_ranges(self, self.RANGES)
+        for flag in ("turn_world", "waypoint_to_wall"):
+            if not isinstance(getattr(self, flag), bool):
+                raise BadValue(f"LearnerConfig.{flag}: true or false, got {brief(getattr(self, flag))}")
         if self.program is not None:
             if self.agent != "piprl":
                 raise BadValue("LearnerConfig.program: a meta-program guides PiPRL; NPRL runs without one")
@@ -231,7 +245,7 @@ class Learner:
 
     def begin(self, env: WinOptionEnv, seed: int) -> Slot:
         """Start an episode on ``env`` from ``env.reset(seed=seed)``."""
-        obs, info = env.reset(seed=seed)
+        obs, info = env.reset(seed=seed, options=reset_options(self.config))
         turn = int(self.rng.integers(NUM_ANGLES)) if self.config.turn_world else 0
         return Slot(env, obs, info, self.model.initial_state(1), turn=turn)
 

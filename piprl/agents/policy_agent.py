@@ -9,7 +9,15 @@ import numpy as np
 
 from piprl.agents.decision import Decider, Decision
 from piprl.agents.encoding import encoding
-from piprl.agents.learner import MAIN_POLICY, NUM_ANGLES, LearnerConfig, agent_name, meta_program, model_weights
+from piprl.agents.learner import (
+    MAIN_POLICY,
+    NUM_ANGLES,
+    LearnerConfig,
+    agent_name,
+    meta_program,
+    model_weights,
+    reset_options,
+)
 from piprl.agents.ppo import RecurrentActorCritic
 from piprl.errors import BadValue
 from piprl.files import InputFileError, brief, clip, load_weights
@@ -71,6 +79,7 @@ class PolicyAgent:
     def __init__(self, path: str | Path):
         self.model, self.config, self.meta = load_policy(path)
         self.name = agent_name(self.config)
+        self.reset_options = reset_options(self.config)  # the waypoint rule it was trained with
         self.decider = Decider(self.model, encoding(self.config.encoding), meta_program(self.config), 0.0,
                                MAIN_POLICY)
 

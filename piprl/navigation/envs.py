@@ -69,15 +69,16 @@ class _WinEnv(gym.Env):
 
     def _start_episode(self, options: dict | None) -> None:
         options = dict(options or {})
-        unknown = set(options) - {"reveal_target", "option_actions"}
+        unknown = set(options) - {"reveal_target", "option_actions", "waypoint_to_wall"}
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; this environment takes 'reveal_target' "
-                             "(bool) and 'option_actions' (int)")
+                             "(bool), 'option_actions' (int) and 'waypoint_to_wall' (bool)")
         budget = options.get("option_actions")
         if budget is not None and (isinstance(budget, bool) or not isinstance(budget, int | np.integer)
                                    or budget < 1):
             raise ValueError(f"option_actions must be a positive whole number of actions, got {budget!r}")
         self._reveal = bool(options.get("reveal_target", False))
+        self._to_wall = bool(options.get("waypoint_to_wall", False))
         self._last_waypoint = None
         self._option_actions = int(budget) if budget is not None else None
         self.sim.reset(self.np_random)
@@ -102,6 +103,9 @@ class _WinEnv(gym.Env):
         return info
 
 
+WALL_MIN_STEP_M = 0.5  # reverse AoA's MIN_STEP: a shorter free run is no step, so the waypoint stays whole
+
+
 class WinWaypointEnv(_WinEnv):
     """Choose a waypoint angle; the visual-control Option drives there.
 
@@ -118,7 +122,10 @@ class WinWaypointEnv(_WinEnv):
     the low-level actions and how the Option ended; and, for records and scoring only, the true pose
     (``true_pose``), the episode's ``npl`` and true path at the end. Reset options: ``reveal_target`` puts
     the transmitter's position in every ``info`` (``target_xy_m``, for the known-target oracle);
-    ``option_actions`` caps each Option at that many low-level actions (default 40).
+    ``option_actions`` caps each Option at that many low-level actions (default 40); ``waypoint_to_wall``
+    stops an angle's waypoint where the robot's free run along the angle on its planner's map ends, when that
+    run is at least :data:`WALL_MIN_STEP_M` and shorter than ``waypoint_m`` (reverse AoA's ``min(D,
+    aoa_clearance)`` for any angle; a shorter run keeps the full waypoint, for the planner to drive round).
 
     ``task`` is a task id of the shipped task file, or of ``tasks_file`` (``piprl tasks generate``), or a
     :class:`~piprl.navigation.tasks.Task`; ``plan`` overrides the task's floor plan.
@@ -142,10 +149,16 @@ class WinWaypointEnv(_WinEnv):
         return _features(feats), {**self._episode_info(0), "program_state": self.program_state(feats, feats)}
 
     def waypoint(self, angle_deg: float) -> tuple[float, float]:
-        """The waypoint ``waypoint_m`` along ``angle_deg`` (world frame) from the pose estimate, m."""
+        """The waypoint ``waypoint_m`` along ``angle_deg`` (world frame) from the pose estimate (nearer, at the
+        wall, with the reset option ``waypoint_to_wall``), m."""
         p = self.sim.pose_estimate
+        reach_m = self.waypoint_m
+        if self._to_wall:
+            free_m = self.sim.clearance_m(angle_deg, max_m=self.waypoint_m)
+            if free_m >= WALL_MIN_STEP_M:
+                reach_m = min(reach_m, free_m)
         th = math.radians(angle_deg)
-        return p.x_m + self.waypoint_m * math.cos(th), p.y_m + self.waypoint_m * math.sin(th)
+        return p.x_m + reach_m * math.cos(th), p.y_m + reach_m * math.sin(th)
 
     def step(self, action):
         angle = float(WAYPOINT_ANGLES_DEG[int(action)])
@@ -278,8 +291,9 @@ class WinLowLevelEnv(_WinEnv):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        if options and "option_actions" in options:
-            raise ValueError("option_actions caps the waypoint Option; the low-level environment has none")
+        for name in ("option_actions", "waypoint_to_wall"):
+            if options and name in options:
+                raise ValueError(f"{name} shapes the waypoint Option; the low-level environment has none")
         self._start_episode(options)
         p = self.sim.robot.pose
         self._dist = self.sim.distance_to_target_m(p.x_m, p.y_m)

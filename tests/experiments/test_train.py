@@ -82,6 +82,20 @@ def test_policy_file_loads_safely_and_drives(tmp_path):
     assert (ep.actions <= 60 and ep.npl >= 1.0) or not ep.success
 
 
+def test_a_policy_trained_with_its_waypoints_at_the_wall_evaluates_with_them_there(tmp_path):
+    learner = LearnerConfig(agent="nprl", waypoint_to_wall=True)
+    Trainer(TrainConfig(learner=learner, tasks="U7", max_episodes=1, horizon=40, rotation_tasks=0), tmp_path
+            ).run(progress=False)
+    agent = PolicyAgent(tmp_path / "policy.pt")
+    assert agent.config.waypoint_to_wall and agent.reset_options == {"waypoint_to_wall": True}
+    env = WinOptionEnv("U7", mode="fast", config=SimConfig(mode="fast", horizon=40))
+    run_episode(env, agent, seed=0)
+    assert env._to_wall  # evaluate's episode reset the environment with the policy's waypoint rule
+    assert LearnerConfig().waypoint_to_wall is False  # the paper's waypoint, 2.5 m along the angle
+    with pytest.raises(ValueError, match="waypoint_to_wall: true or false"):
+        LearnerConfig(waypoint_to_wall="yes")
+
+
 def test_nothing_is_overwritten_and_a_different_config_does_not_resume(tmp_path):
     Trainer(SMALL, tmp_path).run(progress=False, max_episodes=1)
     with pytest.raises(InputError, match="--resume"):

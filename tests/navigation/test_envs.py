@@ -12,6 +12,7 @@ from piprl.agents.baselines import WanAgent
 from piprl.experiments.evaluate import run_episode
 from piprl.navigation.envs import EXPLORE, WAYPOINT, WinLowLevelEnv, WinOptionEnv, WinWaypointEnv
 from piprl.navigation.tasks import Target, Task
+from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 from piprl.world import CellClass, FloorPlan, Pose
 from tests.conftest import box_room
 
@@ -132,6 +133,32 @@ def test_reset_options_reveal_the_target_and_cap_the_option():
             env.reset(seed=0, options=bad)
     with pytest.raises(ValueError, match="two finite coordinates"):
         env.step((WAYPOINT, np.array([np.nan, 1.0])))
+
+
+def test_waypoint_to_wall_stops_an_angles_waypoint_at_the_wall_and_only_when_asked():
+    plan = box_room(121, 61)  # 6 m × 3 m; the east wall's inner face at x 5.925 m
+    env = WinOptionEnv(corridor_task(plan, Pose(4.5, -1.5, 0.0), (1.0, -1.5)), mode="fast", plan=plan)
+    east, west = (int(np.flatnonzero(WAYPOINT_ANGLES_DEG == a)[0]) for a in (0.0, 180.0))
+    env.reset(seed=0)
+    x0, y0 = env.sim.pose_estimate.x_m, env.sim.pose_estimate.y_m
+    assert env.waypoint(0.0) == pytest.approx((x0 + 2.5, y0))  # the paper's waypoint: 2.5 m, wall or not
+    env.reset(seed=0, options={"waypoint_to_wall": True})
+    free_m = env.sim.clearance_m(0.0, max_m=2.5)
+    assert 1.0 < free_m < 1.45  # the robot's disc stops 0.1 m short of the face
+    assert env.waypoint(0.0) == pytest.approx((x0 + free_m, y0))
+    assert env.waypoint(180.0) == pytest.approx((x0 - 2.5, y0))  # an open run keeps the whole step
+    *_, info = env.step((0, east))
+    assert info["waypoint_xy_m"][0] < 5.925
+    env.reset(seed=0)
+    *_, info = env.step((0, west))  # options hold for one episode
+    assert info["waypoint_xy_m"][0] == pytest.approx(x0 - 2.5, abs=0.01)
+    near = WinOptionEnv(corridor_task(plan, Pose(5.5, -1.5, 0.0), (1.0, -1.5)), mode="fast", plan=plan)
+    near.reset(seed=0, options={"waypoint_to_wall": True})
+    assert near.sim.clearance_m(0.0) < 0.5  # no step left: the whole waypoint, for the planner to drive round
+    assert near.waypoint(0.0)[0] == pytest.approx(near.sim.pose_estimate.x_m + 2.5)
+    with pytest.raises(ValueError, match="low-level environment has none"):
+        WinLowLevelEnv(corridor_task(plan, Pose(4.5, -1.5, 0.0), (1.0, -1.5)), mode="fast", plan=plan).reset(
+            seed=0, options={"waypoint_to_wall": True})
 
 
 def test_the_detector_sees_a_target_in_view_and_places_it():
