@@ -33,15 +33,17 @@ def los_tasks(maps: str) -> str:
 
 
 def learner_config(variant: str, seed: int):
-    """A variant ``ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M][:to-wall]`` as its learner
-    configuration and order (``turn``: ``LearnerConfig.turn_world``; ``actions``: ``LearnerConfig.action_cost_m``,
-    metres of cost per low-level action; ``to-wall``: ``LearnerConfig.waypoint_to_wall``)."""
+    """A variant ``ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M][:to-wall][:init=POLICY]``
+    as its learner configuration, order and starting weights (``turn``: ``LearnerConfig.turn_world``; ``actions``:
+    ``LearnerConfig.action_cost_m``, metres of cost per low-level action; ``to-wall``:
+    ``LearnerConfig.waypoint_to_wall``; ``init``: PPO starts from that policy's network, for example one
+    ``benchmarks/imitation_check.py`` cloned from reverse AoA, instead of a fresh one)."""
     from dataclasses import replace
 
     from piprl.agents.learner import LearnerConfig
 
     encoding, *options = variant.split(":")
-    learner, order = LearnerConfig(agent="nprl", encoding=encoding, seed=seed), "protocol"
+    learner, order, init = LearnerConfig(agent="nprl", encoding=encoding, seed=seed), "protocol", None
     for option in options:
         key, _, value = option.partition("=")
         if key == "scale":
@@ -54,11 +56,25 @@ def learner_config(variant: str, seed: int):
             learner = replace(learner, action_cost_m=float(value))
         elif key == "to-wall" and not value:
             learner = replace(learner, waypoint_to_wall=True)
+        elif key == "init" and value:
+            init = Path(value)
         elif key == "order" and value in ("protocol", "interleaved"):
             order = value
         else:
             raise SystemExit(f"variant {variant!r}: unknown option {option!r}")
-    return learner, order
+    return learner, order, init
+
+
+def _start_from(learner, init: Path | None) -> None:
+    """Put a policy's network into a fresh learner (same encoding and size, or the policy is refused)."""
+    if init is None:
+        return
+    from piprl.agents.policy_agent import load_policy
+
+    model, config, _ = load_policy(init)
+    if config.encoding != learner.config.encoding:
+        raise SystemExit(f"{init} reads {config.encoding}, the variant {learner.config.encoding}")
+    learner.model.load_state_dict(model.state_dict())
 
 
 def train(variant: str, episodes: int, seed: int, out: Path) -> Path:
@@ -67,23 +83,26 @@ def train(variant: str, episodes: int, seed: int, out: Path) -> Path:
     random (seeded), four side by side."""
     from piprl.experiments.train import TrainConfig, Trainer
 
-    learner, order = learner_config(variant, seed)
+    learner, order, init = learner_config(variant, seed)
     config = TrainConfig(learner=learner, tasks=los_tasks(TRAIN_MAPS), max_episodes=episodes,
                          min_episodes=episodes, rotation_tasks=0)
     done = out / "policy.json"
     if done.exists() and json.loads(done.read_text()).get("complete"):
         return out / "policy.pt"
     if order == "protocol":
-        Trainer(config, out, command=f"representation check ({variant})", resume=(out / "checkpoint.pt").exists()
-                ).run(progress=True)
+        resume = (out / "checkpoint.pt").exists()
+        trainer = Trainer(config, out, command=f"representation check ({variant})", resume=resume)
+        if not resume:  # a resumed run holds its own weights
+            _start_from(trainer.learner, init)
+        trainer.run(progress=True)
     else:
         from piprl.experiments.train import select_tasks
 
-        _train_interleaved(config, episodes * len(select_tasks(config.tasks)), seed, out, variant)
+        _train_interleaved(config, episodes * len(select_tasks(config.tasks)), seed, out, variant, init)
     return out / "policy.pt"
 
 
-def _train_interleaved(config, total: int, seed: int, out: Path, variant: str) -> None:
+def _train_interleaved(config, total: int, seed: int, out: Path, variant: str, init: Path | None) -> None:
     from tqdm import tqdm
 
     from piprl.agents.learner import Learner
@@ -95,6 +114,7 @@ def _train_interleaved(config, total: int, seed: int, out: Path, variant: str) -
 
     tasks, rng = select_tasks(config.tasks), np.random.default_rng([seed, 3])
     learner = Learner(config.learner)
+    _start_from(learner, init)
     envs: list[dict] = [{} for _ in range(config.num_envs)]
 
     def begin(i: int):
@@ -149,7 +169,7 @@ def run(variants: list[str], episodes: int, repeats: int, out: Path, seed: int =
     reverse_aoa = evaluate_los("piprl", None, repeats, out / "eval" / "piprl", jobs, oracle)
     rows = {"oracle": summary(oracle), "reverse AoA (piprl)": summary(reverse_aoa)}
     for variant in variants:
-        name = variant.replace(":", "_").replace("=", "")
+        name = variant.replace(":", "_").replace("=", "").replace("/", "-")
         policy = train(variant, episodes, seed, out / "train" / name)
         rows[f"nprl, {variant}"] = summary(evaluate_los("nprl", policy, repeats, out / "eval" / f"nprl-{name}", jobs,
                                                         oracle), reverse_aoa)
@@ -163,7 +183,7 @@ def main() -> None:
     torch.set_num_threads(1)
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--variants", nargs="+", default=["trig-world", "deg-scaled"],
-                   help="ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M][:to-wall] "
+                   help="ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M][:to-wall][:init=POLICY] "
                         "(the learner's defaults otherwise)")
     p.add_argument("--episodes", type=int, default=100, help="training episodes per LOS task")
     p.add_argument("--repeats", type=int, default=3, help="evaluation repeats per LOS test target")
