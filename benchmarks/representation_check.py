@@ -33,10 +33,11 @@ def los_tasks(maps: str) -> str:
 
 
 def learner_config(variant: str, seed: int):
-    """A variant ``ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M][:to-wall][:init=POLICY]``
-    as its learner configuration, order and starting weights (``turn``: ``LearnerConfig.turn_world``; ``actions``:
-    ``LearnerConfig.action_cost_m``, metres of cost per low-level action; ``to-wall``:
-    ``LearnerConfig.waypoint_to_wall``; ``init``: PPO starts from that policy's network, for example one
+    """A variant ``ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M][:to-wall|:fixed-waypoint]
+    [:init=POLICY]`` as its learner configuration, order and starting weights (``turn``:
+    ``LearnerConfig.turn_world``; ``actions``: ``LearnerConfig.action_cost_m``, metres of cost per low-level action;
+    ``to-wall`` and ``fixed-waypoint``: ``LearnerConfig.waypoint_to_wall`` on, the default, or off, the 2.5 m
+    waypoint of the learner before it; ``init``: PPO starts from that policy's network, for example one
     ``benchmarks/imitation_check.py`` cloned from reverse AoA, instead of a fresh one)."""
     from dataclasses import replace
 
@@ -54,8 +55,8 @@ def learner_config(variant: str, seed: int):
             learner = replace(learner, turn_world=True)
         elif key == "actions":
             learner = replace(learner, action_cost_m=float(value))
-        elif key == "to-wall" and not value:
-            learner = replace(learner, waypoint_to_wall=True)
+        elif key in ("to-wall", "fixed-waypoint") and not value:
+            learner = replace(learner, waypoint_to_wall=key == "to-wall")
         elif key == "init" and value:
             init = Path(value)
         elif key == "order" and value in ("protocol", "interleaved"):
@@ -183,7 +184,8 @@ def main() -> None:
     torch.set_num_threads(1)
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--variants", nargs="+", default=["trig-world", "deg-scaled"],
-                   help="ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M][:to-wall][:init=POLICY] "
+                   help="ENCODING[:scale=S][:order=interleaved][:behaviour][:turn][:actions=M]"
+                        "[:to-wall|:fixed-waypoint][:init=POLICY] "
                         "(the learner's defaults otherwise)")
     p.add_argument("--episodes", type=int, default=100, help="training episodes per LOS task")
     p.add_argument("--repeats", type=int, default=3, help="evaluation repeats per LOS test target")

@@ -132,8 +132,11 @@ class LearnerConfig:
         waypoint_to_wall: the neural policy's waypoint stops where the free run along its heading ends, as
             reverse AoA's does (``min(D, aoa_clearance)``), instead of 2.5 m along it whatever is in the way:
             every episode, in training and evaluation, resets its environment with the option
-            ``waypoint_to_wall`` (:class:`~piprl.navigation.envs.WinWaypointEnv`). The paper's waypoint is
-            2.5 m along the angle, the default.
+            ``waypoint_to_wall`` (:class:`~piprl.navigation.envs.WinWaypointEnv`). The paper makes the neural
+            policy's output "an intermediate waypoint, consistent with the symbolic policy reverse AoA", so on by
+            default. Measured on the LOS tasks (``benchmarks/representation_check.py``, docs/learning.md): PPO's
+            LOS NPL on P–U 2.85 with it, 5.90 without. Policies from before this setting keep the 2.5 m
+            waypoint they trained with.
     """
 
     agent: str = "piprl"
@@ -146,7 +149,7 @@ class LearnerConfig:
     encoding: str = DEFAULT_ENCODING
     turn_world: bool = False
     action_cost_m: float = 0.0
-    waypoint_to_wall: bool = False
+    waypoint_to_wall: bool = True
 
     RANGES: ClassVar[dict[str, Range]] = {"rollout_steps": whole(1, 1_000_000), "seq_len": whole(1, 10_000),
                                           "seed": SEED_RANGE, "action_cost_m": Range(0.0, 10.0)}
@@ -179,7 +182,8 @@ class LearnerConfig:
     @classmethod
     def from_dict(cls, d: dict) -> LearnerConfig:
         program = d.get("program")  # runs from before programs of one's own hold none
-        return cls(**{"encoding": DEG_SCALED, **d, "ppo": PPOConfig(**d["ppo"]),  # before encodings: deg-scaled
+        # before encodings the networks read deg-scaled features; before waypoint_to_wall, 2.5 m waypoints
+        return cls(**{"encoding": DEG_SCALED, "waypoint_to_wall": False, **d, "ppo": PPOConfig(**d["ppo"]),
                       "program": tuple((str(n), str(t)) for n, t in program) if program is not None else None})
 
 

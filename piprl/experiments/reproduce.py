@@ -137,14 +137,16 @@ class ReproduceConfig:
 def _flat_protocol(d: dict) -> dict:
     """A reproduction's configuration from before it held a TrainConfig: its protocol fields lay flat beside the
     rest. Before encodings its networks read deg-scaled features and scaled rewards by 0.05; the one run made
-    with an encoding in that layout scaled them by 0.005."""
+    with an encoding in that layout scaled them by 0.005. All of them put the neural waypoint 2.5 m along its
+    angle."""
     from piprl.agents.ppo import PPOConfig
 
     flat = ("train_tasks", "max_episodes", "horizon", "rotation_tasks", "rotation_max_episodes", "num_envs")
     if not all(k in d for k in flat):
         return d
     encoding = d.get("encoding", DEG_SCALED)
-    learner = LearnerConfig(encoding=encoding, ppo=PPOConfig(reward_scale=0.05 if "encoding" not in d else 0.005))
+    learner = LearnerConfig(encoding=encoding, ppo=PPOConfig(reward_scale=0.05 if "encoding" not in d else 0.005),
+                            waypoint_to_wall=False)
     train = TrainConfig(learner=learner, tasks=d["train_tasks"], max_episodes=d["max_episodes"],
                         horizon=d["horizon"], rotation_tasks=d["rotation_tasks"],
                         rotation_max_episodes=d["rotation_max_episodes"], num_envs=d["num_envs"])

@@ -2,7 +2,8 @@
 
 Slow (about 10 minutes on 2 cores): ``python -m pytest -m slow tests/agents/test_representation.py``. It runs
 ``benchmarks/representation_check.py`` with 40 episodes per task: the learner as it is (``trig-world``
-features, rewards scaled by 0.005) against the learner as it was before the encodings (``deg-scaled``, 0.05).
+features, rewards scaled by 0.005, waypoints at the wall) against the learner as it was before the encodings
+(``deg-scaled``, 0.05, 2.5 m waypoints).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+OLD = "deg-scaled:scale=0.05:fixed-waypoint"
 BENCHMARK = Path(__file__).resolve().parents[2] / "benchmarks" / "representation_check.py"
 
 
@@ -31,8 +33,8 @@ def test_the_learner_learns_to_walk_in_line_of_sight_and_the_old_one_did_not(tmp
     import torch
 
     torch.set_num_threads(1)
-    rows = _benchmark().run(["trig-world", "deg-scaled:scale=0.05"], episodes=40, repeats=1, out=tmp_path)["rows"]
-    new, old, back = rows["nprl, trig-world"], rows["nprl, deg-scaled:scale=0.05"], rows["reverse AoA (piprl)"]
+    rows = _benchmark().run(["trig-world", OLD], episodes=40, repeats=1, out=tmp_path)["rows"]
+    new, old, back = rows["nprl, trig-world"], rows[f"nprl, {OLD}"], rows["reverse AoA (piprl)"]
     assert _mean(back) < 1.2
     # the learner as it is finds nearly every target and walks far straighter than the one before it
     assert new["found"] >= 0.9 and _mean(new) < 0.5 * _mean(old), (new, old)

@@ -91,7 +91,10 @@ def test_a_policy_trained_with_its_waypoints_at_the_wall_evaluates_with_them_the
     env = WinOptionEnv("U7", mode="fast", config=SimConfig(mode="fast", horizon=40))
     run_episode(env, agent, seed=0)
     assert env._to_wall  # evaluate's episode reset the environment with the policy's waypoint rule
-    assert LearnerConfig().waypoint_to_wall is False  # the paper's waypoint, 2.5 m along the angle
+    assert LearnerConfig().waypoint_to_wall  # the default: consistent with reverse AoA's waypoint
+    stored = LearnerConfig().to_dict()
+    del stored["waypoint_to_wall"]  # a policy from before the setting ran 2.5 m waypoints, and still does
+    assert not LearnerConfig.from_dict(stored).waypoint_to_wall
     with pytest.raises(ValueError, match="waypoint_to_wall: true or false"):
         LearnerConfig(waypoint_to_wall="yes")
 
