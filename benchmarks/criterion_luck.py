@@ -8,6 +8,8 @@ training, and puts each map's episodes to the criterion beside those of a real t
 ``training.json``. The run folder keeps a checkpoint, so a stopped run continues. The last line is JSON.
 
     python benchmarks/criterion_luck.py --agent nprl --against results/reproduce/train/nprl/training.json
+    python benchmarks/criterion_luck.py --config wan --against runs/reproduce_wan/train/nprl/training.json \
+        --out runs/criterion_luck_wan
 """
 
 from __future__ import annotations
@@ -21,17 +23,20 @@ import numpy as np
 
 
 def untrained(agent: str, encoding: str, maps: str, max_episodes: int, seed: int, out: Path,
-              max_minutes: float | None) -> tuple[list[dict], bool]:
+              max_minutes: float | None, settings: str | None = None, overrides: tuple[str, ...] = ()
+              ) -> tuple[list[dict], bool]:
     """The protocol's task stages with a network that never changes: every stage's record, and whether the run
-    is complete."""
+    is complete. ``settings`` and ``overrides`` (``--config``, ``--set``) give the radio world and the learner's
+    other settings, the waypoint rule among them."""
     from dataclasses import asdict
 
-    from piprl.agents.learner import LearnerConfig
+    from piprl.experiments.run_config import load_run_config
     from piprl.experiments.train import TrainConfig, Trainer
 
-    base = LearnerConfig()
-    learner = LearnerConfig(agent=agent, encoding=encoding, seed=seed, ppo=replace(base.ppo, update_epochs=0))
-    config = TrainConfig(learner=learner, tasks=maps, max_episodes=max_episodes, rotation_tasks=0)
+    run, _ = load_run_config(settings, overrides)
+    learner = replace(run.learner, agent=agent, encoding=encoding, seed=seed,
+                      ppo=replace(run.learner.ppo, update_epochs=0))
+    config = TrainConfig(learner=learner, tasks=maps, max_episodes=max_episodes, rotation_tasks=0, sim=run.sim)
     trainer = Trainer(config, out, command="criterion luck (untrained network)",
                       resume=(out / "checkpoint.pt").exists())
     trainer.run(progress=True, max_seconds=max_minutes * 60 if max_minutes else None)
@@ -69,9 +74,12 @@ def main() -> None:
     p.add_argument("--against", type=Path, help="a training run's training.json to put beside it")
     p.add_argument("--out", type=Path, default=Path("runs/criterion_luck"))
     p.add_argument("--max-minutes", type=float)
+    p.add_argument("--config", help="settings: a radio world's name (wan, physical) or a YAML file")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="one setting, over --config")
     args = p.parse_args()
     records, complete = untrained(args.agent, args.encoding, args.maps, args.max_episodes, args.seed,
-                                  args.out / f"{args.agent}-{args.encoding}", args.max_minutes)
+                                  args.out / f"{args.agent}-{args.encoding}", args.max_minutes, args.config,
+                                  tuple(args.set))
     cap = args.max_episodes
     rows = {"untrained": per_map(records, cap)}
     if args.against:
