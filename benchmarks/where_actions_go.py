@@ -8,7 +8,7 @@ are those taken on an estimate that differs from the truth.
 For the neural policy's decisions made where a path was heard it also puts the network's choice beside reverse
 AoA's in the same state: how far the network's heading lies from the strongest path's AoA, and the cost c (the
 geodesic distance from the waypoint to the transmitter, the reward's) of the network's waypoint against that of
-a waypoint 2.5 m along the AoA from the same pose estimate. The last line is JSON.
+reverse AoA's from the same pose estimate (``min(D, aoa_clearance)`` along the AoA). The last line is JSON.
 
     python benchmarks/where_actions_go.py --agents piprl,wan --classes 3 --repeats 3
     python benchmarks/where_actions_go.py --agents piprl --checkpoint runs/train/policy.pt --maps P,Q
@@ -40,7 +40,7 @@ def _attribute(task, agent_name: str, checkpoint: str | None, config, seeds: lis
     from piprl.agents.registry import make_agent
     from piprl.experiments.evaluate import run_episode
     from piprl.jobs import one_core
-    from piprl.navigation.envs import WinOptionEnv
+    from piprl.navigation.envs import WALL_MIN_STEP_M, WinOptionEnv
     from piprl.world.robot import wrap_deg
 
     one_core()
@@ -61,7 +61,10 @@ def _attribute(task, agent_name: str, checkpoint: str | None, config, seeds: lis
             decisions[now["why"]] += 1
             if now["why"].startswith("neural policy") and now["aoa_deg"] is not None:
                 (x, y), (wx, wy), aoa = now["from"], now["waypoint"], now["aoa_deg"]
-                back = (x + 2.5 * math.cos(math.radians(aoa)), y + 2.5 * math.sin(math.radians(aoa)))
+                # reverse AoA's own rule: min(D, aoa_clearance), the whole D where no step is free (it then hands
+                # the decision to the network; the comparison keeps its D)
+                reach = min(2.5, now["aoa_clearance_m"]) if now["aoa_clearance_m"] >= WALL_MIN_STEP_M else 2.5
+                back = (x + reach * math.cos(math.radians(aoa)), y + reach * math.sin(math.radians(aoa)))
                 against.append((abs(float(wrap_deg(math.degrees(math.atan2(wy - y, wx - x)) - aoa))),
                                 env.sim.distance_to_target_m(wx, wy), env.sim.distance_to_target_m(*back)))
         actions, fewest, found = actions + episode.actions, fewest + episode.fewest_actions, found + episode.success

@@ -93,10 +93,12 @@ def run_episode(env: WinOptionEnv, agent, seed: int, record: list | None = None,
         action, why = agent.act(obs, info)
         x, y, _ = info["program_state"]["pose_estimate"]
         aoa = float(obs[AOA][0]) if obs[PATH_SNR][0] > MISSING_SNR_DB else None
+        clearance = float(info["program_state"]["aoa_clearance"]) if aoa is not None else None
         obs, _, terminated, truncated, info = env.step(action)
         if record is not None:
             record.append({"waypoint": info["waypoint_xy_m"], "why": why, "link_state": int(obs[LINK_STATE]),
-                           "from": (float(x), float(y)), "aoa_deg": aoa, "actions": info["actions"]})
+                           "from": (float(x), float(y)), "aoa_deg": aoa, "aoa_clearance_m": clearance,
+                           "actions": info["actions"]})
         done = terminated or truncated
         if frames is not None:
             frames.append(env.render())
