@@ -105,6 +105,7 @@ learner:
   encoding: trig-world
   turn_world: false
   action_cost_m: 0.0
+  waypoint_to_wall: true
 train:
   max_episodes: 1000
   window: 10
