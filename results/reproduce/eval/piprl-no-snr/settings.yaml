@@ -22,11 +22,14 @@ radio:
   floor_and_ceiling: false
   polygon_tolerance_m: 0.05
   max_depth: 5
+  max_refractions: 10
   diffraction: true
   refraction: true
   crossing_order: second
   wall_core_db_per_m: 0.0
   samples_per_src: 3000
+  ray_elevation_deg: 90.0
+  seed: 42
   rx_spacing_cells: 3
   rx_offset_cells: [2, 1]
   rx_chunk: 1000

@@ -22,11 +22,14 @@ radio:
   floor_and_ceiling: false
   polygon_tolerance_m: 0.05
   max_depth: 5
+  max_refractions: 10
   diffraction: true
   refraction: true
   crossing_order: second
   wall_core_db_per_m: 0.0
   samples_per_src: 3000
+  ray_elevation_deg: 90.0
+  seed: 42
   rx_spacing_cells: 3
   rx_offset_cells: [2, 1]
   rx_chunk: 1000
@@ -79,3 +82,39 @@ detector:
   miss_probability: 0.1
 classifier: null
 link_state_bias: 2.0
+learner:
+  agent: piprl
+  ablate: null
+  ppo:
+    gamma: 0.99
+    gae_lambda: 0.95
+    clip_coef: 0.2
+    vf_coef: 0.5
+    ent_coef: 0.01
+    learning_rate: 0.0003
+    minibatch_size: 64
+    update_epochs: 4
+    epsilon: 0.1
+    max_grad_norm: 0.5
+    hidden: 64
+    reward_scale: 0.005
+    behaviour_logprob: false
+  rollout_steps: 128
+  seq_len: 16
+  seed: 0
+  encoding: trig-world
+  turn_world: false
+  action_cost_m: 0.0
+  waypoint_to_wall: true
+train:
+  max_episodes: 1000
+  window: 10
+  min_successes: 7
+  min_episodes: 0
+  rotation_tasks: 2
+  rotation_max_episodes: 100
+  checkpoint_every: 10
+  num_envs: 4
+evaluate:
+  repeats: 20
+  seed: 0
