@@ -36,8 +36,10 @@ def test_two_worlds_side_by_side(tmp_path):
     text = report.read_text()
     assert "| claim | default | physical |" in text and (tmp_path / "out" / "index.html").is_file()
     assert (tmp_path / "out" / "style.css").is_file() and not (tmp_path / "out" / "player.js").exists()
-    assert "| PiPRL < WAN in 2+-NLOS (NPL difference) | -1.20 [-1.79, -0.64]: holds | -1.20 [-1.79, -0.64]: holds |" \
-        in text  # the orderings are read as each run wrote them
+    claim = "PiPRL < WAN in 2+-NLOS (NPL difference)"
+    row = next(r for r in (SHIPPED / "report" / "report.md").read_text().splitlines() if r.startswith(f"| {claim} |"))
+    estimate, _, verdict = row.strip("| ").split(" | ")[1:4]
+    assert f"| {claim} | {estimate}: {verdict} | {estimate}: {verdict} |" in text  # as each run wrote them
     assert "the radio world `physical` (`--config physical`)" in text
     change = text.split("## What the radio changes")[1]
     assert "| piprl | 0.50 [0.50, 0.50] (60): higher |" in change
