@@ -40,7 +40,7 @@ def _attribute(task, agent_name: str, checkpoint: str | None, config, seeds: lis
     from piprl.agents.registry import make_agent
     from piprl.experiments.evaluate import run_episode
     from piprl.jobs import one_core
-    from piprl.navigation.envs import WALL_MIN_STEP_M, WinOptionEnv
+    from piprl.navigation.envs import WinOptionEnv, wall_reach_m
     from piprl.world.robot import wrap_deg
 
     one_core()
@@ -63,7 +63,7 @@ def _attribute(task, agent_name: str, checkpoint: str | None, config, seeds: lis
                 (x, y), (wx, wy), aoa = now["from"], now["waypoint"], now["aoa_deg"]
                 # reverse AoA's own rule: min(D, aoa_clearance), the whole D where no step is free (it then hands
                 # the decision to the network; the comparison keeps its D)
-                reach = min(2.5, now["aoa_clearance_m"]) if now["aoa_clearance_m"] >= WALL_MIN_STEP_M else 2.5
+                reach = wall_reach_m(now["aoa_clearance_m"], 2.5)
                 back = (x + reach * math.cos(math.radians(aoa)), y + reach * math.sin(math.radians(aoa)))
                 against.append((abs(float(wrap_deg(math.degrees(math.atan2(wy - y, wx - x)) - aoa))),
                                 env.sim.distance_to_target_m(wx, wy), env.sim.distance_to_target_m(*back)))

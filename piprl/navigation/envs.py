@@ -106,6 +106,13 @@ class _WinEnv(gym.Env):
 WALL_MIN_STEP_M = 0.5  # reverse AoA's MIN_STEP: a shorter free run is no step, so the waypoint stays whole
 
 
+def wall_reach_m(free_m: float, waypoint_m: float) -> float:
+    """How far along an angle a waypoint stopping at the wall lies, m: the free run ``free_m`` when it is at least
+    :data:`WALL_MIN_STEP_M` and shorter than ``waypoint_m``, else ``waypoint_m`` (reverse AoA's ``min(D,
+    aoa_clearance)``)."""
+    return min(waypoint_m, free_m) if free_m >= WALL_MIN_STEP_M else waypoint_m
+
+
 class WinWaypointEnv(_WinEnv):
     """Choose a waypoint angle; the visual-control Option drives there.
 
@@ -154,9 +161,7 @@ class WinWaypointEnv(_WinEnv):
         p = self.sim.pose_estimate
         reach_m = self.waypoint_m
         if self._to_wall:
-            free_m = self.sim.clearance_m(angle_deg, max_m=self.waypoint_m)
-            if free_m >= WALL_MIN_STEP_M:
-                reach_m = min(reach_m, free_m)
+            reach_m = wall_reach_m(self.sim.clearance_m(angle_deg, max_m=self.waypoint_m), self.waypoint_m)
         th = math.radians(angle_deg)
         return p.x_m + reach_m * math.cos(th), p.y_m + reach_m * math.sin(th)
 
