@@ -7,8 +7,8 @@ updated (``update_epochs=0``: the weights stay as initialised), on the same task
 training, and puts each map's episodes to the criterion beside those of a real training run's
 ``training.json``. The run folder keeps a checkpoint, so a stopped run continues. The last line is JSON.
 
-    python benchmarks/criterion_luck.py --agent nprl --against results/reproduce/train/nprl/training.json
-    python benchmarks/criterion_luck.py --config wan --against runs/reproduce_wan/train/nprl/training.json \
+    python benchmarks/criterion_luck.py --config quick --against results/reproduce_quick/train/nprl/training.json
+    python benchmarks/criterion_luck.py --config wan --against results/reproduce/train/nprl/training.json \
         --out runs/criterion_luck_wan
 """
 

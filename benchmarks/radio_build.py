@@ -17,8 +17,8 @@ from piprl.radio.tracer import receiver_grid, trace
 from piprl.radio.wan_reference import WAN_TX3_XY_M
 from piprl.world import load_bundled
 
-SETTINGS = {  # the default first, then one change each
-    "default": {},
+SETTINGS = {  # the radio as given first, then one change each
+    "as given": {},
     "no refraction (opaque walls)": {"refraction": False},
     "no diffraction": {"diffraction": False},
     "depth 4": {"max_depth": 4},
@@ -36,11 +36,11 @@ def describe(config: RadioConfig) -> str:
             f"diffraction {on(config.diffraction)}{core}")
 
 
-def run(repeats: int, which: list[str]) -> None:
+def run(repeats: int, which: list[str], base: RadioConfig = RadioConfig()) -> None:
     plan = load_bundled("Bowlus")
     tx = WAN_TX3_XY_M
     for name in which:
-        config = dataclasses.replace(RadioConfig(), **SETTINGS[name])
+        config = dataclasses.replace(base, **SETTINGS[name])
         scene = sionna_scene(plan, config)
         rx = receiver_grid(plan, config)
         trace(plan, tx, rx[:50], config, scene=scene)  # warm-up: kernel compilation
@@ -57,6 +57,9 @@ def run(repeats: int, which: list[str]) -> None:
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--all", action="store_true", help="every setting (default: only the default one)")
+    ap.add_argument("--all", action="store_true", help="every setting (default: only the radio as given)")
+    ap.add_argument("--config", help="a settings file or a radio world (quick, physical, wan; default: the defaults)")
     args = ap.parse_args()
-    run(args.repeats, list(SETTINGS) if args.all else [next(iter(SETTINGS))])
+    from piprl.experiments.settings import load_settings
+
+    run(args.repeats, list(SETTINGS) if args.all else [next(iter(SETTINGS))], load_settings(args.config)[0].radio)

@@ -13,7 +13,7 @@ reverse AoA's from the same pose estimate (``min(D, aoa_clearance)`` along the A
     python benchmarks/where_actions_go.py --agents piprl,wan --classes 3 --repeats 3
     python benchmarks/where_actions_go.py --agents piprl --checkpoint runs/train/policy.pt --maps P,Q
     python benchmarks/where_actions_go.py --agents piprl --config wan --classes 0,3 \
-        --checkpoint results/reproduce_wan/train/piprl/policy.pt
+        --checkpoint results/reproduce/train/piprl/policy.pt
 
 ``--config`` (a settings file or a radio world) and ``--set`` run the episodes under other settings, on the task
 set made under their radio where one ships.

@@ -2,10 +2,29 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
+from piprl.experiments.settings import changed_settings, world_settings
+from piprl.radio.config import RadioConfig
 from piprl.world import CellClass, FloorPlan
+
+# The radio world the tests trace in: the default (wan) world takes minutes and 10 GB a map, the quick world
+# seconds (docs/radio.md, "Two radio worlds"). A test of behaviour passes it, or --config quick, explicitly.
+QUICK = world_settings("quick")
+
+
+# the quick world's radio as a settings file's section, for a test's own settings file to begin with
+QUICK_RADIO_CHANGES = [c for c in changed_settings(QUICK) if c.startswith("radio.")]  # as runs stamp them
+QUICK_RADIO_YAML = "radio:\n" + "".join(f"  {k.removeprefix('radio.')}: {v}\n" for k, v in (
+    c.split("=", 1) for c in QUICK_RADIO_CHANGES))
+
+
+def quick_radio(**changes) -> RadioConfig:
+    """The quick world's radio with ``changes`` (:class:`RadioConfig` fields) over it."""
+    return dataclasses.replace(QUICK.radio, **changes)
 
 
 def box_room(width_cells: int = 81, height_cells: int = 61, wall_cells: int = 2) -> FloorPlan:

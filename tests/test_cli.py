@@ -62,11 +62,13 @@ def test_tasks_list(capsys):
 
 
 def test_tasks_list_under_a_radio_world_lists_its_classes(capsys):
-    # Q10 is higher-order in the paper's set and first-order in the physical world's (tasks_physical_v2.json)
-    assert main(["tasks", "list", "Q"]) == 0
+    # Q10 is higher-order in the quick world's set, where the generator made it, and first-order in the physical
+    # world's and the default (wan) world's (tasks_physical_v2.json, tasks_wan_v2.json)
+    assert main(["tasks", "list", "Q", "--config", "quick"]) == 0
     assert capsys.readouterr().out.splitlines()[-1].split()[3] == "2+-NLOS"
-    assert main(["tasks", "list", "Q", "--config", "physical"]) == 0
-    assert capsys.readouterr().out.splitlines()[-1].split()[3] == "1-NLOS"
+    for world in (["--config", "physical"], []):
+        assert main(["tasks", "list", "Q", *world]) == 0
+        assert capsys.readouterr().out.splitlines()[-1].split()[3] == "1-NLOS"
 
 
 def test_radio_build_and_show_on_a_small_plan(tmp_path, capsys):
@@ -76,11 +78,12 @@ def test_radio_build_and_show_on_a_small_plan(tmp_path, capsys):
     plan.write_text(json.dumps({"bounds_m": [0, 0, 4, 3], "walls": [[[0, 0], [4, 0], [4, 0.1], [0, 0.1]],
                                                                    [[0, 2.9], [4, 2.9], [4, 3], [0, 3]]]}))
     cache = tmp_path / "cache"
-    assert main(["radio", "build", str(plan), "--tx", "1.0,1.5", "--cache-dir", str(cache)]) == 0
+    assert main(["radio", "build", str(plan), "--tx", "1.0,1.5", "--cache-dir", str(cache), "--config", "quick"]) == 0
     out = capsys.readouterr().out
     assert "LOS" in out and "cached at" in out and list((cache / "radio").glob("*.npz"))
     png = tmp_path / "radio.png"
-    assert main(["radio", "show", str(plan), "--tx", "1.0,1.5", "--cache-dir", str(cache), "--out", str(png)]) == 0
+    assert main(["radio", "show", str(plan), "--tx", "1.0,1.5", "--cache-dir", str(cache), "--config", "quick",
+                 "--out", str(png)]) == 0
     assert png.exists() and png.stat().st_size > 10_000
     with pytest.raises(SystemExit) as e:  # argparse's usage error, not a traceback
         main(["radio", "build", str(plan), "--tx", "1.0"])
@@ -88,8 +91,8 @@ def test_radio_build_and_show_on_a_small_plan(tmp_path, capsys):
 
 
 def test_train_resume_and_refusal(tmp_path, capsys):
-    args = ["train", "--agent", "nprl", "--maps", "U1", "--max-episodes", "2", "--horizon", "40", "--out",
-            str(tmp_path), "--quiet"]
+    args = ["train", "--agent", "nprl", "--maps", "U1", "--max-episodes", "2", "--horizon", "40", "--config", "quick",
+            "--out", str(tmp_path), "--quiet"]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "U1" in out and "1/1 stages done" in out and (tmp_path / "policy.pt").exists()
@@ -133,7 +136,7 @@ def test_train_and_evaluate_with_a_program_of_ones_own(tmp_path, monkeypatch, ca
     assert main(["program", "copy", str(prog)]) == 2  # never over a user's edits
     assert "already holds" in capsys.readouterr().err and snr.read_text() == edited
     state = json.loads((Path(__file__).resolve().parents[1] / "examples" / "state_nlos.json").read_text())
-    args = ["train", "--maps", "U7", "--max-episodes", "2", "--horizon", "60", "--quiet"]
+    args = ["train", "--maps", "U7", "--max-episodes", "2", "--horizon", "60", "--config", "quick", "--quiet"]
 
     typo = prog / "typo.rlang"
     typo.write_text((prog / "meta.rlang").read_text().replace("Execute reverse_aoa", "Execute revers_aoa"))
@@ -159,7 +162,7 @@ def test_train_and_evaluate_with_a_program_of_ones_own(tmp_path, monkeypatch, ca
     assert main(["train", "--out", "run", "--resume", "--program", str(data / "meta.rlang"), "--quiet"]) == 2
     assert "different configuration (learner)" in capsys.readouterr().err
     assert main(["evaluate", "--agent", "piprl", "--checkpoint", "run/policy.pt", "--maps", "U7", "--repeats", "1",
-                 "--mode", "fast", "--jobs", "1", "--out", "eval"]) == 0  # a task id, not only a map
+                 "--mode", "fast", "--jobs", "1", "--config", "quick", "--out", "eval"]) == 0  # a task id, not a map
     rows = (tmp_path / "eval" / "episodes.csv").read_text().splitlines()
     assert [row.split(",")[0] for row in rows] == ["task", "U7"]
     assert main(["evaluate", "--agent", "piprl", "--maps", "U11", "--repeats", "1", "--out", "bad"]) == 2

@@ -9,6 +9,7 @@ import pytest
 
 from piprl.errors import InputError
 from piprl.jobs import Backend, JobQueue, one_core, run_jobs
+from tests.conftest import QUICK
 
 
 def square_plus(x: int, y: int) -> int:
@@ -167,6 +168,6 @@ def test_ray_gives_what_processes_give():
     def untimed(eps):
         return [dataclasses.replace(e, seconds=0.0) for e in eps]
 
-    local = evaluate("wan", "U", 1, "fast", backend=Backend(workers=2), progress=False)
-    on_ray = evaluate("wan", "U", 1, "fast", backend=Backend("ray", workers=2), progress=False)
+    local = evaluate("wan", "U", 1, "fast", backend=Backend(workers=2), progress=False, config=QUICK)
+    on_ray = evaluate("wan", "U", 1, "fast", backend=Backend("ray", workers=2), progress=False, config=QUICK)
     assert untimed(on_ray) == untimed(local)

@@ -285,7 +285,8 @@ def register(groups) -> None:
     r = groups.add_parser("reproduce", help="the paper's experiment end to end: trainings, evaluations, report")
     r.add_argument("--out", help="run folder (default runs/reproduce, or runs/reproduce_quick); run the same "
                                  "command again to continue a stopped run")
-    r.add_argument("--quick", action="store_true", help="a small subset end to end, in minutes")
+    r.add_argument("--quick", action="store_true", help="a small subset end to end, in minutes (in the quick radio "
+                                                        "world unless --config or --set give settings)")
     r.add_argument("--seeds", type=whole_number(1, 100), default=1,
                    help="training runs of each trained agent (seeds 0, 1, …; default 1): the orderings then resample "
                         "runs as well as targets")

@@ -102,7 +102,8 @@ def _classifier(args: argparse.Namespace) -> int:
         return [load_or_build(load_scene(scene), tx, config, cache)
                 for scene, txs in _task_jobs(maps, args.tasks).items() for tx in txs]
 
-    clf = None if args.train else LinkStateClassifier.load(args.weights)  # a bad file fails before any tracing
+    # a bad file fails before any tracing; without --weights, the classifier the settings read link states with
+    clf = None if args.train else LinkStateClassifier.load(args.weights or sim.classifier, config)
     test = sample_estimates(radio_maps(args.test_maps), args.per_map, seed=args.seed + 1, desc="test estimates")
     if args.train:
         train = sample_estimates(radio_maps(args.train_maps), args.per_map, seed=args.seed, desc="train estimates")
@@ -174,7 +175,8 @@ def register(groups) -> None:
     c.add_argument("--tasks", help=f"{TASKS_HELP}; or one made under other radio settings")
     c.add_argument("--per-map", type=whole_number(1, 100_000), default=500, help="estimates per radio map")
     c.add_argument("--seed", type=seed, default=0)
-    c.add_argument("--weights", help="weights to report on (default: the shipped ones)")
+    c.add_argument("--weights", help="weights to report on (default: the settings' classifier, the shipped one of "
+                                     "their radio world)")
     c.add_argument("--out", help="with --train: where to write (default: the package's weights)")
     c.add_argument("--json", help="also write the report as JSON")
     c.set_defaults(func=_classifier)

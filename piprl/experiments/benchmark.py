@@ -92,18 +92,18 @@ class BenchmarkConfig:
         return replace(self.sim or SimConfig(), mode=self.mode)
 
     def to_dict(self) -> dict:
-        from piprl.experiments.settings import settings_to_dict
+        from piprl.experiments.settings import settings_form
 
         d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "sim"}
-        return {**d, "agents": list(self.agents), "sim": settings_to_dict(self.sim) if self.sim else None}
+        return {**d, "agents": list(self.agents), "sim": settings_form(self.sim, SimConfig())}
 
     @classmethod
     def from_dict(cls, d: dict) -> BenchmarkConfig:
-        from piprl.experiments.settings import settings_from_dict
+        from piprl.experiments.settings import stored_settings
 
         if not isinstance(d, dict) or set(d) != {f.name for f in fields(cls)}:
             raise BadValue("not a benchmark configuration of this piprl")
-        sim = settings_from_dict(d["sim"], "the benchmark's settings") if d["sim"] is not None else None
+        sim = stored_settings(d["sim"], "the benchmark's settings", SimConfig())
         return cls(**{**d, "agents": tuple(d["agents"]), "sim": sim})
 
 

@@ -31,7 +31,7 @@ from piprl.agents.learner import LearnerConfig
 from piprl.errors import BadValue
 from piprl.experiments.checkpoints import saved_copies
 from piprl.experiments.provenance import hold_configuration, log_start
-from piprl.experiments.settings import changed_settings, radio_world_of, settings_from_dict, settings_to_dict
+from piprl.experiments.settings import changed_settings, radio_world_of, settings_form, stored_settings, world_settings
 from piprl.experiments.summary import CLASSES, class_bars, evaluation_figures, ordering
 from piprl.experiments.train import TrainConfig
 from piprl.jobs import Backend, JobQueue, one_core
@@ -87,14 +87,16 @@ class ReproduceConfig:
     @classmethod
     def quick(cls) -> ReproduceConfig:
         """A small subset end to end (minutes on 2 cores): one LOS, one first-order and two higher-order
-        NLOS training tasks with a low cap, two repeats on one test map in fast mode."""
+        NLOS training tasks with a low cap, two repeats on one test map in fast mode, in the quick radio world
+        (its 14 radio maps trace in seconds each, the default world's in a minute or more)."""
         return cls(train=TrainConfig(tasks="A1,A4,A7,A8", max_episodes=12, horizon=300, rotation_tasks=1,
-                                     rotation_max_episodes=4), eval_maps="U", repeats=2, eval_mode="fast")
+                                     rotation_max_episodes=4), eval_maps="U", repeats=2, eval_mode="fast",
+                   sim=world_settings("quick"))
 
     def to_dict(self) -> dict:
         d = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items() if k != "train"}
         return {"train": self.train.to_dict(), **d,
-                "sim": settings_to_dict(self.sim) if self.sim is not None else None}
+                "sim": settings_form(self.sim, SimConfig())}
 
     @classmethod
     def from_dict(cls, d: dict) -> ReproduceConfig:
@@ -107,9 +109,12 @@ class ReproduceConfig:
             d = _flat_protocol(d)
         if not isinstance(d, dict) or set(d) != names:
             raise BadValue("not a reproduce configuration of this piprl")
-        sim = settings_from_dict(d["sim"], "the reproduction's settings") if d["sim"] is not None else None
+        sim = stored_settings(d["sim"], "the reproduction's settings", SimConfig())
         try:
-            train = TrainConfig.from_dict(d["train"])
+            train = d["train"]
+            if isinstance(train, dict) and train.get("sim") is None:  # the reproduction's sim holds the settings
+                train = {**train, "sim": settings_form(None, SimConfig(mode=train["mode"], horizon=train["horizon"]))}
+            train = TrainConfig.from_dict(train)
         except (KeyError, TypeError, AttributeError) as e:
             raise BadValue(f"not a reproduce configuration of this piprl (train: {type(e).__name__})") from None
         rest = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k not in ("sim", "train")}
@@ -670,10 +675,9 @@ def write_report(res: dict, folder: Path) -> Path:
 
 
 def _settings_text(sim: dict | None) -> str:
-    """The settings that differ from the defaults, and the radio world they trace in if it is a bundled one."""
-    if sim is None:
-        return "the defaults"
-    config = settings_from_dict(sim, "the reproduction's settings")
+    """The settings that differ from the defaults, and the radio world they trace in if it is a bundled one
+    (``sim``: the stored form, null for a run from before the wan world was the default)."""
+    config = stored_settings(sim, "the reproduction's settings", SimConfig()) or SimConfig()
     changed = changed_settings(config)
     world = radio_world_of(config.radio)
     text = ", ".join(f"`{c}`" for c in changed) if changed else "the defaults"

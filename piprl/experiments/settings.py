@@ -150,12 +150,38 @@ def load_settings(path: str | Path | None = None, overrides: Sequence[str] = (),
     return config, given
 
 
+def world_settings(name: str, **changes) -> SimConfig:
+    """The settings of the bundled radio world ``name`` (``quick``, ``physical``, ``wan``: its radio and its
+    link-state classifier), with ``changes`` (:class:`SimConfig` fields) over them."""
+    config, _ = load_settings(name)
+    return dataclasses.replace(config, **changes)
+
+
+def stored_settings(data: Any, source: str, default: SimConfig) -> SimConfig | None:
+    """A stored configuration's settings (its ``sim``): None where they are ``default``, so that a run left at
+    the defaults reads back as it was made.
+
+    Stored configurations hold their settings whole (:func:`settings_form`). Before the wan world became the
+    default radio, one left at the defaults held null instead, and the defaults were then the quick world's: a
+    null reads as the quick world's settings, the radio that run traced in.
+    """
+    if data is None:
+        return dataclasses.replace(world_settings("quick"), mode=default.mode, horizon=default.horizon)
+    config = settings_from_dict(data, source)
+    return None if config == default else config
+
+
+def settings_form(config: SimConfig | None, default: SimConfig) -> dict:
+    """The stored form of a configuration's settings (None: ``default``), whole: :func:`stored_settings` reads it."""
+    return settings_to_dict(config if config is not None else default)
+
+
 def check_classifier(config: SimConfig) -> bool:
     """Whether full mode's link-state classifier was trained under ``config.radio``; if not, say so: its
     estimates were learnt on other radio maps (train one with ``piprl radio classifier --train --config …``)."""
     from piprl.radio.classifier import LinkStateClassifier
 
-    held = LinkStateClassifier.load(config.classifier).info.get("radio_config")
+    held = LinkStateClassifier.load(config.classifier, config.radio).info.get("radio_config")
     if held == config.radio.digest():
         return True
     logging.getLogger("piprl").warning(

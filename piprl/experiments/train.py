@@ -100,15 +100,18 @@ class TrainConfig:
         return self.sim if self.sim is not None else SimConfig(mode=self.mode, horizon=self.horizon)
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        from piprl.experiments.settings import settings_form
+
+        return {**asdict(self), "sim": settings_form(self.sim, self.sim_config)}
 
     @classmethod
     def from_dict(cls, d: dict) -> TrainConfig:
-        from piprl.experiments.settings import settings_from_dict
+        from piprl.experiments.settings import stored_settings
 
-        sim = d.get("sim")  # runs from before settings files hold none
+        default = SimConfig(mode=d.get("mode", cls.mode), horizon=d.get("horizon", cls.horizon))
+        # runs from before settings files hold none: they ran under the defaults of their day
         return cls(**{**d, "learner": LearnerConfig.from_dict(d["learner"]),
-                      "sim": settings_from_dict(sim, "the run's settings") if sim is not None else None})
+                      "sim": stored_settings(d.get("sim"), "the run's settings", default)})
 
 
 @dataclass(frozen=True)

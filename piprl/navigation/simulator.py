@@ -78,7 +78,8 @@ class SimConfig:
         depth: the depth camera that SLAM maps with.
         detector: the camera's object detector (``info["detection"]``; V-SLAM's sensor), None for none.
         classifier: the link-state classifier's weights in full mode (``piprl radio classifier --train --out
-            FILE``), a radio world's shipped ones by name (``physical``), None for the default ones.
+            FILE``), a radio world's shipped ones by name (``physical``), None for the shipped ones trained under
+            ``radio`` if any were, else the default radio's (``piprl.radio.classifier.shipped_for``).
         link_state_bias: log-odds the classifier adds to LOS and first-order NLOS before it decides, in full
             mode and in fast mode's measured readings: above 0, a receiver is read more readily as one whose
             strongest path can be walked back along (``piprl.radio.classifier.decide``); 0 is the plain argmax.
@@ -164,7 +165,9 @@ class WinSimulator:
 
     @_task_cached
     def classifier(self) -> LinkStateClassifier:
-        return self._classifier if self._classifier is not None else LinkStateClassifier.load(self.config.classifier)
+        if self._classifier is not None:
+            return self._classifier
+        return LinkStateClassifier.load(self.config.classifier, self.config.radio)
 
     @_task_cached
     def target_distance(self) -> np.ndarray:

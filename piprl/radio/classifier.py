@@ -18,10 +18,11 @@ CLASS_NAMES = ("outage", "LOS", "1-NLOS", "2+-NLOS")
 NUM_PATHS = 5
 NUM_INPUTS = 3 * NUM_PATHS + 4 * NUM_PATHS + 2 * (NUM_PATHS - 1)  # WAN 15, then 28 of geometry
 LAYER_SIZES = (NUM_INPUTS, 10, 6, 4)
-_DEFAULT = "link_state_classifier.pt"
-# the classifiers that ship beside the default, by the name a settings file's ``classifier:`` may give instead of
-# a path: each radio world's, trained on its own radio maps (a stored run then names it portably)
-SHIPPED = {"physical": "worlds/physical_classifier.pt", "wan": "worlds/wan_classifier.pt"}
+# the classifiers that ship, by the name a settings file's ``classifier:`` may give instead of a path: each radio
+# world's, trained on its own radio maps (a stored run then names it portably)
+SHIPPED = {"wan": "worlds/wan_classifier.pt", "physical": "worlds/physical_classifier.pt",
+           "quick": "worlds/quick_classifier.pt"}
+_DEFAULT = SHIPPED["wan"]  # the default radio's (RadioConfig() is the wan world's; docs/radio.md, "Two radio worlds")
 WALK_BACK = [LinkState.LOS, LinkState.NLOS1]  # the classes reverse AoA acts on
 
 
@@ -106,12 +107,12 @@ class LinkStateClassifier:
         torch.save({"state": state, "info": json.dumps(self.info)}, path)
 
     @classmethod
-    def load(cls, path: str | Path | None = None) -> LinkStateClassifier:
-        """Load a checkpoint; without ``path``, the weights shipped with piprl."""
+    def load(cls, path: str | Path | None = None, radio=None) -> LinkStateClassifier:
+        """Load a checkpoint; without ``path``, a shipped one: the one trained under ``radio`` (a
+        :class:`~piprl.radio.config.RadioConfig`) if one was, else the default radio's (:func:`shipped_for`)."""
 
         if path is None:
-            with resources.as_file(resources.files("piprl.radio") / "data" / _DEFAULT) as p:
-                return cls.load(p)
+            return cls.load(shipped_for(radio))
         path = classifier_file(path)
         ckpt = load_weights(path, "link-state classifier", max_bytes=1024 * 1024)  # the shipped one is 5 kB
         n = len(LAYER_SIZES) - 1
@@ -147,6 +148,18 @@ def decide(probabilities: np.ndarray, bias: float = 0.0) -> np.ndarray:
         score = np.log(np.asarray(probabilities, dtype=float))
     score[:, WALK_BACK] += bias
     return np.argmax(score, axis=1)
+
+
+def shipped_for(radio=None) -> str:
+    """The name of the shipped classifier trained under ``radio`` (a :class:`~piprl.radio.config.RadioConfig`), or
+    the default radio's (``wan``) when none was: a setting left at ``classifier: null`` reads link states with the
+    classifier of its own radio world, as a run from before the wan world was the default (in the quick world) did."""
+    if radio is not None:
+        digest = radio.digest()
+        for name in SHIPPED:
+            if LinkStateClassifier.load(name).info.get("radio_config") == digest:
+                return name
+    return "wan"
 
 
 def classifier_file(name_or_path: str | Path) -> Path:

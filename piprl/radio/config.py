@@ -55,14 +55,18 @@ class RadioConfig:
     closed prisms that reach ``wall_overhang_m`` past floor and ceiling.
 
     Walls let 28 GHz through. Sionna RT treats every face a ray meets as a thin slab of the face's material
-    and thickness, and a wall is a closed prism, so a ray crossing a wall meets two faces: each face is one
-    12.5 mm board of ITU plasterboard (ITU-R P.2040: εr 2.73, σ 0.0085·f^0.9523 S/m, 0.195 S/m at 28 GHz),
-    the prism between them the stud cavity, and one crossing is a layered drywall, two boards around an air
-    gap (Wireless InSite's "layered drywall"; 2.7 dB per board at normal incidence, 4.4 dB at 45° for the
-    vertical polarisation, so 5.5-9 dB per wall, the range measured for interior drywall at 28 GHz). A
-    reflection is a board's (-14 dB at normal incidence, -6 dB at 45°). Furniture faces are 12.5 mm of ITU
-    wood. ``wall_core_db_per_m`` can add a loss per metre a ray runs inside a wall region (a wall's core, or
-    for thick regions the outside of the building); 0 by default.
+    and thickness, and a wall is a closed prism, so a ray crossing a wall meets two faces. The defaults are the
+    ``wan`` radio world (``docs/radio.md``, "Two radio worlds"), calibrated to WAN's Wireless InSite scenes:
+    every face, furniture included, is WAN's layered drywall (εr 2.94, σ 0.1226 S/m at 28 GHz), 0.2 m a face
+    (fitted to WAN's Bowlus labels), tracing depth 6 so that a path can cross three walls, and 25,000 rays
+    within 2° of the horizontal, where link states have converged (fewer than 0.8 % change on doubling). The
+    ``physical`` world makes each face one 12.5 mm board of ITU plasterboard (ITU-R P.2040: εr 2.73,
+    σ 0.0085·f^0.9523 S/m), one crossing a layered drywall of two boards around the stud cavity (5.5-9 dB per
+    wall, the range measured for interior drywall at 28 GHz), and furniture 12.5 mm of ITU wood a face; the
+    ``quick`` world is the physical one at 3,000 rays over the whole sphere and depth 5, which has not
+    converged but traces a map in seconds (the tests' radio). ``wall_core_db_per_m`` can add a loss per metre
+    a ray runs inside a wall region (a wall's core, or for thick regions the outside of the building); 0 by
+    default.
 
     A path's NLOS order counts its reflections and diffractions, and ``crossing_order`` says what a crossing of
     a wall or a piece of furniture (a refraction into a prism and one out) adds: ``"second"`` (the default)
@@ -126,21 +130,21 @@ class RadioConfig:
     rx_height_m: float = 1.5
     ceiling_height_m: float = 3.0
     wall_overhang_m: float = 0.5
-    wall_material: str = "plasterboard"
-    furniture_material: str = "wood"
-    wall_thickness_m: float = 0.0125
+    wall_material: str = "wan_drywall"
+    furniture_material: str = "wan_drywall"
+    wall_thickness_m: float = 0.2
     furniture_thickness_m: float = 0.0125
     furniture: bool = True
     floor_and_ceiling: bool = False
     polygon_tolerance_m: float = 0.05
-    max_depth: int = 5
+    max_depth: int = 6
     max_refractions: int = 10
     diffraction: bool = True
     refraction: bool = True
     crossing_order: str = "second"
     wall_core_db_per_m: float = 0.0
-    samples_per_src: int = 3_000
-    ray_elevation_deg: float = 90.0
+    samples_per_src: int = 25_000
+    ray_elevation_deg: float = 2.0
     seed: int = 42
     rx_spacing_cells: int = 3
     rx_offset_cells: tuple[int, int] = (2, 1)

@@ -12,6 +12,7 @@ import torch
 
 from piprl.agents.encoding import DEG_SCALE, DEG_SCALED, ENCODINGS, TRIG_BODY, TRIG_WORLD, encoding
 from piprl.agents.learner import LearnerConfig
+from piprl.experiments.settings import world_settings
 from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 from piprl.radio.features import AOA, AOD, LINK_STATE, MISSING_SNR_DB, NUM_FEATURES, PATH_SNR, TOTAL_SNR
 
@@ -102,12 +103,10 @@ def test_a_policy_and_a_checkpoint_from_before_encodings_run_as_they_ran(tmp_pat
     from piprl.agents.policy_agent import PolicyAgent, load_policy
     from piprl.experiments.train import TrainConfig, Trainer, load_checkpoint
     from piprl.navigation.envs import WinOptionEnv
-    from piprl.navigation.simulator import SimConfig
-
     _, config, meta = load_policy(DATA / "legacy_deg_scaled_policy.pt")
     assert meta["format"] == "piprl-policy/1" and config.encoding == DEG_SCALED
     agent = PolicyAgent(DATA / "legacy_deg_scaled_policy.pt")
-    env = WinOptionEnv("U1", config=SimConfig(mode="fast", horizon=300))
+    env = WinOptionEnv("U1", config=world_settings("quick", mode="fast", horizon=300))
     obs, info = env.reset(seed=5)
     agent.reset(np.random.default_rng(5))
     decisions, done = [], False

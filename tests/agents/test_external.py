@@ -9,6 +9,7 @@ import pytest
 
 from piprl.agents.registry import make_agent
 from piprl.cli import main
+from tests.conftest import QUICK
 
 AGENTS = textwrap.dedent('''
     import numpy as np
@@ -38,10 +39,8 @@ def agents_module(tmp_path, monkeypatch):
 
     from piprl.navigation.task_generator import TaskGenerator, save_tasks
     from piprl.navigation.tasks import load_tasks
-    from piprl.radio.config import RadioConfig
-
-    u = load_tasks()["U"]
-    save_tasks([replace(u, targets=(u.targets[0], u.targets[6]))], tmp_path / "tasks.json", RadioConfig(),
+    u = load_tasks("quick")["U"]
+    save_tasks([replace(u, targets=(u.targets[0], u.targets[6]))], tmp_path / "tasks.json", QUICK.radio,
                TaskGenerator())
     (tmp_path / "my_agents.py").write_text(AGENTS)
     monkeypatch.chdir(tmp_path)
@@ -51,7 +50,7 @@ def agents_module(tmp_path, monkeypatch):
 def test_outside_agents_are_scored_like_ours(agents_module, capsys):
     assert make_agent("my_agents:Straight").name == "straight"
     assert main(["evaluate", "--agent", "my_agents:towards_strongest", "--tasks", "tasks.json", "--repeats", "2",
-                 "--mode", "fast", "--jobs", "1", "--out", str(agents_module / "ev")]) == 0
+                 "--mode", "fast", "--jobs", "1", "--config", "quick", "--out", str(agents_module / "ev")]) == 0
     report = json.loads((agents_module / "ev" / "npl.json").read_text())
     assert [e["task"] for e in report["episodes"]] == ["U1", "U1", "U7", "U7"]
     assert report["episodes"][0]["success"]  # in line of sight the strongest path points at the transmitter
@@ -68,7 +67,7 @@ def test_a_stable_baselines3_policy_is_scored(agents_module):
     sb3 = pytest.importorskip("stable_baselines3")
     import gymnasium as gym
 
-    env = gym.make("piprl/WinWaypoint-v0", task="U1", mode="fast")
+    env = gym.make("piprl/WinWaypoint-v0", task="U1", mode="fast", config=QUICK)
     model = sb3.PPO("MlpPolicy", env, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
     model.learn(32)
     model.save(agents_module / "tiny_ppo")
@@ -80,5 +79,5 @@ def test_a_stable_baselines3_policy_is_scored(agents_module):
             return lambda obs: int(model.predict(obs, deterministic=True)[0])
     '''))
     assert main(["evaluate", "--agent", "sb3_agent:make", "--tasks", "tasks.json", "--repeats", "1", "--mode",
-                 "fast", "--jobs", "1", "--out", str(agents_module / "sb3")]) == 0
+                 "fast", "--jobs", "1", "--config", "quick", "--out", str(agents_module / "sb3")]) == 0
     assert len(json.loads((agents_module / "sb3" / "npl.json").read_text())["episodes"]) == 2

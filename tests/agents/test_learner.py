@@ -8,8 +8,8 @@ import pytest
 import torch
 
 from piprl.agents.learner import Learner, LearnerConfig
+from piprl.experiments.settings import world_settings
 from piprl.navigation.envs import ANGLE, WinOptionEnv
-from piprl.navigation.simulator import SimConfig
 from piprl.programs.evaluator import allowed_actions
 from piprl.programs.program import load_bundled_program
 from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
@@ -35,7 +35,7 @@ class RecordingEnv(WinOptionEnv):
 
 
 def short_env(task: str = NLOS_TASK, cls=WinOptionEnv, horizon: int = 150):
-    return cls(task, mode="fast", config=SimConfig(mode="fast", horizon=horizon))
+    return cls(task, mode="fast", config=world_settings("quick", mode="fast", horizon=horizon))
 
 
 def test_executed_angle_is_always_allowed_by_the_snr_prior():

@@ -5,9 +5,10 @@ from __future__ import annotations
 import pytest
 
 from piprl.experiments.benchmark import BenchmarkConfig, run_benchmark
+from tests.conftest import QUICK
 
-TINY_BENCHMARK = BenchmarkConfig(tasks="paper", maps="U1,U7", reference_maps="U4", agents=("oracle", "wan"),
-                                 repeats=1, mode="fast", replay_agent="wan")
+TINY_BENCHMARK = BenchmarkConfig(tasks="quick", maps="U1,U7", reference_maps="U4", agents=("oracle", "wan"),
+                                 repeats=1, mode="fast", replay_agent="wan", sim=QUICK)
 
 
 @pytest.fixture(scope="session")

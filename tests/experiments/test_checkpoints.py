@@ -14,7 +14,7 @@ from piprl.errors import InputError
 from piprl.experiments.checkpoints import atomic_save, load_latest
 
 TRAIN = ["train", "--agent", "nprl", "--maps", "U1,U7", "--max-episodes", "2", "--horizon", "30",
-         "--rotation-tasks", "0", "--quiet"]
+         "--rotation-tasks", "0", "--config", "quick", "--quiet"]
 
 # runs the CLI in this process, with os.replace dying (os._exit: no cleanup, like kill -9) at one point of
 # the

@@ -6,6 +6,7 @@ import dataclasses
 import json
 
 from piprl.experiments.evaluate import Episode, read_episodes_csv, summarise, with_oracle, write_reports
+from tests.conftest import QUICK
 
 
 def episodes():
@@ -73,13 +74,13 @@ def test_a_stored_evaluation_continues_where_it_stopped(tmp_path):
 
     store = evaluation_folder(tmp_path, "wan", "fast", None)
     one = Backend(workers=1)
-    first = evaluate("wan", "U", 1, "fast", backend=one, store=store, progress=False)
+    first = evaluate("wan", "U", 1, "fast", backend=one, store=store, progress=False, config=QUICK)
     assert len(first) == 10 and len(read_store(store)) == 10
     lines = store.read_text().splitlines()
     store.write_text("\n".join(lines[:7]) + "\n" + lines[7][:20])  # a crash cut the last write short
     kept = read_store(store)
     assert len(kept) == 7
-    again = evaluate("wan", "U", 1, "fast", backend=one, store=store, progress=False)
+    again = evaluate("wan", "U", 1, "fast", backend=one, store=store, progress=False, config=QUICK)
 
     def untimed(eps):
         return [dataclasses.replace(e, seconds=0.0) for e in eps]

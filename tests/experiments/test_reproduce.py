@@ -11,11 +11,12 @@ import pytest
 from piprl.experiments.evaluate import read_episodes_csv, read_store
 from piprl.experiments.reproduce import ReproduceConfig, _episodes_per_task, export, reproduce
 from piprl.experiments.train import TrainConfig
+from tests.conftest import QUICK
 
 TINY = ReproduceConfig(train=TrainConfig(tasks="U1,U7", max_episodes=2, horizon=80, rotation_tasks=1,
                                           rotation_max_episodes=1, num_envs=2),
                        eval_maps="U", repeats=1, eval_mode="fast", variants=("piprl", "nprl"),
-                       baselines=("oracle", "wan"))
+                       baselines=("oracle", "wan"), sim=QUICK)
 
 
 def test_tiny_reproduction_runs_resumes_and_reports(tmp_path):

@@ -54,7 +54,8 @@ def test_a_wrong_section_setting_is_refused_with_its_key(data, message):
 def test_set_reaches_training_and_the_run_folder_stamps_it(tmp_path):
     out = tmp_path / "run"
     args = ["train", "--maps", "U1", "--max-episodes", "1", "--horizon", "30", "--rotation-tasks", "0", "--quiet",
-            "--set", "learner.ppo.learning_rate=0.0001", "--set", "train.num_envs=2", "--out", str(out)]
+            "--config", "quick", "--set", "learner.ppo.learning_rate=0.0001", "--set", "train.num_envs=2",
+            "--out", str(out)]
     assert main(args) == 0
     doc = json.loads((out / "training.json").read_text())
     assert doc["config"]["learner"]["ppo"]["learning_rate"] == 0.0001 and doc["config"]["num_envs"] == 2
@@ -68,8 +69,9 @@ def test_set_reaches_training_and_the_run_folder_stamps_it(tmp_path):
 def test_the_evaluate_section_sets_repeats_and_seed(tmp_path, capsys):
     out = tmp_path / "eval"
     assert main(["evaluate", "--agent", "oracle", "--maps", "U1", "--mode", "fast", "--set", "evaluate.repeats=2",
-                 "--set", "evaluate.seed=5", "--out", str(out)]) == 0
+                 "--set", "evaluate.seed=5", "--config", "quick", "--out", str(out)]) == 0
     assert json.loads((out / "npl.json").read_text())["config"]["seeds"] == [5, 6]
     assert main(["evaluate", "--agent", "oracle", "--maps", "U1", "--mode", "fast", "--repeats", "1",
-                 "--set", "evaluate.repeats=2", "--out", str(tmp_path / "flag")]) == 0  # the option goes over it
+                 "--set", "evaluate.repeats=2", "--config", "quick",
+                 "--out", str(tmp_path / "flag")]) == 0  # the option goes over it
     assert json.loads((tmp_path / "flag" / "npl.json").read_text())["config"]["seeds"] == [0]

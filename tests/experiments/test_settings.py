@@ -19,6 +19,7 @@ from piprl.experiments.settings import (
     settings_from_dict,
     settings_to_dict,
     settings_yaml,
+    world_settings,
 )
 from piprl.experiments.train import TrainConfig
 from piprl.files import InputFileError
@@ -93,7 +94,7 @@ def test_a_malformed_file_says_where(tmp_path):
 def test_config_show_prints_a_file_that_loads(tmp_path, capsys):
     assert main(["config", "show"]) == 0
     out = capsys.readouterr().out
-    assert "  max_depth: 5  # most interactions per path" in out
+    assert "  max_depth: 6  # most interactions per path" in out
     undocumented = [line for line in out.splitlines() if line.strip() and "  # " not in line]
     assert undocumented == [], "every setting and section says what it is"
     (tmp_path / "run.yaml").write_text(out)
@@ -111,13 +112,19 @@ def test_train_and_reproduce_configurations_keep_their_settings():
     cfg = TrainConfig(mode="fast", horizon=40, sim=sim)
     assert (cfg.sim.mode, cfg.sim.horizon) == ("fast", 40) and cfg.sim_config.planner.radius_m == 0.12
     assert TrainConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
-    legacy = {k: v for k, v in TrainConfig().to_dict().items() if k != "sim"}  # a run from before settings
-    assert TrainConfig.from_dict(legacy) == TrainConfig()
+    assert TrainConfig.from_dict(json.loads(json.dumps(TrainConfig().to_dict()))) == TrainConfig()
+    # a run from before settings, or one at the defaults before the wan world was the default: the quick world's
+    legacy = {k: v for k, v in TrainConfig().to_dict().items() if k != "sim"}
+    assert TrainConfig.from_dict(legacy) == TrainConfig(sim=world_settings("quick")) != TrainConfig()
+    assert TrainConfig.from_dict({**legacy, "sim": None}).sim.radio == world_settings("quick").radio
     rc = ReproduceConfig(sim=sim)
     assert ReproduceConfig.from_dict(json.loads(json.dumps(rc.to_dict()))) == rc
     assert rc.train_config("piprl").sim_config.planner.radius_m == 0.12
-    assert ReproduceConfig.from_dict({k: v for k, v in ReproduceConfig().to_dict().items() if k != "sim"}) == \
-        ReproduceConfig()
+    assert ReproduceConfig.from_dict(json.loads(json.dumps(ReproduceConfig().to_dict()))) == ReproduceConfig()
+    legacy = {k: v for k, v in ReproduceConfig().to_dict().items() if k != "sim"}
+    assert ReproduceConfig.from_dict(legacy) == ReproduceConfig(sim=world_settings("quick"))
+    legacy["train"]["sim"] = None  # as a reproduction stored its protocol before
+    assert ReproduceConfig.from_dict(legacy) == ReproduceConfig(sim=world_settings("quick"))
     with pytest.raises(ValueError, match="leave mode and horizon out"):
         ReproduceConfig(sim=SimConfig(mode="fast"))
 
@@ -146,7 +153,8 @@ def test_radio_settings_reach_the_radio_commands(tmp_path, capsys):
                                                                    [[0, 2.9], [4, 2.9], [4, 3], [0, 3]]]}))
     cache = tmp_path / "cache"
     for extra in ([], ["--set", "radio.max_depth=1"]):
-        assert main(["radio", "build", str(plan), "--tx", "1.0,1.5", "--cache-dir", str(cache), *extra]) == 0
+        assert main(["radio", "build", str(plan), "--tx", "1.0,1.5", "--cache-dir", str(cache), "--config", "quick",
+                     *extra]) == 0
     assert len(list((cache / "radio").glob("*.npz"))) == 2  # one radio map per radio configuration
     capsys.readouterr()
     assert main(["radio", "build", str(plan), "--tx", "1.0,1.5", "--set", "radio.samples_per_src=0"]) == 2
@@ -196,19 +204,22 @@ def test_every_numeric_setting_has_a_range_and_the_docs_list_it():
 
 def test_the_radio_worlds_ship_and_load_by_name():
     worlds = radio_worlds()
-    assert set(worlds) == {"physical", "wan"}
+    assert set(worlds) == {"physical", "quick", "wan"}
     physical, _ = load_settings("physical")
     wan, given = load_settings("wan", ["radio.seed=7"])
     assert physical.radio.wall_material == "plasterboard"
-    assert physical.radio.samples_per_src == wan.radio.samples_per_src > SimConfig().radio.samples_per_src
+    quick, _ = load_settings("quick")
+    assert physical.radio.samples_per_src == wan.radio.samples_per_src > quick.radio.samples_per_src
+    assert quick.radio.wall_material == "plasterboard" and quick.radio.max_depth == 5
     assert wan.radio.wall_material == wan.radio.furniture_material == "wan_drywall" and wan.radio.max_depth == 6
     assert wan.radio.seed == 7 and given["radio"]["max_depth"] == 6
-    assert physical.radio.digest() != wan.radio.digest() != SimConfig().radio.digest()
-    with pytest.raises(BadValue, match=r"no radio world of that name .*physical, wan"):
+    assert len({physical.radio.digest(), wan.radio.digest(), quick.radio.digest()}) == 3
+    assert load_settings("wan")[0].radio == SimConfig().radio  # the default radio is the wan world's
+    with pytest.raises(BadValue, match=r"no radio world of that name .*physical, quick, wan"):
         load_settings("wann")
 
 
-@pytest.mark.parametrize("world", ["physical", "wan"])
+@pytest.mark.parametrize("world", ["physical", "quick", "wan"])
 def test_each_radio_world_carries_its_own_link_state_classifier(world):
     """Its full mode reads link states with a classifier trained on its own radio maps, named beside the file."""
     from piprl.experiments.settings import check_classifier
@@ -220,7 +231,7 @@ def test_each_radio_world_carries_its_own_link_state_classifier(world):
     assert settings_from_dict(settings_to_dict(physical)) == physical
     assert load_settings(None, [f"classifier={world}"])[0].classifier == world
     assert LinkStateClassifier.load(world).info["radio_config"] == physical.radio.digest()
-    with pytest.raises(BadValue, match=r"no such file \S*physicall \(a path, or a shipped classifier.s name: phys"):
+    with pytest.raises(BadValue, match=r"no such file \S*physicall \(a path, or a shipped classifier.s name: wan, "):
         load_settings(None, ["classifier=physicall"])
 
 
@@ -233,7 +244,9 @@ def test_config_show_prints_a_world(capsys):
 def test_a_reproductions_report_names_its_radio_world():
     from piprl.experiments.reproduce import _settings_text
 
-    wan = load_settings("wan")[0]
-    text = _settings_text(settings_to_dict(wan))
-    assert text.startswith("the radio world `wan` (`--config wan`): ") and "`radio.max_depth=6`" in text
-    assert "radio world" not in _settings_text(settings_to_dict(load_settings(None, ["radio.max_depth=6"])[0]))
+    physical = load_settings("physical")[0]
+    text = _settings_text(settings_to_dict(physical))
+    assert text.startswith("the radio world `physical` (`--config physical`): ") and "`radio.max_depth=5`" in text
+    assert _settings_text(settings_to_dict(SimConfig())) == "the radio world `wan` (`--config wan`): the defaults"
+    assert "radio world" not in _settings_text(settings_to_dict(load_settings(None, ["radio.max_depth=4"])[0]))
+    assert _settings_text(None).startswith("the radio world `quick`")  # a run from before the wan default

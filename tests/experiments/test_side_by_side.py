@@ -14,7 +14,7 @@ from piprl.experiments.settings import load_settings, settings_to_dict
 from piprl.experiments.side_by_side import read_reproduction, write_side_by_side
 from piprl.files import InputFileError
 
-SHIPPED = Path(__file__).resolve().parents[2] / "results" / "reproduce"
+SHIPPED = Path(__file__).resolve().parents[2] / "results" / "reproduce"  # the default (wan) world's
 
 
 def _physical_copy(tmp_path: Path, piprl_shift: float) -> Path:
@@ -34,7 +34,7 @@ def test_two_worlds_side_by_side(tmp_path):
     physical = _physical_copy(tmp_path, 0.5)
     report = write_side_by_side([SHIPPED, physical], tmp_path / "out")
     text = report.read_text()
-    assert "| claim | default | physical |" in text and (tmp_path / "out" / "index.html").is_file()
+    assert "| claim | wan | physical |" in text and (tmp_path / "out" / "index.html").is_file()
     assert (tmp_path / "out" / "style.css").is_file() and not (tmp_path / "out" / "player.js").exists()
     claim = "PiPRL < WAN in 2+-NLOS (NPL difference)"
     row = next(r for r in (SHIPPED / "report" / "report.md").read_text().splitlines() if r.startswith(f"| {claim} |"))

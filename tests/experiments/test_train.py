@@ -11,12 +11,13 @@ from piprl.agents.learner import LearnerConfig
 from piprl.agents.policy_agent import PolicyAgent, load_policy
 from piprl.errors import InputError
 from piprl.experiments.evaluate import run_episode
+from piprl.experiments.settings import world_settings
 from piprl.experiments.train import Stage, TrainConfig, Trainer, episodes_table, plan_stages, select_tasks
 from piprl.navigation.envs import WinOptionEnv
-from piprl.navigation.simulator import SimConfig
+from tests.conftest import QUICK
 
 SMALL = TrainConfig(learner=LearnerConfig(agent="nprl", rollout_steps=8), tasks="U1,U7", max_episodes=3,
-                    rotation_tasks=1, rotation_max_episodes=2, horizon=60, checkpoint_every=1)
+                    rotation_tasks=1, rotation_max_episodes=2, horizon=60, checkpoint_every=1, sim=QUICK)
 
 
 def test_select_tasks():
@@ -71,24 +72,24 @@ def test_resuming_continues_the_same_run(tmp_path):
 
 
 def test_policy_file_loads_safely_and_drives(tmp_path):
-    cfg = TrainConfig(learner=LearnerConfig(agent="piprl"), tasks="U7", max_episodes=2, horizon=60)
+    cfg = TrainConfig(learner=LearnerConfig(agent="piprl"), tasks="U7", max_episodes=2, horizon=60, sim=QUICK)
     Trainer(cfg, tmp_path, command="piprl train (test)").run(progress=False)
     torch.load(tmp_path / "policy.pt", weights_only=True)
     _, config, meta = load_policy(tmp_path / "policy.pt")
     assert config.agent == "piprl" and meta["command"] == "piprl train (test)"
     assert json.loads((tmp_path / "policy.json").read_text())["config"]["tasks"] == "U7"
-    env = WinOptionEnv("U7", mode="fast", config=SimConfig(mode="fast", horizon=60))
+    env = WinOptionEnv("U7", mode="fast", config=world_settings("quick", mode="fast", horizon=60))
     ep = run_episode(env, PolicyAgent(tmp_path / "policy.pt"), seed=0)
     assert (ep.actions <= 60 and ep.npl >= 1.0) or not ep.success
 
 
 def test_a_policy_trained_with_its_waypoints_at_the_wall_evaluates_with_them_there(tmp_path):
     learner = LearnerConfig(agent="nprl", waypoint_to_wall=True)
-    Trainer(TrainConfig(learner=learner, tasks="U7", max_episodes=1, horizon=40, rotation_tasks=0), tmp_path
+    Trainer(TrainConfig(learner=learner, tasks="U7", max_episodes=1, horizon=40, rotation_tasks=0, sim=QUICK), tmp_path
             ).run(progress=False)
     agent = PolicyAgent(tmp_path / "policy.pt")
     assert agent.config.waypoint_to_wall and agent.reset_options == {"waypoint_to_wall": True}
-    env = WinOptionEnv("U7", mode="fast", config=SimConfig(mode="fast", horizon=40))
+    env = WinOptionEnv("U7", mode="fast", config=world_settings("quick", mode="fast", horizon=40))
     run_episode(env, agent, seed=0)
     assert env._to_wall  # evaluate's episode reset the environment with the policy's waypoint rule
     assert LearnerConfig().waypoint_to_wall  # the default: consistent with reverse AoA's waypoint
@@ -121,7 +122,7 @@ def test_a_corrupt_checkpoint_falls_back_to_the_previous_one(tmp_path):
 def test_min_episodes_keeps_a_solved_task_training(tmp_path):
     # one success in a window of one: the criterion holds after every successful episode
     base = TrainConfig(learner=LearnerConfig(agent="piprl"), tasks="U1", max_episodes=6, window=1, min_successes=1,
-                       horizon=60, num_envs=1)
+                       horizon=60, num_envs=1, sim=QUICK)
     quick = Trainer(base, tmp_path / "quick")
     quick.run(progress=False)
     assert quick.records[0].successes == quick.records[0].episodes == quick.records[0].criterion_episodes == 1

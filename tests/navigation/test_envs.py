@@ -10,11 +10,12 @@ from gymnasium.utils.env_checker import check_env
 import piprl  # noqa: F401  (registers the environments)
 from piprl.agents.baselines import WanAgent
 from piprl.experiments.evaluate import run_episode
+from piprl.experiments.settings import world_settings
 from piprl.navigation.envs import EXPLORE, WAYPOINT, WinLowLevelEnv, WinOptionEnv, WinWaypointEnv
 from piprl.navigation.tasks import Target, Task
 from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 from piprl.world import CellClass, FloorPlan, Pose
-from tests.conftest import box_room
+from tests.conftest import QUICK, box_room
 
 SMALL_TASK = "U1"  # Hometown, the smallest bundled map
 
@@ -22,13 +23,13 @@ SMALL_TASK = "U1"  # Hometown, the smallest bundled map
 @pytest.mark.parametrize("mode", ["full", "fast"])
 @pytest.mark.parametrize("env_id", ["piprl/WinWaypoint-v0", "piprl/WinOption-v0", "piprl/WinLowLevel-v0"])
 def test_check_env(env_id, mode):
-    env = gym.make(env_id, task=SMALL_TASK, mode=mode)
+    env = gym.make(env_id, task=SMALL_TASK, mode=mode, config=QUICK)
     check_env(env.unwrapped, skip_render_check=True)
 
 
 @pytest.mark.parametrize("mode", ["full", "fast"])
 def test_same_seed_same_episode(mode):
-    env = WinWaypointEnv(SMALL_TASK, mode=mode)
+    env = WinWaypointEnv(SMALL_TASK, mode=mode, config=QUICK)
 
     def episode(seed):
         obs, _ = env.reset(seed=seed)
@@ -52,7 +53,7 @@ def corridor_task(plan: FloorPlan, start: Pose, target_xy) -> Task:
 def test_ideal_los_corridor_has_npl_one():
     plan = box_room(221, 41)  # an 11 m × 2 m corridor
     plan = FloorPlan(plan.cells, 0.05, (0.0, 0.0), "corridor")
-    env = WinOptionEnv(corridor_task(plan, Pose(1.0, -1.0, 0.0), (9.5, -1.0)), mode="fast", plan=plan)
+    env = WinOptionEnv(corridor_task(plan, Pose(1.0, -1.0, 0.0), (9.5, -1.0)), mode="fast", plan=plan, config=QUICK)
     ep = run_episode(env, WanAgent(), seed=0)
     assert ep.success and ep.fewest_actions == 32
     assert ep.npl == pytest.approx(1.0)
@@ -63,7 +64,7 @@ def test_option_reaches_a_waypoint_around_a_corner():
     cells[58:62, :95] = CellClass.WALL
     plan = FloorPlan(cells, 0.05, (0.0, 0.0), "corner")
     for mode in ("fast", "full"):
-        env = WinLowLevelEnv(corridor_task(plan, Pose(1.5, -1.5, 0.0), (1.5, -4.5)), mode=mode, plan=plan)
+        env = WinLowLevelEnv(corridor_task(plan, Pose(1.5, -1.5, 0.0), (1.5, -4.5)), mode=mode, plan=plan, config=QUICK)
         env.reset(seed=0)
         result = env.sim.drive_to((1.5, -4.5), max_steps=300)
         p = env.sim.robot.pose
@@ -77,14 +78,14 @@ def test_option_reports_unreachable():
     cells = box_room(121, 121).cells.copy()
     cells[58:62, :] = CellClass.WALL  # the far half is sealed off
     plan = FloorPlan(cells, 0.05, (0.0, 0.0), "sealed")
-    env = WinLowLevelEnv(corridor_task(plan, Pose(1.5, -1.5, 0.0), (4.5, -1.5)), mode="fast", plan=plan)
+    env = WinLowLevelEnv(corridor_task(plan, Pose(1.5, -1.5, 0.0), (4.5, -1.5)), mode="fast", plan=plan, config=QUICK)
     env.reset(seed=0)
     assert env.sim.drive_to((1.5, -4.5), max_steps=200).reason == "unreachable"
 
 
 def test_clearance_along_a_ray_stops_a_robot_radius_before_the_wall():
     plan = box_room(121, 61)  # 6 m × 3 m; the inner wall faces are 0.1 m from the outer edge
-    env = WinWaypointEnv(corridor_task(plan, Pose(1.0, -1.5, 0.0), (5.0, -1.5)), mode="fast", plan=plan)
+    env = WinWaypointEnv(corridor_task(plan, Pose(1.0, -1.5, 0.0), (5.0, -1.5)), mode="fast", plan=plan, config=QUICK)
     env.reset(seed=0)
     # free cells end at x = 5.9 m (column 118); the robot's 0.1 m disc must fit at each 5 cm step
     assert env.sim.clearance_m(0.0) == pytest.approx(4.75, abs=0.051)
@@ -95,17 +96,16 @@ def test_clearance_along_a_ray_stops_a_robot_radius_before_the_wall():
 def test_exploring_baselines_run_an_episode():
     # WAN explores outside LOS/1-NLOS and V-SLAM until it sees the target: both plan frontiers on the map
     from piprl.agents.baselines import VSlamAgent, WanConfig
-    from piprl.navigation.simulator import SimConfig
 
     for mode in ("fast", "full"):
-        env = WinOptionEnv("U7", mode=mode, config=SimConfig(mode=mode, horizon=120))
+        env = WinOptionEnv("U7", mode=mode, config=world_settings("quick", mode=mode, horizon=120))
         for agent in (WanAgent(), WanAgent(WanConfig(replan_actions=None)), VSlamAgent()):
             ep = run_episode(env, agent, seed=0)
             assert ep.actions <= 120 and (ep.success or ep.actions == 120)
 
 
 def test_option_actions_and_what_info_tells_the_agent():
-    env = WinOptionEnv(SMALL_TASK, mode="full")
+    env = WinOptionEnv(SMALL_TASK, mode="full", config=QUICK)
     _, info = env.reset(seed=1)
     assert "target_xy_m" not in info and info["path_estimate_m"].shape == (0, 2)
     x, y, _ = info["program_state"]["pose_estimate"]
@@ -121,7 +121,7 @@ def test_option_actions_and_what_info_tells_the_agent():
 
 
 def test_reset_options_reveal_the_target_and_cap_the_option():
-    env = WinOptionEnv(SMALL_TASK, mode="fast")
+    env = WinOptionEnv(SMALL_TASK, mode="fast", config=QUICK)
     _, info = env.reset(seed=0, options={"reveal_target": True, "option_actions": 3})
     assert info["target_xy_m"] == env.sim.target_xy
     _, _, _, _, info = env.step((WAYPOINT, np.asarray(info["target_xy_m"])))
@@ -137,7 +137,7 @@ def test_reset_options_reveal_the_target_and_cap_the_option():
 
 def test_waypoint_to_wall_stops_an_angles_waypoint_at_the_wall_and_only_when_asked():
     plan = box_room(121, 61)  # 6 m × 3 m; the east wall's inner face at x 5.925 m
-    env = WinOptionEnv(corridor_task(plan, Pose(4.5, -1.5, 0.0), (1.0, -1.5)), mode="fast", plan=plan)
+    env = WinOptionEnv(corridor_task(plan, Pose(4.5, -1.5, 0.0), (1.0, -1.5)), mode="fast", plan=plan, config=QUICK)
     east, west = (int(np.flatnonzero(WAYPOINT_ANGLES_DEG == a)[0]) for a in (0.0, 180.0))
     env.reset(seed=0)
     x0, y0 = env.sim.pose_estimate.x_m, env.sim.pose_estimate.y_m
@@ -152,32 +152,32 @@ def test_waypoint_to_wall_stops_an_angles_waypoint_at_the_wall_and_only_when_ask
     env.reset(seed=0)
     *_, info = env.step((0, west))  # options hold for one episode
     assert info["waypoint_xy_m"][0] == pytest.approx(x0 - 2.5, abs=0.01)
-    near = WinOptionEnv(corridor_task(plan, Pose(5.5, -1.5, 0.0), (1.0, -1.5)), mode="fast", plan=plan)
+    near = WinOptionEnv(corridor_task(plan, Pose(5.5, -1.5, 0.0), (1.0, -1.5)), mode="fast", plan=plan, config=QUICK)
     near.reset(seed=0, options={"waypoint_to_wall": True})
     assert near.sim.clearance_m(0.0) < 0.5  # no step left: the whole waypoint, for the planner to drive round
     assert near.waypoint(0.0)[0] == pytest.approx(near.sim.pose_estimate.x_m + 2.5)
     with pytest.raises(ValueError, match="low-level environment has none"):
-        WinLowLevelEnv(corridor_task(plan, Pose(4.5, -1.5, 0.0), (1.0, -1.5)), mode="fast", plan=plan).reset(
-            seed=0, options={"waypoint_to_wall": True})
+        WinLowLevelEnv(corridor_task(plan, Pose(4.5, -1.5, 0.0), (1.0, -1.5)), mode="fast", plan=plan,
+                       config=QUICK).reset(seed=0, options={"waypoint_to_wall": True})
 
 
 def test_the_detector_sees_a_target_in_view_and_places_it():
     plan = box_room(121, 61)
-    env = WinOptionEnv(corridor_task(plan, Pose(1.0, -1.5, 0.0), (4.0, -1.0)), mode="fast", plan=plan)
+    env = WinOptionEnv(corridor_task(plan, Pose(1.0, -1.5, 0.0), (4.0, -1.0)), mode="fast", plan=plan, config=QUICK)
     seen = [env.reset(seed=s)[1]["detection"] for s in range(40)]
     hits = [d for d in seen if d is not None]
     assert 25 <= len(hits) < 40  # in view and in range; missed about one look in ten
     assert hits[0] == pytest.approx((3.0, 0.5))  # forward, left of the camera, m
-    behind = WinOptionEnv(corridor_task(plan, Pose(1.0, -1.5, 180.0), (4.0, -1.0)), mode="fast", plan=plan)
+    behind = WinOptionEnv(corridor_task(plan, Pose(1.0, -1.5, 180.0), (4.0, -1.0)), mode="fast", plan=plan,
+                          config=QUICK)
     assert all(behind.reset(seed=s)[1]["detection"] is None for s in range(10))
 
 
 def test_the_mode_has_one_source():
     from piprl.navigation.envs import WinWaypointEnv
-    from piprl.navigation.simulator import SimConfig
 
-    assert WinWaypointEnv("U1", config=SimConfig(mode="fast")).sim.config.mode == "fast"  # the config's
-    assert WinWaypointEnv("U1", mode="fast", config=SimConfig(horizon=50)).sim.config.horizon == 50
+    assert WinWaypointEnv("U1", config=world_settings("quick", mode="fast")).sim.config.mode == "fast"  # the config's
+    assert WinWaypointEnv("U1", mode="fast", config=world_settings("quick", horizon=50)).sim.config.horizon == 50
     assert WinWaypointEnv("U1").sim.config.mode == "full"
 
 
@@ -188,9 +188,9 @@ def test_fast_mode_can_hear_what_full_mode_measures():
     from piprl.navigation.tasks import task_by_id
 
     task = task_by_id(SMALL_TASK)
-    exact = WinSimulator(task, SimConfig(mode="fast"))
-    measured = WinSimulator(task, SimConfig(mode="fast", fast_readings="measured"))
-    again = WinSimulator(task, SimConfig(mode="fast", fast_readings="measured"))
+    exact = WinSimulator(task, world_settings("quick", mode="fast"))
+    measured = WinSimulator(task, world_settings("quick", mode="fast", fast_readings="measured"))
+    again = WinSimulator(task, world_settings("quick", mode="fast", fast_readings="measured"))
     rm = measured.radio_map
     wrong = 0
     for k, (x_m, y_m) in enumerate(rm.paths.rx_xy_m[::97][:40]):
@@ -219,7 +219,7 @@ def test_the_link_state_bias_reaches_full_modes_estimate():
     from piprl.navigation.tasks import task_by_id
 
     task = task_by_id(SMALL_TASK)
-    sims = {b: WinSimulator(task, SimConfig(link_state_bias=b)) for b in (0.0, 50.0)}
+    sims = {b: WinSimulator(task, world_settings("quick", link_state_bias=b)) for b in (0.0, 50.0)}
     rm = sims[0.0].radio_map
     states = {b: [] for b in sims}
     for k, (x_m, y_m) in enumerate(rm.paths.rx_xy_m[rm.link_state == 3][::41][:30]):
@@ -233,7 +233,7 @@ def test_the_link_state_bias_reaches_full_modes_estimate():
     # the oracle never reads the estimate, so its episodes serve evaluations under any bias (--oracle-from)
     from piprl.agents.baselines import OracleAgent
 
-    runs = [run_episode(WinOptionEnv(task, config=SimConfig(link_state_bias=b)), OracleAgent(), seed=3)
+    runs = [run_episode(WinOptionEnv(task, config=world_settings("quick", link_state_bias=b)), OracleAgent(), seed=3)
             for b in (0.0, 50.0)]
     assert runs[0].actions == runs[1].actions and runs[0].success
     assert all(k in OracleAgent.ignores_settings for k in ("classifier", "link_state_bias"))

@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 
+from piprl.experiments.settings import world_settings
 from piprl.navigation.exploration import frontier_waypoint
-from piprl.navigation.simulator import SimConfig, WinSimulator
+from piprl.navigation.simulator import WinSimulator
 from piprl.navigation.tasks import Target, Task
 from piprl.world import Action, Pose
 from tests.conftest import box_room
@@ -16,7 +17,7 @@ from tests.conftest import box_room
 def explored_room() -> WinSimulator:
     plan = box_room(61, 41)  # 3 m × 2 m: a full turn in the middle sees all of it
     sim = WinSimulator(Task("Z", plan.name, Pose(1.5, -1.0, 0.0), Target("Z1", 2.5, -1.0, 1, 0.0)),
-                       SimConfig(mode="fast"), plan=plan)
+                       world_settings("quick", mode="fast"), plan=plan)
     sim.reset(np.random.default_rng(0))
     for _ in range(36):
         sim.step(Action.LEFT)
@@ -59,7 +60,7 @@ def test_the_march_stops_at_the_nearest_frontier_with_the_same_choice(monkeypatc
     from piprl.navigation import exploration
     from piprl.navigation.tasks import task_by_id
 
-    sim = WinSimulator(task_by_id("U1"), SimConfig(mode="fast"))
+    sim = WinSimulator(task_by_id("U1"), world_settings("quick", mode="fast"))
     sim.reset(np.random.default_rng(0))
     rng = np.random.default_rng(1)
     picks = []
@@ -82,7 +83,7 @@ def test_a_bands_march_on_its_box_gives_the_whole_maps_distances():
     from piprl.navigation.planner import distance_field
     from piprl.navigation.tasks import task_by_id
 
-    sim = WinSimulator(task_by_id("U1"), SimConfig(mode="full"))
+    sim = WinSimulator(task_by_id("U1"), world_settings("quick", mode="full"))
     sim.reset(np.random.default_rng(0))
     h, w = sim.plan.shape
     blocked = sim.inflated.soft(0, h, 0, w).copy()  # SLAM's first map: the unexplored counts as free
@@ -124,7 +125,7 @@ def test_a_pose_estimate_past_the_maps_edge_explores_from_the_nearest_cell():
     cells[:2], cells[-2:] = CellClass.WALL, CellClass.WALL  # a corridor open at both ends
     plan = FloorPlan(cells, 0.05, (0.0, 0.0), "open corridor")
     sim = WinSimulator(Task("Z", plan.name, Pose(5.5, -1.0, 0.0), Target("Z1", 1.0, -1.0, 1, 0.0)),
-                       SimConfig(mode="fast"), plan=plan)
+                       world_settings("quick", mode="fast"), plan=plan)
     sim.reset(np.random.default_rng(0))
     sim.slam.explored[:] = True
     sim.slam.explored[18:22, 60] = False  # 3 m west of the edge

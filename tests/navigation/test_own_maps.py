@@ -7,6 +7,7 @@ import shutil
 
 import numpy as np
 import pytest
+import yaml
 
 from piprl.cli import main
 from piprl.files import InputFileError
@@ -21,8 +22,8 @@ from piprl.navigation.tasks import (
     split_task_id,
     task_by_id,
 )
-from piprl.radio.config import RadioConfig
 from piprl.world import CellClass, FloorPlan, Pose, save_ros_map
+from tests.conftest import QUICK, QUICK_RADIO_CHANGES, QUICK_RADIO_YAML, quick_radio
 
 
 def offices() -> FloorPlan:
@@ -46,7 +47,7 @@ TARGETS = (Target("offices1", 5.3, -5.2, 1, 3.151), Target("offices7", 1.25, -4.
 def building(tmp_path_factory):
     folder = tmp_path_factory.mktemp("building")
     yaml = save_ros_map(offices(), folder / "offices.yaml")
-    save_tasks([MapTasks("offices", str(yaml), START, TARGETS)], folder / "tasks.json", RadioConfig(),
+    save_tasks([MapTasks("offices", str(yaml), START, TARGETS)], folder / "tasks.json", QUICK.radio,
                TaskGenerator())
     return folder
 
@@ -97,7 +98,7 @@ def test_every_command_takes_the_task_file(building, tmp_path, capsys):
     png = tmp_path / "demo.png"
     gif = tmp_path / "demo.gif"
     assert main(["demo", "--tasks", tasks, "--task", "offices1", "--agent", "oracle", "--mode", "fast",
-                 "--out", str(png), "--animate", str(gif)]) == 0
+                 "--config", "quick", "--out", str(png), "--animate", str(gif)]) == 0
     out = capsys.readouterr()
     assert "offices1 (LOS from the start): found" in out.out and png.stat().st_size > 10_000
     assert "piprl: tracing the radio map of offices for a transmitter at (5.30, -5.20) m" in out.err  # said once
@@ -106,13 +107,13 @@ def test_every_command_takes_the_task_file(building, tmp_path, capsys):
     with Image.open(gif) as im:  # the start and one frame per decision
         assert im.n_frames >= 2 and im.size == (640, 520)
     assert main(["evaluate", "--tasks", tasks, "--agent", "oracle", "--mode", "fast", "--repeats", "1",
-                 "--jobs", "1", "--out", str(tmp_path / "eval")]) == 0
+                 "--jobs", "1", "--config", "quick", "--out", str(tmp_path / "eval")]) == 0
     report = json.loads((tmp_path / "eval" / "npl.json").read_text())
     assert [e["task"] for e in report["episodes"]] == ["offices1", "offices7"]
     assert all(e["success"] for e in report["episodes"])
     # another agent normalised by those oracle episodes, not by a second oracle run
     assert main(["evaluate", "--tasks", tasks, "--agent", "wan", "--mode", "fast", "--repeats", "1", "--jobs", "1",
-                 "--oracle-from", str(tmp_path / "eval"), "--out", str(tmp_path / "wan")]) == 0
+                 "--config", "quick", "--oracle-from", str(tmp_path / "eval"), "--out", str(tmp_path / "wan")]) == 0
     wan = json.loads((tmp_path / "wan" / "npl.json").read_text())["episodes"]
     assert [e["oracle_actions"] for e in wan] == [e["actions"] for e in report["episodes"]]
     # the oracle folder as a commit keeps it (episodes.csv, no episode store) serves the same
@@ -121,14 +122,14 @@ def test_every_command_takes_the_task_file(building, tmp_path, capsys):
     for name in ("episodes.csv", "run.json", "settings.yaml", "npl.md"):
         shutil.copy(tmp_path / "eval" / name, kept / name)
     assert main(["evaluate", "--tasks", tasks, "--agent", "wan", "--mode", "fast", "--repeats", "1", "--jobs", "1",
-                 "--oracle-from", str(kept), "--out", str(tmp_path / "wan_kept")]) == 0
+                 "--config", "quick", "--oracle-from", str(kept), "--out", str(tmp_path / "wan_kept")]) == 0
     again = json.loads((tmp_path / "wan_kept" / "npl.json").read_text())["episodes"]
     assert [{**e, "seconds": 0} for e in again] == [{**e, "seconds": 0} for e in wan]
     assert main(["evaluate", "--tasks", tasks, "--agent", "wan", "--mode", "fast", "--repeats", "1",
-                 "--oracle-from", str(tmp_path / "wan"), "--out", str(tmp_path / "wan2")]) == 2
+                 "--config", "quick", "--oracle-from", str(tmp_path / "wan"), "--out", str(tmp_path / "wan2")]) == 2
     assert "holds wan episodes in fast mode, not the oracle's" in capsys.readouterr().err
     assert main(["train", "--tasks", tasks, "--maps", "offices7", "--max-episodes", "1", "--horizon", "40",
-                 "--num-envs", "1", "--out", str(tmp_path / "train"), "--quiet"]) == 0
+                 "--num-envs", "1", "--config", "quick", "--out", str(tmp_path / "train"), "--quiet"]) == 0
     doc = json.loads((tmp_path / "train" / "training.json").read_text())
     assert doc["config"]["tasks_file"] == str(building / "tasks.json") and doc["records"][0]["task"] == "offices7"
 
@@ -138,22 +139,24 @@ def test_evaluate_and_train_run_with_the_settings_and_store_them(building, tmp_p
     from piprl.experiments.settings import load_settings, settings_from_dict
 
     tasks, run = str(building / "tasks.json"), tmp_path / "run.yaml"
-    run.write_text("mode: fast\nsuccess_radius_m: 0.6\nplanner:\n  radius_m: 0.12\n")
+    run.write_text(QUICK_RADIO_YAML + "mode: fast\nsuccess_radius_m: 0.6\nplanner:\n  radius_m: 0.12\n")
     ev = tmp_path / "eval"
     assert main(["evaluate", "--tasks", tasks, "--agent", "oracle", "--repeats", "1", "--jobs", "1",
                  "--config", str(run), "--out", str(ev)]) == 0
     capsys.readouterr()
     stamp = json.loads((ev / "run.json").read_text())
-    assert stamp["mode"] == "fast" and stamp["settings"] == ["success_radius_m=0.6", "planner.radius_m=0.12"]
+    assert stamp["mode"] == "fast" and stamp["settings"] == [
+        "success_radius_m=0.6", *QUICK_RADIO_CHANGES, "planner.radius_m=0.12"]
     report = json.loads((ev / "npl.json").read_text())["config"]
     assert report["settings"] == stamp["settings"] and f"--config {run}" in report["command"]
     assert load_settings(ev / "settings.yaml")[0] == settings_from_dict(
-        {"mode": "fast", "success_radius_m": 0.6, "planner": {"radius_m": 0.12}})
+        {**yaml.safe_load(QUICK_RADIO_YAML), "mode": "fast", "success_radius_m": 0.6, "planner": {"radius_m": 0.12}})
     # the same folder under other settings is refused, and so is an oracle of other settings
     assert main(["evaluate", "--tasks", tasks, "--agent", "oracle", "--repeats", "1", "--mode", "fast",
                  "--out", str(ev)]) == 2
-    assert ("settings success_radius_m=0.6, planner.radius_m=0.12); evaluate into another --out, or continue it "
-            "--set success_radius_m=0.6 --set planner.radius_m=0.12") in capsys.readouterr().err
+    held = ["success_radius_m=0.6", *QUICK_RADIO_CHANGES, "planner.radius_m=0.12"]
+    assert (f"settings {', '.join(held)}); evaluate into another --out, or continue it "
+            + " ".join(f"--set {c}" for c in held)) in capsys.readouterr().err
     assert main(["evaluate", "--tasks", tasks, "--agent", "wan", "--repeats", "1", "--mode", "fast",
                  "--oracle-from", str(ev), "--out", str(tmp_path / "wan")]) == 2
     assert "ran under other settings" in capsys.readouterr().err
@@ -179,13 +182,13 @@ def test_evaluate_and_train_run_with_the_settings_and_store_them(building, tmp_p
 def test_a_one_off_transmitter_needs_no_task_file(building, tmp_path, capsys):
     png = tmp_path / "one.png"
     assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "1.25,-4.6", "--agent", "oracle",
-                 "--mode", "fast", "--out", str(png)]) == 0
+                 "--mode", "fast", "--config", "quick", "--out", str(png)]) == 0
     assert "offices1 (" in capsys.readouterr().out and png.exists()  # a start drawn with --seed
     assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "1.25,-4.6", "--start", "6.65,-2.35,50",
-                 "--agent", "oracle", "--mode", "fast", "--out", str(png)]) == 0
+                 "--agent", "oracle", "--mode", "fast", "--config", "quick", "--out", str(png)]) == 0
     assert "offices1 (2+-NLOS from the start): found" in capsys.readouterr().out  # as offices7 of the task file
     assert main(["demo", "--map", str(building / "offices.yaml"), "--tx", "1.25,-4.6", "--agent", "oracle",
-                 "--mode", "fast", "--out", str(tmp_path / "bare")]) == 0
+                 "--mode", "fast", "--config", "quick", "--out", str(tmp_path / "bare")]) == 0
     assert f"wrote {tmp_path / 'bare.png'}" in capsys.readouterr().out and (tmp_path / "bare.png").exists()
     assert main(["demo", "--map", str(building / "offices.yaml")]) == 2
     assert "needs both --map FILE and --tx X,Y" in capsys.readouterr().err
@@ -204,7 +207,7 @@ def test_generate_tasks_for_a_users_floor_plan(building, tmp_path, capsys):
     """The whole generator on the user's ROS map with a fixed start (minutes: every target is traced)."""
     out = tmp_path / "generated.json"
     assert main(["tasks", "generate", str(building / "offices.yaml"), "--out", str(out), "--start",
-                 "6.65,-2.35,50", "--jobs", "1"]) == 0
+                 "6.65,-2.35,50", "--jobs", "1", "--config", "quick"]) == 0
     m = load_tasks(out)["offices"]
     assert (m.start.x_m, m.start.y_m, m.start.heading_deg) == (6.65, -2.35, 50.0)
     assert [t.link_state for t in m.targets] == [1] * 3 + [2] * 3 + [3] * 4
@@ -215,7 +218,7 @@ def test_gymnasium_makes_an_environment_of_a_users_task(building):
     import gymnasium as gym
 
     env = gym.make("piprl/WinOption-v0", task="offices1", tasks_file=str(building / "tasks.json"), mode="fast",
-                   render_mode="rgb_array")
+                   render_mode="rgb_array", config=QUICK)
     obs, _ = env.reset(seed=0)
     assert env.unwrapped.task.scene == str(building / "offices.yaml") and obs is not None
     frame = env.render()
@@ -235,7 +238,7 @@ def test_a_classifier_trained_on_a_users_task_file(building, tmp_path, capsys):
     from piprl.radio.classifier import LinkStateClassifier
 
     out, run = tmp_path / "weights.pt", tmp_path / "run.yaml"
-    run.write_text("classifier: weights.pt\n")
+    run.write_text(QUICK_RADIO_YAML + "classifier: weights.pt\n")
     with pytest.raises(ValueError, match="classifier: no such file"):
         load_settings(run)
     assert main(["radio", "classifier", "--train", "--tasks", str(building / "tasks.json"), "--train-maps", "offices",
@@ -274,7 +277,7 @@ def test_relabel_keeps_the_targets_and_reads_their_classes_under_other_radio_set
     radio map under them, and the file says where it came from and what changed."""
     out = tmp_path / "relabelled.json"
     assert main(["tasks", "relabel", "--tasks", str(building / "tasks.json"), "--out", str(out),
-                 "--set", "radio.crossing_order=none"]) == 0
+                 "--config", "quick", "--set", "radio.crossing_order=none"]) == 0
     printed = capsys.readouterr().out
     before, after = load_tasks(building / "tasks.json")["offices"], load_tasks(out)["offices"]
     assert after.start == before.start and after.scene == before.scene
@@ -288,7 +291,7 @@ def test_relabel_keeps_the_targets_and_reads_their_classes_under_other_radio_set
     assert {t.id: t.link_state for t in after.targets} == {
         t.id: changed.get(t.id, (t.link_state, t.link_state))[1] for t in before.targets}
     assert doc["relabelled"]["from"] == "tasks.json"
-    assert doc["radio_config"] == RadioConfig(crossing_order="none").digest() != doc["relabelled"]["from_radio_config"]
+    assert doc["radio_config"] == quick_radio(crossing_order="none").digest() != doc["relabelled"]["from_radio_config"]
     assert f"{len(changed)} of 2 targets changed class" in printed
     for task_id in changed:
         assert task_id in printed

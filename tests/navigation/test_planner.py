@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
+from piprl.experiments.settings import world_settings
 from piprl.navigation.inflation import InflatedMap, inflate, inflated_at
 from piprl.navigation.kernels import clear_run_m
 from piprl.navigation.planner import Planner, PlannerConfig
-from piprl.navigation.simulator import SimConfig, WinSimulator
+from piprl.navigation.simulator import WinSimulator
 from piprl.navigation.tasks import Target, Task, load_tasks
 from piprl.programs.vocabulary import WAYPOINT_ANGLES_DEG
 from piprl.world import Action, CellClass, FloorPlan, Pose, Robot, RobotConfig, load_bundled
@@ -121,7 +122,8 @@ def test_unreachable_is_found_by_a_check_not_a_search():
     cells = box_room(121, 121).cells.copy()
     cells[58:62, :] = CellClass.WALL  # the far half is sealed off
     plan = FloorPlan(cells, 0.05, (0.0, 0.0), "sealed")
-    sim = WinSimulator(corridor_task(plan, Pose(1.5, -1.5, 0.0), (4.5, -1.5)), SimConfig(mode="fast"), plan=plan)
+    sim = WinSimulator(corridor_task(plan, Pose(1.5, -1.5, 0.0), (4.5, -1.5)), world_settings("quick", mode="fast"),
+                       plan=plan)
     sim.reset(np.random.default_rng(0))
     result = sim.drive_to((1.5, -4.5), max_steps=200)
     assert result.reason == "unreachable" and len(result.actions) == 1  # one turn: time passes, then it stops
@@ -149,7 +151,7 @@ def v1_task(task_id: str) -> Task:
 
 
 def oracle(task_id: str, mode: str, seed: int = 0) -> WinSimulator:
-    sim = WinSimulator(v1_task(task_id), SimConfig(mode=mode))
+    sim = WinSimulator(v1_task(task_id), world_settings("quick", mode=mode))
     sim.reset(np.random.default_rng(seed))
     while not sim.done:
         sim.drive_to(sim.target_xy, max_steps=sim.config.horizon)
@@ -180,7 +182,7 @@ def test_oracle_reaches_every_target_in_fast_mode():
     assert len(tasks) == 210
     failed = []
     for task in tasks:
-        sim = WinSimulator(task, SimConfig(mode="fast"))
+        sim = WinSimulator(task, world_settings("quick", mode="fast"))
         sim.reset(np.random.default_rng(0))
         while not sim.done:
             sim.drive_to(sim.target_xy, max_steps=sim.config.horizon)
@@ -193,7 +195,7 @@ def test_fast_mode_runs_of_actions_equal_one_decision_per_action():
     for task_id in ("R1", "S2", "U7"):
         runs = []
         for batch in (True, False):
-            sim = WinSimulator(v1_task(task_id), SimConfig(mode="fast"))
+            sim = WinSimulator(v1_task(task_id), world_settings("quick", mode="fast"))
             sim.batch = batch
             sim.reset(np.random.default_rng(0))
             rng = np.random.default_rng(1)
@@ -208,7 +210,7 @@ def test_fast_mode_runs_of_actions_equal_one_decision_per_action():
 
 
 def test_fast_mode_replays_an_option_it_has_seen():
-    sim = WinSimulator(v1_task("U1"), SimConfig(mode="fast"))
+    sim = WinSimulator(v1_task("U1"), world_settings("quick", mode="fast"))
     out = []
     for _ in range(2):
         sim.reset(np.random.default_rng(0))
@@ -228,7 +230,7 @@ def test_sliding_along_a_wall():
 
 
 def test_fast_mode_senses_depth_and_maps_only_when_asked():
-    sim = WinSimulator(v1_task("U1"), SimConfig(mode="fast"))
+    sim = WinSimulator(v1_task("U1"), world_settings("quick", mode="fast"))
     sim.reset(np.random.default_rng(0))
     sim.drive_to((12.5, -13.0))
     assert sim._slam is None  # nobody asked
@@ -238,7 +240,7 @@ def test_fast_mode_senses_depth_and_maps_only_when_asked():
 
 def test_an_option_caught_in_a_loop_ends_instead_of_spending_its_budget():
     for batch in (True, False):
-        sim = WinSimulator(v1_task("P9"), SimConfig(mode="fast"))
+        sim = WinSimulator(v1_task("P9"), world_settings("quick", mode="fast"))
         sim.batch = batch
         sim.reset(np.random.default_rng(0))
         result = sim.drive_to(sim.target_xy, max_steps=1000)
@@ -264,7 +266,7 @@ def test_the_last_step_is_taken_without_turning_to_face_the_waypoint():
     plan = box_room(81, 61)
     task = Task("Z", plan.name, Pose(2.0, -1.5, 0.0), Target("Z1", 3.5, -1.5, 1, 0.0))
     for mode in ("fast", "full"):
-        sim = WinSimulator(task, SimConfig(mode=mode), plan=plan)
+        sim = WinSimulator(task, world_settings("quick", mode=mode), plan=plan)
         sim.reset(np.random.default_rng(0))
         a = math.radians(40.0)
         result = sim.drive_to((2.0 + 0.3 * math.cos(a), -1.5 + 0.3 * math.sin(a)))
@@ -330,12 +332,12 @@ def test_planner_settings_out_of_range_are_refused(bad):
 
 def test_unknown_speed_reads_slams_explored_cells_in_full_mode_only():
     planner = PlannerConfig(unknown_speed=0.25)
-    full = WinSimulator(v1_task("U1"), SimConfig(mode="full", planner=planner))
+    full = WinSimulator(v1_task("U1"), world_settings("quick", mode="full", planner=planner))
     full.reset(np.random.default_rng(0))
     assert full.planner.explored is full.slam.explored  # the same array, so it follows what SLAM sees
     full.drive_to((12.5, -13.0))
     assert full.actions > 0
-    fast = WinSimulator(v1_task("U1"), SimConfig(mode="fast", planner=planner))
+    fast = WinSimulator(v1_task("U1"), world_settings("quick", mode="fast", planner=planner))
     fast.reset(np.random.default_rng(0))
     assert fast.planner.explored is None  # the true map: nothing is unknown
 
@@ -348,7 +350,7 @@ def test_a_turn_in_place_keeps_its_direction_in_full_mode():
     from piprl.navigation.envs import WinOptionEnv
 
     def reversals(task_id: str, seed: int, commit_deg: float) -> tuple[int, bool]:
-        base = SimConfig(mode="full")
+        base = world_settings("quick", mode="full")
         config = dataclasses.replace(base, planner=dataclasses.replace(base.planner, turn_commit_deg=commit_deg))
         env = WinOptionEnv(task_id, mode="full", config=config)
         episode = run_episode(env, OracleAgent(), seed)
@@ -375,7 +377,7 @@ def test_a_robot_given_the_buildings_map_plans_on_it_and_explores_nothing():
 
     actions = {}
     for known in (False, True):
-        config = SimConfig(mode="full", slam=SlamConfig(known_map=known))
+        config = world_settings("quick", mode="full", slam=SlamConfig(known_map=known))
         env = WinOptionEnv("R7", mode="full", config=config)
         env.reset(seed=0)
         sim = env.unwrapped.sim
@@ -384,7 +386,7 @@ def test_a_robot_given_the_buildings_map_plans_on_it_and_explores_nothing():
         assert episode.success
         actions[known] = episode.actions / episode.fewest_actions
     assert actions[True] < 1.5 < 2.0 < actions[False], actions
-    fast = WinSimulator(v1_task("U1"), SimConfig(mode="fast", slam=SlamConfig(known_map=True)))
+    fast = WinSimulator(v1_task("U1"), world_settings("quick", mode="fast", slam=SlamConfig(known_map=True)))
     fast.reset(np.random.default_rng(0))
     assert np.array_equal(fast.slam.obstacle_map(), fast.true_obstacles)  # what an agent reading the map sees
 
@@ -392,7 +394,7 @@ def test_a_robot_given_the_buildings_map_plans_on_it_and_explores_nothing():
 def test_aoa_clearance_is_where_the_robots_disc_fits_without_the_berth():
     # with the berth inside it, reverse AoA's waypoints fell 5 cm short of where the robot fits (PiPRL's LOS NPL
     # rose from 1.06 to 1.09 at 20 repeats)
-    sim = WinSimulator(v1_task("U1"), SimConfig(mode="full"))
+    sim = WinSimulator(v1_task("U1"), world_settings("quick", mode="full"))
     sim.reset(np.random.default_rng(0))
     sim.drive_to((12.5, -13.0), 20)
     p, res = sim.pose_estimate, sim.plan.resolution_m

@@ -1,4 +1,5 @@
-"""The shipped task file: 3/3/4 targets of the right classes per map, reachable, far enough."""
+"""The shipped task files: the generator's (made under the quick world) 3/3/4 targets of the right classes per map,
+reachable, far enough; the same targets as each other radio world classes them."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from piprl.navigation.tasks import load_tasks, select_map_tasks, task_by_id
 from piprl.radio.radiomap import LinkState
 from piprl.world import BUNDLED_MAPS, load_bundled
 
-TASKS = load_tasks()
+TASKS = load_tasks("quick")  # as `piprl tasks generate` made them; the other worlds relabel these
 
 
 def test_every_map_has_tasks():
@@ -85,16 +86,17 @@ def test_the_unseen_split_ships_a_task_file_of_its_own():
 @pytest.mark.parametrize("world", ["physical", "wan"])
 def test_each_radio_world_ships_the_papers_targets_as_it_classes_them(world):
     """``--config WORLD`` takes the paper's starts and targets, each target's class read under that world's
-    radio (``piprl tasks relabel``); the default radio keeps the paper's set."""
+    radio (``piprl tasks relabel``) from the quick world's set, where the generator made them; the default radio
+    (the wan world's) takes the wan set under the name ``paper``."""
     from piprl.experiments.settings import load_settings
     from piprl.navigation.tasks import check_task_radio, paper_task_set, task_file
     from piprl.radio.config import RadioConfig
 
     radio = load_settings(world)[0].radio
-    paper, physical = load_tasks("paper"), load_tasks(world)
+    paper, physical = load_tasks("quick"), load_tasks(world)
     doc = read_json(task_file(world))
-    assert doc["radio_config"] == radio.digest() and doc["relabelled"]["from"] == "tasks_v2.json"
-    assert doc["relabelled"]["from_radio_config"] == read_json(task_file("paper"))["radio_config"]
+    assert doc["radio_config"] == radio.digest() and doc["relabelled"]["from"] == "tasks_quick_v2.json"
+    assert doc["relabelled"]["from_radio_config"] == read_json(task_file("quick"))["radio_config"]
     assert list(physical) == list(paper)
     changed = {}
     for label, m in paper.items():
@@ -105,6 +107,7 @@ def test_each_radio_world_ships_the_papers_targets_as_it_classes_them(world):
             if a.link_state != b.link_state:
                 changed[a.id] = [a.link_state, b.link_state]
     assert changed == doc["relabelled"]["changed"]
-    assert paper_task_set(radio) == world and load_tasks(None, radio) == physical
+    assert paper_task_set(radio) == {"wan": "paper"}.get(world, world) and load_tasks(None, radio) == physical
     assert check_task_radio(None, radio)
-    assert paper_task_set(RadioConfig()) == "paper" and load_tasks(None, RadioConfig()) == paper
+    assert paper_task_set(RadioConfig()) == "paper" and load_tasks(None, RadioConfig()) == load_tasks("wan")
+    assert paper_task_set(load_settings("quick")[0].radio) == "quick"

@@ -17,6 +17,7 @@ from piprl.navigation.envs import WinOptionEnv
 from piprl.programs.errors import ProgramError
 from piprl.programs.evaluator import Evaluator, allowed_actions, apply_effects, evaluate_policy
 from piprl.programs.program import Program, load_text
+from tests.conftest import QUICK
 from tests.programs.conftest import win_state
 from tests.programs.test_fuzz import FAST, HOSTILE_VALUES, STATE_KEYS, TOKENS
 
@@ -74,7 +75,7 @@ def agree(program: Program, evaluator: Evaluator, state: dict) -> int:
 @pytest.fixture(scope="module")
 def recorded_states() -> list[dict]:
     """The program states of real fast-mode episodes on the smallest map, with random actions and policies."""
-    env = WinOptionEnv("U1", mode="fast")
+    env = WinOptionEnv("U1", mode="fast", config=QUICK)
     rng = np.random.default_rng(0)
     states = []
     for seed in range(3):

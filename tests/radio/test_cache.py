@@ -13,9 +13,9 @@ import pytest
 from piprl.radio.cache import load_or_build, radio_map_key, radio_map_path, read_radio_map, save_radio_map
 from piprl.radio.config import RadioConfig
 from piprl.world import FloorPlan
-from tests.conftest import box_room
+from tests.conftest import box_room, quick_radio
 
-CONFIG = RadioConfig()
+CONFIG = quick_radio()
 
 
 @pytest.fixture(scope="module")
@@ -185,8 +185,10 @@ def test_a_cache_file_that_is_a_fifo_is_rebuilt_without_blocking(tmp_path, caplo
 
 def test_receivers_per_solver_call_are_chosen_from_the_rays():
     """The solver's memory grows with rays × receivers per call: at 3,000 rays a call takes the 1,000 of
-    rx_chunk, at 100,000 rays 150 (100,000 × 1,000 passed 18.8 GB on a 24 GiB machine)."""
-    assert RadioConfig().receivers_per_call == 1000
-    assert RadioConfig(samples_per_src=100_000).receivers_per_call == 150
-    assert RadioConfig(samples_per_src=10_000_000).receivers_per_call == 1
-    assert RadioConfig(samples_per_src=100_000, rx_chunk=100).receivers_per_call == 100
+    rx_chunk, at the default 25,000 rays 600, at 100,000 rays 150 (100,000 × 1,000 passed 18.8 GB on a 24 GiB
+    machine)."""
+    assert quick_radio().receivers_per_call == 1000
+    assert RadioConfig().receivers_per_call == 600
+    assert quick_radio(samples_per_src=100_000).receivers_per_call == 150
+    assert quick_radio(samples_per_src=10_000_000).receivers_per_call == 1
+    assert quick_radio(samples_per_src=100_000, rx_chunk=100).receivers_per_call == 100

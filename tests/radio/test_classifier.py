@@ -7,10 +7,10 @@ import pytest
 
 from piprl.radio.cache import build_radio_map
 from piprl.radio.classifier import LinkStateClassifier, classifier_inputs, confusion, decide
-from piprl.radio.config import RadioConfig
 from piprl.radio.features import MISSING_SNR_DB, wireless_features
 from piprl.radio.measurement import PathEstimate
 from piprl.radio.training import evaluate, fit, sample_estimates
+from tests.conftest import quick_radio
 from tests.radio.test_tracing import two_rooms
 
 
@@ -50,7 +50,7 @@ def test_features_mark_missing_paths():
 
 
 def test_trains_on_real_estimates_and_round_trips(tmp_path):
-    rm = build_radio_map(two_rooms(), (1.5, -1.0), RadioConfig())
+    rm = build_radio_map(two_rooms(), (1.5, -1.0), quick_radio())
     data = sample_estimates([rm], 600, seed=0)
     train_data = type(data)(data.x[:400], data.y[:400])
     test_data = type(data)(data.x[400:], data.y[400:])
@@ -95,9 +95,9 @@ def test_the_bias_moves_only_the_boundary_to_higher_order_nlos():
 
 
 def test_the_bias_reaches_the_reports_and_the_estimates():
-    rm = build_radio_map(two_rooms(), (1.5, -1.0), RadioConfig())
+    rm = build_radio_map(two_rooms(), (1.5, -1.0), quick_radio())
     data = sample_estimates([rm], 300, seed=0)
-    clf = LinkStateClassifier.load()
+    clf = LinkStateClassifier.load("quick")  # the quick world's, for its radio map
     plain, biased = evaluate(clf, data), evaluate(clf, data, bias=50.0)
     m = np.array(biased["confusion"])
     assert plain["confusion"] != biased["confusion"] and m[:, 3].sum() == 0
@@ -105,3 +105,18 @@ def test_the_bias_reaches_the_reports_and_the_estimates():
     est = PathEstimate(np.array([10.0, 80.0, *[np.nan] * 3]), np.array([150.0, -60.0, *[np.nan] * 3]),
                        np.array([12.0, 9.0, *[np.nan] * 3]))
     assert clf.predict(est, 50.0) in (1, 2) and clf.predict(est, -50.0) in (0, 3)
+
+
+def test_a_classifier_left_unnamed_is_the_one_of_its_radio_world():
+    """``classifier: null`` reads link states with the shipped classifier trained under the settings' radio (a
+    run from before the wan world was the default ran in the quick world with the quick world's), and with the
+    default radio's where none was."""
+    from piprl.experiments.settings import world_settings
+    from piprl.radio.classifier import shipped_for
+    from piprl.radio.config import RadioConfig
+
+    for world in ("quick", "physical", "wan"):
+        radio = world_settings(world).radio
+        assert shipped_for(radio) == world
+        assert LinkStateClassifier.load(None, radio).info["radio_config"] == radio.digest()
+    assert shipped_for(RadioConfig()) == shipped_for(quick_radio(max_depth=3)) == shipped_for() == "wan"

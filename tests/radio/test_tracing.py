@@ -13,9 +13,9 @@ from piprl.radio.config import FIXED_MATERIALS, ITU_MATERIALS, RadioConfig
 from piprl.radio.radiomap import LinkState, true_link_state
 from piprl.radio.tracer import NONE, REFRACTION, SPECULAR, path_order, receiver_grid, trace
 from piprl.world import CellClass, FloorPlan
-from tests.conftest import box_room
+from tests.conftest import box_room, quick_radio
 
-CONFIG = RadioConfig()
+CONFIG = quick_radio()
 
 
 def two_rooms() -> FloorPlan:
@@ -99,14 +99,14 @@ def test_a_closed_wall_is_first_order_when_a_crossing_counts_one():
     rx = np.array([[6.0, -1.0], [7.0, -3.0], [5.0, -2.0]])  # behind the wall, every path crosses it
     states = {}
     for rule in ("one", "second"):
-        paths = trace(plan, tx, rx, RadioConfig(crossing_order=rule))
+        paths = trace(plan, tx, rx, quick_radio(crossing_order=rule))
         found = np.isfinite(paths.power_dbm)
         assert found.any(axis=1).all() and (paths.nlos_order[found] >= 1).all()
         states[rule] = np.where(found, paths.nlos_order, 99).min(axis=1)
     assert states["one"].tolist() == [1, 1, 1]  # the straight path through the wall
     assert states["second"].tolist() == [2, 2, 2]
-    assert radio_map_key(plan, tx, RadioConfig(crossing_order="one")) != radio_map_key(
-        plan, tx, RadioConfig(crossing_order="second"))  # the cache never mixes them up
+    assert radio_map_key(plan, tx, quick_radio(crossing_order="one")) != radio_map_key(
+        plan, tx, quick_radio(crossing_order="second"))  # the cache never mixes them up
 
 
 def test_corrupt_and_stale_cache_files_are_rebuilt(tmp_path, caplog):
@@ -146,7 +146,7 @@ def test_a_wall_of_fixed_material_passes_what_the_slab_formula_says():
     plan = FloorPlan(np.where(np.arange(plan.shape[1])[None, :] // 2 == 40, CellClass.WALL, plan.cells),
                      plan.resolution_m, plan.origin_m, "closed-rooms")
     tx, rx = (1.5, -2.0), np.array([[6.5, -2.0]])  # 5 m apart, the wall square on the line between them
-    config = RadioConfig(wall_material="wan_drywall", wall_thickness_m=0.02, furniture=False)
+    config = quick_radio(wall_material="wan_drywall", wall_thickness_m=0.02, furniture=False)
     paths = trace(plan, tx, rx, config)
     straight = ((paths.interactions[0] == REFRACTION).sum(axis=1) == 2) & ((paths.interactions[0] != NONE).sum(
         axis=1) == 2)
@@ -170,33 +170,33 @@ def test_max_refractions_drops_the_paths_through_more_walls():
     plan = FloorPlan(np.where(np.arange(plan.shape[1])[None, :] // 2 == 40, CellClass.WALL, plan.cells),
                      plan.resolution_m, plan.origin_m, "closed-rooms")
     tx, rx = (1.5, -2.0), np.array([[6.5, -2.0], [2.5, -2.0]])  # behind the closed wall, and in the same room
-    every = trace(plan, tx, rx, RadioConfig(furniture=False))
-    none_through = trace(plan, tx, rx, RadioConfig(furniture=False, max_refractions=0))
+    every = trace(plan, tx, rx, quick_radio(furniture=False))
+    none_through = trace(plan, tx, rx, quick_radio(furniture=False, max_refractions=0))
     crossings = (every.interactions == REFRACTION).sum(axis=2)
     assert (crossings[0][np.isfinite(every.power_dbm[0])] > 0).all()  # behind a closed wall every path crosses it
     assert not np.isfinite(none_through.power_dbm[0]).any()
     assert (none_through.interactions[1][np.isfinite(none_through.power_dbm[1])] != REFRACTION).all()
     assert np.isfinite(none_through.power_dbm[1]).sum() > 1  # line of sight and the box's reflections stay
-    assert radio_map_key(plan, tx, RadioConfig(max_refractions=0)) != radio_map_key(plan, tx, RadioConfig())
+    assert radio_map_key(plan, tx, quick_radio(max_refractions=0)) != radio_map_key(plan, tx, quick_radio())
 
 
 def test_a_trace_the_machine_cannot_hold_is_refused_before_it_starts(caplog):
     from piprl.radio.cache import check_memory
 
-    measured = [(RadioConfig(), 5.4), (RadioConfig(samples_per_src=25_000), 8.5), (RadioConfig(samples_per_src=100_000),
-                9.2), (RadioConfig(samples_per_src=25_000, max_depth=6), 10.1)]  # peaks seen on a 24 GiB machine
+    measured = [(quick_radio(), 5.4), (quick_radio(samples_per_src=25_000), 8.5), (quick_radio(samples_per_src=100_000),
+                9.2), (quick_radio(samples_per_src=25_000, max_depth=6), 10.1)]  # peaks seen on a 24 GiB machine
     for config, peak_gb in measured:
         assert peak_gb <= config.peak_memory_gb() <= peak_gb + 1.5
-    assert RadioConfig(samples_per_src=100_000, rx_chunk=10_000).receivers_per_call == 150  # the cap holds it
-    assert RadioConfig(samples_per_src=100_000).trace_cpu_s(1939) == pytest.approx(126, rel=0.01)  # P7, measured
-    assert RadioConfig(samples_per_src=100_000, max_depth=6).trace_cpu_s(1939) == pytest.approx(1.4 * 126, rel=0.01)
-    check_memory(RadioConfig(samples_per_src=100_000), 1939, (24.0, 16.0))
+    assert quick_radio(samples_per_src=100_000, rx_chunk=10_000).receivers_per_call == 150  # the cap holds it
+    assert quick_radio(samples_per_src=100_000).trace_cpu_s(1939) == pytest.approx(126, rel=0.01)  # P7, measured
+    assert quick_radio(samples_per_src=100_000, max_depth=6).trace_cpu_s(1939) == pytest.approx(1.4 * 126, rel=0.01)
+    check_memory(quick_radio(samples_per_src=100_000), 1939, (24.0, 16.0))
     with pytest.raises(ValueError, match=r"takes about 9\.3 GB and this machine has 8\.0 GB: lower radio\.rx_chunk"):
-        check_memory(RadioConfig(samples_per_src=100_000), 1939, (8.0, 7.0))
+        check_memory(quick_radio(samples_per_src=100_000), 1939, (8.0, 7.0))
     with caplog.at_level(logging.WARNING, logger="piprl"):
-        check_memory(RadioConfig(samples_per_src=100_000), 1939, (24.0, 6.0))  # others hold memory now: said
+        check_memory(quick_radio(samples_per_src=100_000), 1939, (24.0, 6.0))  # others hold memory now: said
     assert "takes about 9.3 GB and 6.0 GB are free now" in caplog.text
-    check_memory(RadioConfig(), 10, (8.0, None))  # a few receivers take little; unknown free memory is no error
+    check_memory(quick_radio(), 10, (8.0, None))  # a few receivers take little; unknown free memory is no error
 
 
 def test_rays_within_a_band_leave_within_it_and_the_solver_is_put_back():
@@ -224,16 +224,16 @@ def test_a_band_of_rays_finds_what_the_whole_sphere_finds_with_fewer_rays():
     line of sight and the door's first-order paths, which 1,000 rays over the whole sphere partly miss."""
     plan = two_rooms()
     rx = receiver_grid(plan, CONFIG)
-    reference = trace(plan, (1.5, -1.0), rx, RadioConfig(samples_per_src=10_000))
-    band = trace(plan, (1.5, -1.0), rx, RadioConfig(samples_per_src=1_000, ray_elevation_deg=2.0))
-    sphere = trace(plan, (1.5, -1.0), rx, RadioConfig(samples_per_src=1_000))
+    reference = trace(plan, (1.5, -1.0), rx, quick_radio(samples_per_src=10_000))
+    band = trace(plan, (1.5, -1.0), rx, quick_radio(samples_per_src=1_000, ray_elevation_deg=2.0))
+    sphere = trace(plan, (1.5, -1.0), rx, quick_radio(samples_per_src=1_000))
     same = {name: (true_link_state(p, CONFIG) == true_link_state(reference, CONFIG)).mean()
             for name, p in (("band", band), ("sphere", sphere))}
     assert same["band"] > 0.99 and same["band"] > same["sphere"]
 
 
 def test_a_band_of_rays_needs_horizontal_paths():
-    assert RadioConfig(ray_elevation_deg=2.0).digest() != RadioConfig().digest()
+    assert quick_radio(ray_elevation_deg=2.0).digest() != quick_radio().digest()
     for bad in ({"tx_height_m": 2.0}, {"floor_and_ceiling": True}):
         with pytest.raises(ValueError, match="ray_elevation_deg 2: a band narrower than the whole sphere"):
             RadioConfig(ray_elevation_deg=2.0, **bad)

@@ -6,7 +6,8 @@
 # docs/radio.md, "Two radio worlds"). The rays leave within 2 degrees of the horizontal, where every path between
 # antennas at one height runs: 25,000 of them change fewer than 0.8 % of link states on doubling, and fewer with
 # the solver's seed than 100,000 over the whole sphere (docs/radio.md, "Convergence").
-# Use it with --config wan; every other setting keeps its default.
+# It is piprl's default radio (RadioConfig()), chosen by its fidelity to WAN's labels: docs/radio.md, "Two radio
+# worlds". --config wan names it; every other setting keeps its default.
 radio:
   wall_material: wan_drywall
   furniture_material: wan_drywall
