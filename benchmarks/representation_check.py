@@ -7,9 +7,10 @@ NPRL in fast mode on the 45 LOS tasks of A–O (``--episodes`` per task, in the 
 random), then evaluates
 the policy on the 18 LOS targets of P–U in full mode beside reverse AoA (PiPRL's meta-program, which hands LOS
 to reverse AoA) and the known-target oracle, on the same seeds. The run folder keeps every training and
-evaluation, so a stopped run continues. Prints a table and, last, a JSON line.
+evaluation, so a stopped run continues. Prints a table and, last, a JSON line. ``--config`` names the settings
+(a file, or a radio world: ``results/representation_check`` ran in the quick world, the default radio then).
 
-    python benchmarks/representation_check.py --variants trig-world deg-scaled:scale=0.05 --repeats 3
+    python benchmarks/representation_check.py --config quick --variants trig-world deg-scaled:scale=0.05 --repeats 3
     python benchmarks/representation_check.py --variants trig-world:order=interleaved:behaviour
 """
 
@@ -78,7 +79,7 @@ def _start_from(learner, init: Path | None) -> None:
     learner.model.load_state_dict(model.state_dict())
 
 
-def train(variant: str, episodes: int, seed: int, out: Path) -> Path:
+def train(variant: str, episodes: int, seed: int, out: Path, sim=None) -> Path:
     """NPRL on the LOS tasks of A–O; its policy. In the protocol's order every task gets ``episodes`` episodes in
     turn (resumed if ``out`` holds the run); interleaved, each of ``episodes × 45`` episodes draws a task at
     random (seeded), four side by side."""
@@ -86,7 +87,7 @@ def train(variant: str, episodes: int, seed: int, out: Path) -> Path:
 
     learner, order, init = learner_config(variant, seed)
     config = TrainConfig(learner=learner, tasks=los_tasks(TRAIN_MAPS), max_episodes=episodes,
-                         min_episodes=episodes, rotation_tasks=0)
+                         min_episodes=episodes, rotation_tasks=0, sim=sim)
     done = out / "policy.json"
     if done.exists() and json.loads(done.read_text()).get("complete"):
         return out / "policy.pt"
@@ -139,12 +140,13 @@ def _train_interleaved(config, total: int, seed: int, out: Path, variant: str, i
     write_text_atomically(out / "policy.json", json.dumps(meta, indent=1))
 
 
-def evaluate_los(agent: str, checkpoint: Path | None, repeats: int, out: Path, jobs: int, oracle=None) -> list:
+def evaluate_los(agent: str, checkpoint: Path | None, repeats: int, out: Path, jobs: int, oracle=None,
+                 sim=None) -> list:
     from piprl.experiments.evaluate import evaluate, evaluation_folder
 
-    store = evaluation_folder(out, agent, "full", checkpoint)
+    store = evaluation_folder(out, agent, "full", checkpoint, sim)
     return evaluate(agent, los_tasks(TEST_MAPS), repeats=repeats, mode="full", checkpoint=checkpoint, store=store,
-                    oracle=oracle, backend=Backend(workers=jobs))
+                    oracle=oracle, backend=Backend(workers=jobs), config=sim)
 
 
 def npl_by_task(episodes: list) -> dict[str, float]:
@@ -165,15 +167,16 @@ def summary(episodes: list, reference: list | None = None) -> dict:
     return row
 
 
-def run(variants: list[str], episodes: int, repeats: int, out: Path, seed: int = 0, jobs: int = 2) -> dict:
-    oracle = evaluate_los("oracle", None, repeats, out / "eval" / "oracle", jobs)
-    reverse_aoa = evaluate_los("piprl", None, repeats, out / "eval" / "piprl", jobs, oracle)
+def run(variants: list[str], episodes: int, repeats: int, out: Path, seed: int = 0, jobs: int = 2, sim=None) -> dict:
+    """Every variant trained and evaluated under ``sim`` (a ``SimConfig``; None: the defaults)."""
+    oracle = evaluate_los("oracle", None, repeats, out / "eval" / "oracle", jobs, sim=sim)
+    reverse_aoa = evaluate_los("piprl", None, repeats, out / "eval" / "piprl", jobs, oracle, sim)
     rows = {"oracle": summary(oracle), "reverse AoA (piprl)": summary(reverse_aoa)}
     for variant in variants:
         name = variant.replace(":", "_").replace("=", "").replace("/", "-")
-        policy = train(variant, episodes, seed, out / "train" / name)
+        policy = train(variant, episodes, seed, out / "train" / name, sim)
         rows[f"nprl, {variant}"] = summary(evaluate_los("nprl", policy, repeats, out / "eval" / f"nprl-{name}", jobs,
-                                                        oracle), reverse_aoa)
+                                                        oracle, sim), reverse_aoa)
     return {"train": f"NPRL on {los_tasks(TRAIN_MAPS)}, fast mode, {episodes} episodes per task, seed {seed}",
             "test": f"LOS targets of P-U, full mode, {repeats} repeats", "rows": rows}
 
@@ -192,8 +195,12 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--out", type=Path, default=Path("runs/representation_check"))
+    p.add_argument("--config", help="settings: a file or a radio world (quick, physical, wan; default: the defaults)")
     args = p.parse_args()
-    result = run(args.variants, args.episodes, args.repeats, args.out, args.seed, args.jobs)
+    from piprl.experiments.settings import load_settings
+
+    sim = load_settings(args.config)[0] if args.config else None
+    result = run(args.variants, args.episodes, args.repeats, args.out, args.seed, args.jobs, sim)
     print(f"{result['train']}; tested on {result['test']}")
     print(f"{'agent':<44} {'LOS NPL [95 %]':>20} {'found':>6}  minus reverse AoA")
     for name, r in result["rows"].items():

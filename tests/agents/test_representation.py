@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.conftest import QUICK
+
 OLD = "deg-scaled:scale=0.05:fixed-waypoint"
 BENCHMARK = Path(__file__).resolve().parents[2] / "benchmarks" / "representation_check.py"
 
@@ -33,7 +35,7 @@ def test_the_learner_learns_to_walk_in_line_of_sight_and_the_old_one_did_not(tmp
     import torch
 
     torch.set_num_threads(1)
-    rows = _benchmark().run(["trig-world", OLD], episodes=40, repeats=1, out=tmp_path)["rows"]
+    rows = _benchmark().run(["trig-world", OLD], episodes=40, repeats=1, out=tmp_path, sim=QUICK)["rows"]
     new, old, back = rows["nprl, trig-world"], rows[f"nprl, {OLD}"], rows["reverse AoA (piprl)"]
     assert _mean(back) < 1.2
     # the learner as it is finds nearly every target and walks far straighter than the one before it
