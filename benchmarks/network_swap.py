@@ -10,7 +10,9 @@ trained on every decision). Evaluate it as any policy::
     piprl compare runs/swap/eval --reference results/reproduce/eval/piprl
 
 ``--untrained SEED`` puts in a network as PPO would start it instead (PyTorch's initialisation under that seed):
-what the programs do with a network that learnt nothing. The file records where each part came from (``swap``).
+what the programs do with a network that learnt nothing. ``--guidance policy`` runs it with the SNR prior's
+refused samples drawn from π over the allowed angles instead of uniformly (``LearnerConfig.guidance``; a trained
+policy only, as training refuses it). The file records where each part came from (``swap``).
 Nothing is trained.
 """
 
@@ -23,14 +25,16 @@ from pathlib import Path
 import torch
 
 from piprl.agents.encoding import encoding
+from piprl.agents.guidance import GUIDANCE_RULES
 from piprl.agents.learner import NUM_ANGLES
 from piprl.agents.policy_agent import POLICY_FORMAT, load_policy, shipped_policy
 from piprl.agents.ppo import RecurrentActorCritic
 
 
-def swap(programs: Path, network: Path | None, out: Path, untrained_seed: int = 0) -> Path:
+def swap(programs: Path, network: Path | None, out: Path, untrained_seed: int = 0, guidance: str = "uniform"
+         ) -> Path:
     """``out``: the policy ``programs`` with the weights of ``network`` (the same network), or, for None, of a
-    network as PPO starts it under ``untrained_seed``."""
+    network as PPO starts it under ``untrained_seed``; it replaces refused samples by the rule ``guidance``."""
     _, own, _ = load_policy(programs)
     if network is None:
         torch.manual_seed(untrained_seed)
@@ -45,7 +49,9 @@ def swap(programs: Path, network: Path | None, out: Path, untrained_seed: int = 
     if meta.get("format") != POLICY_FORMAT:
         raise SystemExit(f"{programs}: a {POLICY_FORMAT} file is needed (train it again with this piprl)")
     source = str(network) if network is not None else f"untrained, seed {untrained_seed}"
-    meta = {**meta, "model": weights, "swap": json.dumps({"programs": str(programs), "network": source})}
+    config = {**meta["config"], "learner": {**meta["config"]["learner"], "guidance": guidance}}
+    meta = {**meta, "config": config, "model": weights,
+            "swap": json.dumps({"programs": str(programs), "network": source, "guidance": guidance})}
     out.parent.mkdir(parents=True, exist_ok=True)
     torch.save(meta, out)
     load_policy(out)  # it loads as a policy
@@ -59,9 +65,12 @@ if __name__ == "__main__":
     ap.add_argument("--network", type=Path, default=None, help="the policy whose weights run (default: the shipped "
                                                                  "NPRL)")
     ap.add_argument("--untrained", type=int, metavar="SEED", help="an untrained network instead of --network")
+    ap.add_argument("--guidance", choices=GUIDANCE_RULES, default="uniform",
+                    help="how the SNR prior's refused samples are replaced (default: uniformly, the paper's)")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args()
     network = None if args.untrained is not None else args.network or shipped_policy("nprl")
-    path = swap(args.programs or shipped_policy("piprl"), network, args.out, args.untrained or 0)
+    path = swap(args.programs or shipped_policy("piprl"), network, args.out, args.untrained or 0, args.guidance)
     _, config, _ = load_policy(path)
-    print(f"wrote {path}: runs as {config.agent} ({config.encoding}, waypoint_to_wall {config.waypoint_to_wall})")
+    print(f"wrote {path}: runs as {config.agent} ({config.encoding}, waypoint_to_wall {config.waypoint_to_wall}, "
+          f"guidance {config.guidance})")

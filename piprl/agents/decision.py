@@ -84,7 +84,8 @@ def log_prob(probs: np.ndarray, action: int) -> float:
 
 class Decider:
     """The decision step: the network and its input encoding, the compiled meta-program (``None`` for NPRL),
-    ε, and which log-probability a sampled action carries into the update.
+    ε, which log-probability a sampled action carries into the update, and the guidance rule (how a refused
+    sample is replaced, :func:`~piprl.agents.guidance.guide`).
 
     ``encoding`` None feeds the observation to the network as it is (a generic Gymnasium environment, the
     CartPole check). ``behaviour_logprob``: an action sampled while exploring carries the log-probability of the
@@ -93,9 +94,9 @@ class Decider:
     """
 
     def __init__(self, model: RecurrentActorCritic, encoding: Encoding | None, program: Program | None,
-                 epsilon: float, policy: str = "main", behaviour_logprob: bool = False):
+                 epsilon: float, policy: str = "main", behaviour_logprob: bool = False, guidance: str = "uniform"):
         self.model, self.encoding, self.epsilon, self.policy = model, encoding, epsilon, policy
-        self.behaviour_logprob = behaviour_logprob
+        self.behaviour_logprob, self.guidance = behaviour_logprob, guidance
         self.program = Evaluator(program) if program is not None else None
 
     def inputs(self, obs: np.ndarray, infos: Sequence[Mapping], turns: np.ndarray | None = None) -> np.ndarray:
@@ -161,7 +162,7 @@ class Decider:
             mask = np.ones(len(WAYPOINT_ANGLES_DEG), dtype=bool)
             if outcome.restriction is not None:
                 mask = np.isin(WAYPOINT_ANGLES_DEG, self.program.allowed(outcome.restriction, state).allowed)
-            g = guide(sampled, probs, mask, rng)
+            g = guide(sampled, probs, mask, rng, self.guidance)
             why = "neural policy" + (" (guided)" if g.replaced else "")
             return Decision((ANGLE, g.action), False, why, probs, value, sampled, g.action,
                             log_prob(probs, g.action), g, outcome.effects, state, inputs)

@@ -6,13 +6,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# how a sample the ActionRestriction refuses is replaced: "uniform", the paper's (a uniform draw among the allowed
+# angles, whose cost the paper's cost_correction.rlang weighs by #allowed · π(Ω′)), or "policy" (a draw from π
+# over the allowed angles, so the network's preferences among them decide)
+GUIDANCE_RULES = ("uniform", "policy")
+
 
 @dataclass(frozen=True)
 class Guided:
     """What the guidance did to one sampled action.
 
     Attributes:
-        action: the index executed (the sample if allowed, else a uniform draw Ω′ from the allowed set).
+        action: the index executed (the sample if allowed, else a draw Ω′ from the allowed set: uniform, or from
+            π over it under the ``policy`` rule).
         replaced: whether the sample was outside the allowed set.
         num_allowed: ``#allowed``, the size of the ActionRestriction's set.
         prob: ``π(action)``, the policy's probability of the executed action.
@@ -29,13 +35,15 @@ class Guided:
         return self.num_allowed * self.prob if self.replaced else 1.0
 
 
-def guide(sampled: int, probs: np.ndarray, allowed: np.ndarray, rng: np.random.Generator) -> Guided:
-    """Keep ``sampled`` if ``allowed[sampled]``, else draw uniformly among the allowed indices.
+def guide(sampled: int, probs: np.ndarray, allowed: np.ndarray, rng: np.random.Generator,
+          rule: str = "uniform") -> Guided:
+    """Keep ``sampled`` if ``allowed[sampled]``, else draw among the allowed indices: uniformly (``rule``
+    ``"uniform"``, the paper's), or from ``probs`` renormalised over them (``"policy"``; uniformly where π puts
+    no mass there).
 
     ``probs`` is the policy's ``(A,)`` distribution and ``allowed`` an ``(A,)`` bool mask; an empty mask
-    allows everything (a restriction that allows nothing cannot be obeyed). The uniform draw uses ``rng``
-    only when a replacement happens, so with everything allowed the run consumes the same random numbers
-    as an unguided one.
+    allows everything (a restriction that allows nothing cannot be obeyed). The draw uses ``rng`` only when a
+    replacement happens, so with everything allowed the run consumes the same random numbers as an unguided one.
     """
     allowed = np.asarray(allowed, dtype=bool)
     if not allowed.any():
@@ -43,7 +51,12 @@ def guide(sampled: int, probs: np.ndarray, allowed: np.ndarray, rng: np.random.G
     n = int(allowed.sum())
     if allowed[sampled]:
         return Guided(int(sampled), False, n, float(probs[sampled]))
-    choice = int(rng.choice(np.flatnonzero(allowed)))
+    indices = np.flatnonzero(allowed)
+    mass = probs[indices].sum()
+    if rule == "policy" and mass > 0:
+        choice = int(rng.choice(indices, p=probs[indices] / mass))
+    else:
+        choice = int(rng.choice(indices))
     return Guided(choice, True, n, float(probs[choice]))
 
 

@@ -29,6 +29,7 @@ import torch
 
 from piprl.agents.decision import Decider
 from piprl.agents.encoding import DEFAULT_ENCODING, DEG_SCALE, DEG_SCALED, Encoding, encoding
+from piprl.agents.guidance import GUIDANCE_RULES
 from piprl.agents.ppo import PPOConfig, RecurrentActorCritic, Rollout, update, value_of
 from piprl.checks import SEED_RANGE, Range, check_ranges, whole
 from piprl.errors import BadValue
@@ -137,6 +138,11 @@ class LearnerConfig:
             default. Measured on the LOS tasks (``benchmarks/representation_check.py``, docs/learning.md): PPO's
             LOS NPL on P–U 2.85 with it, 5.90 without. Policies from before this setting keep the 2.5 m
             waypoint they trained with.
+        guidance: how the neural policy's sample is replaced when the SNR prior refuses it
+            (:data:`~piprl.agents.guidance.GUIDANCE_RULES`): ``uniform``, the paper's, a uniform draw among the
+            allowed angles; ``policy``, a draw from π over them. ``policy`` runs a trained policy only: the cost
+            correction (``cost_correction.rlang``) weighs the paper's uniform draw, so training refuses it.
+            Measured in ``results/network_swap``.
     """
 
     agent: str = "piprl"
@@ -150,6 +156,7 @@ class LearnerConfig:
     turn_world: bool = False
     action_cost_m: float = 0.0
     waypoint_to_wall: bool = True
+    guidance: str = "uniform"
 
     RANGES: ClassVar[dict[str, Range]] = {"rollout_steps": whole(1, 1_000_000), "seq_len": whole(1, 10_000),
                                           "seed": SEED_RANGE, "action_cost_m": Range(0.0, 10.0)}
@@ -157,6 +164,8 @@ class LearnerConfig:
     def __post_init__(self):
         meta_program_file(self.agent, self.ablate)  # refuses unknown agents and ablations, and NPRL's ablations
         encoding(self.encoding)  # refuses an unknown one
+        if self.guidance not in GUIDANCE_RULES:
+            raise BadValue(f"LearnerConfig.guidance: one of {', '.join(GUIDANCE_RULES)}, got {brief(self.guidance)}")
         if not isinstance(self.ppo, PPOConfig):
             raise BadValue(f"LearnerConfig.ppo: must be PPO settings, got {brief(self.ppo)}")
         check_ranges(self, self.RANGES)
@@ -234,6 +243,10 @@ class Learner:
     """The network, its optimiser, the decision step and the transitions waiting for an update."""
 
     def __init__(self, config: LearnerConfig = LearnerConfig()):
+        if config.guidance != "uniform":
+            raise BadValue(f"learner.guidance {config.guidance!r} runs a trained policy only: the cost correction "
+                           "(cost_correction.rlang) weighs the paper's uniform draw, so a training under another "
+                           "rule would learn from costs weighted for a draw it did not make")
         self.config = config
         torch.manual_seed(config.seed)
         self.encoding: Encoding = encoding(config.encoding)

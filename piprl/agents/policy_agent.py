@@ -81,7 +81,7 @@ class PolicyAgent:
         self.name = agent_name(self.config)
         self.reset_options = reset_options(self.config)  # the waypoint rule it was trained with
         self.decider = Decider(self.model, encoding(self.config.encoding), meta_program(self.config), 0.0,
-                               MAIN_POLICY)
+                               MAIN_POLICY, guidance=self.config.guidance)
 
     def reset(self, rng: np.random.Generator) -> None:
         self.rng = rng

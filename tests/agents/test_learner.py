@@ -150,3 +150,14 @@ def test_action_cost_prices_every_low_level_action_in_both_losses_but_not_in_the
     assert LearnerConfig.from_dict(priced.config.to_dict()).action_cost_m == 0.25
     with pytest.raises(ValueError, match=r"LearnerConfig.action_cost_m: must be a number in \[0, 10\]"):
         LearnerConfig(action_cost_m=-1.0)
+
+
+def test_the_policy_guidance_rule_runs_a_trained_policy_and_training_refuses_it():
+    """The paper's cost correction weighs a uniform replacement; a training under another rule is refused, and a
+    policy from before the setting replaces uniformly."""
+    assert LearnerConfig.from_dict({k: v for k, v in LearnerConfig().to_dict().items() if k != "guidance"}
+                                   ).guidance == "uniform"
+    with pytest.raises(ValueError, match=r"LearnerConfig\.guidance: one of uniform, policy"):
+        LearnerConfig(guidance="greedy")
+    with pytest.raises(ValueError, match="runs a trained policy only"):
+        Learner(LearnerConfig(guidance="policy"))

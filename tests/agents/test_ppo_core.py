@@ -55,6 +55,22 @@ def test_guidance_keeps_allowed_and_replaces_uniformly():
     assert counts.min() > 900  # uniform: about 1000 each
 
 
+def test_the_policy_rule_draws_a_refused_sample_from_the_policy_over_the_allowed_angles():
+    probs = np.full(36, 0.01)
+    probs[[19, 20, 21]] = [0.05, 0.45, 0.15]
+    probs /= probs.sum()
+    allowed = np.zeros(36, dtype=bool)
+    allowed[[19, 20, 21]] = True
+    rng = np.random.default_rng(1)
+    kept = guide(21, probs, allowed, rng, "policy")
+    assert kept.action == 21 and not kept.replaced  # an allowed sample stays, as under the paper's rule
+    counts = np.bincount([guide(0, probs, allowed, rng, "policy").action for _ in range(3000)], minlength=36)
+    assert counts.sum() == counts[[19, 20, 21]].sum()  # only allowed angles
+    np.testing.assert_allclose(counts[[19, 20, 21]] / 3000, [0.05 / 0.65, 0.45 / 0.65, 0.15 / 0.65], atol=0.03)
+    none_there = np.where(allowed, 0.0, 1 / 33)  # π puts nothing on the allowed set: uniform among it
+    assert {guide(0, none_there, allowed, rng, "policy").action for _ in range(200)} == {19, 20, 21}
+
+
 def test_weight_formula():
     probs = np.full(36, 0.01)
     probs[21] = 0.65
