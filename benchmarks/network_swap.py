@@ -35,17 +35,16 @@ def swap(programs: Path, network: Path | None, out: Path, untrained_seed: int = 
          ) -> Path:
     """``out``: the policy ``programs`` with the weights of ``network`` (the same network), or, for None, of a
     network as PPO starts it under ``untrained_seed``; it replaces refused samples by the rule ``guidance``."""
-    _, own, _ = load_policy(programs)
+    _, own, meta = load_policy(programs)  # meta: the file's configuration and records, without the weights
     if network is None:
         torch.manual_seed(untrained_seed)
         weights = RecurrentActorCritic(encoding(own.encoding).size, NUM_ANGLES, own.ppo.hidden).state_dict()
     else:
-        _, other, _ = load_policy(network)
+        model, other, _ = load_policy(network)
         if (own.encoding, own.ppo.hidden) != (other.encoding, other.ppo.hidden):
             raise SystemExit(f"{network} is a {other.encoding} network of {other.ppo.hidden} units and {programs} "
                              f"a {own.encoding} one of {own.ppo.hidden}: the weights do not carry over")
-        weights = torch.load(network, weights_only=True)["model"]
-    meta = torch.load(programs, weights_only=True)
+        weights = model.state_dict()
     if meta.get("format") != POLICY_FORMAT:
         raise SystemExit(f"{programs}: a {POLICY_FORMAT} file is needed (train it again with this piprl)")
     source = str(network) if network is not None else f"untrained, seed {untrained_seed}"

@@ -31,7 +31,8 @@ class Guided:
 
     @property
     def weight(self) -> float:
-        """The importance weight ``#allowed · π(Ω′)`` on the cost of a replaced action (1 otherwise)."""
+        """The importance weight ``#allowed · π(Ω′)`` on the cost of an action the paper's uniform rule replaced
+        (1 otherwise); the ``policy`` rule, which training refuses, has none."""
         return self.num_allowed * self.prob if self.replaced else 1.0
 
 

@@ -31,7 +31,14 @@ from piprl.agents.learner import LearnerConfig
 from piprl.errors import BadValue
 from piprl.experiments.checkpoints import saved_copies
 from piprl.experiments.provenance import hold_configuration, log_start
-from piprl.experiments.settings import changed_settings, radio_world_of, settings_form, stored_settings, world_settings
+from piprl.experiments.settings import (
+    changed_settings,
+    radio_world_of,
+    settings_as_run,
+    settings_form,
+    stored_settings,
+    world_settings,
+)
 from piprl.experiments.summary import CLASSES, class_bars, evaluation_figures, ordering
 from piprl.experiments.train import TrainConfig
 from piprl.jobs import Backend, JobQueue, one_core
@@ -677,7 +684,7 @@ def write_report(res: dict, folder: Path) -> Path:
 def _settings_text(sim: dict | None) -> str:
     """The settings that differ from the defaults, and the radio world they trace in if it is a bundled one
     (``sim``: the stored form, null for a run from before the wan world was the default)."""
-    config = stored_settings(sim, "the reproduction's settings", SimConfig()) or SimConfig()
+    config = settings_as_run(sim, "the reproduction's settings")
     changed = changed_settings(config)
     world = radio_world_of(config.radio)
     text = ", ".join(f"`{c}`" for c in changed) if changed else "the defaults"

@@ -171,6 +171,12 @@ def stored_settings(data: Any, source: str, default: SimConfig) -> SimConfig | N
     return None if config == default else config
 
 
+def settings_as_run(data: Any, source: str) -> SimConfig:
+    """A stored reproduction's or benchmark's settings as the run used them (:func:`stored_settings`, with the
+    defaults where it left them)."""
+    return stored_settings(data, source, SimConfig()) or SimConfig()
+
+
 def settings_form(config: SimConfig | None, default: SimConfig) -> dict:
     """The stored form of a configuration's settings (None: ``default``), whole: :func:`stored_settings` reads it."""
     return settings_to_dict(config if config is not None else default)

@@ -35,11 +35,10 @@ def read_reproduction(path: str | Path) -> dict:
 
 def world_of(res: dict) -> str:
     """The radio world a reproduction ran in: a bundled world's name (``wan``, the default's), or ``own settings``."""
-    from piprl.experiments.settings import radio_world_of, stored_settings
-    from piprl.navigation.simulator import SimConfig
+    from piprl.experiments.settings import radio_world_of, settings_as_run
 
-    sim = stored_settings(res["config"].get("sim"), "the reproduction's settings", SimConfig()) or SimConfig()
-    return radio_world_of(sim.radio) or "own settings"
+    return radio_world_of(settings_as_run(res["config"].get("sim"), "the reproduction's settings").radio) \
+        or "own settings"
 
 
 def _labels(runs: list[dict], given: list[str] | None) -> list[str]:

@@ -22,7 +22,7 @@ LAYER_SIZES = (NUM_INPUTS, 10, 6, 4)
 # world's, trained on its own radio maps (a stored run then names it portably)
 SHIPPED = {"wan": "worlds/wan_classifier.pt", "physical": "worlds/physical_classifier.pt",
            "quick": "worlds/quick_classifier.pt"}
-_DEFAULT = SHIPPED["wan"]  # the default radio's (RadioConfig() is the wan world's; docs/radio.md, "Two radio worlds")
+DEFAULT_CLASSIFIER = "wan"  # the default radio's (RadioConfig() is the wan world's; docs/radio.md, "Two radio worlds")
 WALK_BACK = [LinkState.LOS, LinkState.NLOS1]  # the classes reverse AoA acts on
 
 
@@ -159,7 +159,7 @@ def shipped_for(radio=None) -> str:
         for name in SHIPPED:
             if LinkStateClassifier.load(name).info.get("radio_config") == digest:
                 return name
-    return "wan"
+    return DEFAULT_CLASSIFIER
 
 
 def classifier_file(name_or_path: str | Path) -> Path:
@@ -171,7 +171,7 @@ def classifier_file(name_or_path: str | Path) -> Path:
 
 def default_weights_path() -> Path:
     """Where the shipped weights live in the source tree (``piprl/radio/data``)."""
-    return Path(__file__).parent / "data" / _DEFAULT
+    return Path(__file__).parent / "data" / SHIPPED[DEFAULT_CLASSIFIER]
 
 
 def train(x: np.ndarray, y: np.ndarray, epochs: int = 60, lr: float = 3e-3, batch: int = 256,
