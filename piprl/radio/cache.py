@@ -236,7 +236,9 @@ def check_memory(config: RadioConfig, receivers: int, memory: tuple[float | None
 def _expected_time(receivers: int, config: RadioConfig) -> str:
     """What a trace will take, roughly, in words (:meth:`RadioConfig.trace_cpu_s`)."""
     seconds = config.trace_cpu_s(receivers)
-    return "seconds" if seconds < 60 else f"about {seconds / 60:.0f} CPU-minutes"
+    if seconds < 10:
+        return "seconds"
+    return f"about {seconds:.0f} CPU-seconds" if seconds < 90 else f"about {seconds / 60:.0f} CPU-minutes"
 
 
 def load_or_build(plan: FloorPlan, tx_xy_m: tuple[float, float], config: RadioConfig = RadioConfig(),

@@ -192,3 +192,11 @@ def test_receivers_per_solver_call_are_chosen_from_the_rays():
     assert quick_radio(samples_per_src=100_000).receivers_per_call == 150
     assert quick_radio(samples_per_src=10_000_000).receivers_per_call == 1
     assert quick_radio(samples_per_src=100_000, rx_chunk=100).receivers_per_call == 100
+
+
+def test_the_tracing_message_says_how_long_a_trace_takes():
+    from piprl.radio.cache import _expected_time
+
+    assert _expected_time(2302, quick_radio()) == "seconds"  # a test map in the quick world
+    assert _expected_time(2302, RadioConfig()) == "about 52 CPU-seconds"  # the demo's map took 63 s of wall clock
+    assert _expected_time(5061, RadioConfig(samples_per_src=100_000)) == "about 8 CPU-minutes"
