@@ -236,7 +236,9 @@ def generate_tasks(entries: list[MapEntry], radio: RadioConfig = RadioConfig(), 
     out: dict[str, MapTasks] = {}
     jobs = [(e, radio, gen, str(cache_dir) if cache_dir else None, start, dropped is not None) for e in entries]
     with tqdm(total=len(entries), unit="map", desc="tasks (ray tracing)") as bar:
-        for i, m in run_jobs(_generate_one, jobs, Backend(workers=processes)):
+        # a process per map: what Dr.Jit holds after a map's dozen traces goes with it (a run of 30 maps in one
+        # process passed 14 GB; two such workers would not fit in 24 GiB)
+        for i, m in run_jobs(_generate_one, jobs, Backend(workers=processes), fresh_process=True):
             if isinstance(m, str):
                 dropped[entries[i].label] = m
             else:
