@@ -181,7 +181,8 @@ class Decider:
         angle = float(WAYPOINT_ANGLES_DEG[decision.executed])
         before = decision.state["link_state_estimate"]
         replaced = bool(decision.guided and decision.guided.replaced)
+        policy_draw = bool(replaced and decision.guided.rule == "policy")
         result = self.program.effects(decision.effects, {
-            **decision.state, "cost": cost, "angle": angle, "replaced": replaced,
+            **decision.state, "cost": cost, "angle": angle, "replaced": replaced, "policy_draw": policy_draw,
             "last_link_state_estimate": before, "link_state_estimate": int(link_state_after)})
         return (cost if result.cost is None else float(result.cost)), bool(result.terminate)

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 # how a sample the ActionRestriction refuses is replaced: "uniform", the paper's (a uniform draw among the allowed
-# angles, whose cost the paper's cost_correction.rlang weighs by #allowed · π(Ω′)), or "policy" (a draw from π
-# over the allowed angles, so the network's preferences among them decide)
+# angles, whose cost cost_correction.rlang weighs by #allowed · π(Ω′)), or "policy" (a draw from π over the
+# allowed angles, so the network's preferences among them decide; its cost weighed by π(allowed))
 GUIDANCE_RULES = ("uniform", "policy")
 
 
@@ -22,18 +22,25 @@ class Guided:
         replaced: whether the sample was outside the allowed set.
         num_allowed: ``#allowed``, the size of the ActionRestriction's set.
         prob: ``π(action)``, the policy's probability of the executed action.
+        allowed_mass: ``π(allowed)``, the policy's probability of the allowed set.
+        rule: the rule a replacement was drawn by (:data:`GUIDANCE_RULES`).
     """
 
     action: int
     replaced: bool
     num_allowed: int
     prob: float
+    allowed_mass: float = 1.0
+    rule: str = "uniform"
 
     @property
     def weight(self) -> float:
-        """The importance weight ``#allowed · π(Ω′)`` on the cost of an action the paper's uniform rule replaced
-        (1 otherwise); the ``policy`` rule, which training refuses, has none."""
-        return self.num_allowed * self.prob if self.replaced else 1.0
+        """The importance weight ``π(Ω′) / q(Ω′)`` on the cost of a replaced action, ``q`` the rule's draw (1 when
+        nothing was replaced): ``#allowed · π(Ω′)`` for the paper's uniform draw, ``π(allowed)`` for a draw from π
+        over the allowed set, as ``cost_correction.rlang`` computes it."""
+        if not self.replaced:
+            return 1.0
+        return self.allowed_mass if self.rule == "policy" else self.num_allowed * self.prob
 
 
 def guide(sampled: int, probs: np.ndarray, allowed: np.ndarray, rng: np.random.Generator,
@@ -50,17 +57,19 @@ def guide(sampled: int, probs: np.ndarray, allowed: np.ndarray, rng: np.random.G
     if not allowed.any():
         allowed = np.ones_like(allowed)
     n = int(allowed.sum())
-    if allowed[sampled]:
-        return Guided(int(sampled), False, n, float(probs[sampled]))
     indices = np.flatnonzero(allowed)
-    mass = probs[indices].sum()
+    mass = float(probs[indices].sum())
+    if allowed[sampled]:
+        return Guided(int(sampled), False, n, float(probs[sampled]), mass, rule)
     if rule == "policy" and mass > 0:
         choice = int(rng.choice(indices, p=probs[indices] / mass))
     else:
+        rule = "uniform"  # no mass to draw by: the uniform draw, weighed as such
         choice = int(rng.choice(indices))
-    return Guided(choice, True, n, float(probs[choice]))
+    return Guided(choice, True, n, float(probs[choice]), mass, rule)
 
 
 def corrected_cost(cost: float, guided: Guided) -> float:
-    """``ĉ = #allowed · π(Ω′) · c`` for a replaced action, ``c`` otherwise (the policy loss sees this)."""
+    """``ĉ = weight · c`` for a replaced action (:attr:`Guided.weight`), ``c`` otherwise (the policy loss sees
+    this)."""
     return guided.weight * cost

@@ -140,9 +140,9 @@ class LearnerConfig:
             waypoint they trained with.
         guidance: how the neural policy's sample is replaced when the SNR prior refuses it
             (:data:`~piprl.agents.guidance.GUIDANCE_RULES`): ``uniform``, the paper's, a uniform draw among the
-            allowed angles; ``policy``, a draw from π over them. ``policy`` runs a trained policy only: the cost
-            correction (``cost_correction.rlang``) weighs the paper's uniform draw, so training refuses it.
-            Measured in ``results/network_swap``.
+            allowed angles; ``policy``, a draw from π over them. The cost correction (``cost_correction.rlang``)
+            weighs a replaced action's cost by π/q of the rule's draw q: ``#allowed · π(Ω′)`` for the uniform one,
+            ``π(allowed)`` for the policy's. Measured in ``results/network_swap``.
     """
 
     agent: str = "piprl"
@@ -243,16 +243,12 @@ class Learner:
     """The network, its optimiser, the decision step and the transitions waiting for an update."""
 
     def __init__(self, config: LearnerConfig = LearnerConfig()):
-        if config.guidance != "uniform":
-            raise BadValue(f"learner.guidance {config.guidance!r} runs a trained policy only: the cost correction "
-                           "(cost_correction.rlang) weighs the paper's uniform draw, so a training under another "
-                           "rule would learn from costs weighted for a draw it did not make")
         self.config = config
         torch.manual_seed(config.seed)
         self.encoding: Encoding = encoding(config.encoding)
         self.model = RecurrentActorCritic(self.encoding.size, NUM_ANGLES, config.ppo.hidden)
         self.decider = Decider(self.model, self.encoding, meta_program(config), config.ppo.epsilon, MAIN_POLICY,
-                               config.ppo.behaviour_logprob)
+                               config.ppo.behaviour_logprob, config.guidance)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.ppo.learning_rate)
         self.rng = np.random.default_rng(config.seed)
         self.generator = torch.Generator().manual_seed(config.seed)  # minibatch order

@@ -29,7 +29,7 @@ from piprl.navigation.tasks import load_tasks, select_map_tasks
 PROTOCOL_FIELDS = ("max_episodes", "window", "min_successes", "min_episodes", "rotation_tasks",
                    "rotation_max_episodes", "checkpoint_every", "num_envs")
 LEARNER_FIELDS = ("agent", "ablate", "ppo", "rollout_steps", "seq_len", "seed", "encoding", "turn_world",
-                  "action_cost_m", "waypoint_to_wall")
+                  "action_cost_m", "waypoint_to_wall", "guidance")
 
 
 @dataclass(frozen=True)

@@ -205,7 +205,7 @@ class WinWaypointEnv(_WinEnv):
                 "movement_angle": float(wrap_deg(moved)), "goal_reached": self.sim.success,
                 "waypoint_reached": True, "option_blocked": blocked, "aoa_clearance": clearance,
                 "Pi": WAYPOINT_ANGLES_DEG.copy(), "angle": angle,
-                "cost": cost, "replaced": False}
+                "cost": cost, "replaced": False, "policy_draw": False}
 
 
 ANGLE, WAYPOINT, EXPLORE = 0, 1, 2  # the kinds of WinOptionEnv actions

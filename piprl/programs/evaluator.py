@@ -382,8 +382,29 @@ class Evaluator:
                 return n
             return size
         if what == "policy_prob":
-            name, angle = str(ch[0]), self._expr(ch[1], decl)
+            name = str(ch[0])
             probs_of, actions_of = self._lookup(name, node, decl), self._lookup("Pi", node, decl)
+            of = ch[1]
+            named = self.program.declarations.get(str(of.children[0])) if of.data == "name" else None
+            if named is not None and named.kind == "restriction":
+                restriction = str(of.children[0])
+
+                def policy_mass(c, e):  # P(policy)(restriction): the probability of an angle the restriction allows
+                    probs = np.asarray(probs_of(c, {}), dtype=float)
+                    actions = np.asarray(actions_of(c, {}), dtype=float)
+                    if probs.shape != actions.shape:
+                        raise err(f"P({name})({restriction}): {name}'s probabilities do not match Pi", node)
+                    outer, c.reads = c.reads, None
+                    try:
+                        allowed = self._restrict(restriction, c)
+                    finally:
+                        c.reads = outer
+                    mass = float(probs[np.isclose(actions[:, None], np.asarray(allowed, float)[None, :]).any(1)].sum())
+                    if outer is not None:
+                        outer[f"P({name})({restriction})"] = mass
+                    return mass
+                return policy_mass
+            angle = self._expr(of, decl)
 
             def policy_prob(c, e):
                 a = angle(c, e)

@@ -305,7 +305,12 @@ class _Grounder:
                 known = [t.name for t in self.p.vocabulary.terms if t.kind == "policy"]
                 raise self.d.error(f"P(…)(…) needs a framework policy, not {node.children[0]!s}"
                                    f"{did_you_mean(str(node.children[0]), known)}", node.children[0])
-            self.expr(node.children[1])
+            of = node.children[1]
+            if of.data == "name" and self.p.declarations.get(str(of.children[0])) is not None \
+                    and self.p.declarations[str(of.children[0])].kind == "restriction":
+                self.ref(of.children[0], ("restriction",), role="P(…)(…)")  # the policy's mass on its set
+            else:
+                self.expr(of)
         else:
             for child in node.children:
                 self.expr(child)

@@ -78,6 +78,8 @@ WIN_VOCABULARY = Vocabulary((
     Term("angle", "the angle being judged: each candidate in an ActionRestriction, the executed one in an Effect"),
     Term("cost", "the cost of the last decision (geodesic distance from the waypoint to the target, m)"),
     Term("replaced", "the guidance replaced the policy's sampled angle by an allowed one"),
+    Term("policy_draw", "the guidance draws a replacement from the policy over the allowed angles (learner.guidance "
+         "policy), not uniformly"),
     Term("neural_policy", "the recurrent PPO policy over Pi", kind="policy"),
     Term("fmm_controller", "the Fast-Marching planner and local controller driving to `waypoint`", kind="policy"),
 ))

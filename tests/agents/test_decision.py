@@ -52,6 +52,18 @@ def test_neural_policy_is_restricted_and_its_cost_corrected():
     assert any(d.guided.replaced for d in decisions)
 
 
+def test_under_the_policy_rule_the_program_weighs_a_replaced_cost_by_the_allowed_mass():
+    policy_rule = Decider(MODEL, ENCODING, load_bundled_program("meta.rlang"), epsilon=0.1, guidance="policy")
+    state = win_state(link_state_estimate=3, last_link_state_estimate=3, movement_angle=30.0, snr=31.0, last_snr=30.0)
+    decisions, _ = decide(policy_rule, [state] * 64, seed=2)
+    replaced = [d for d in decisions if d.guided.replaced]
+    assert replaced and all(WAYPOINT_ANGLES_DEG[d.executed] in (20.0, 30.0, 40.0) for d in decisions)
+    for d in replaced:
+        mass = d.probs[np.isin(WAYPOINT_ANGLES_DEG, (20.0, 30.0, 40.0))].sum()
+        cost, _ = policy_rule.judge(d, cost=4.0, link_state_after=3)
+        assert cost == pytest.approx(4.0 * mass) == pytest.approx(corrected_cost(4.0, d.guided))
+
+
 def test_link_state_prior_judges_the_decisions_own_transition():
     # the state had just risen from 2 to 3 before the decision: not this decision's doing
     (d,), _ = decide(PIPRL, [win_state(link_state_estimate=3, last_link_state_estimate=2)])

@@ -152,12 +152,12 @@ def test_action_cost_prices_every_low_level_action_in_both_losses_but_not_in_the
         LearnerConfig(action_cost_m=-1.0)
 
 
-def test_the_policy_guidance_rule_runs_a_trained_policy_and_training_refuses_it():
-    """The paper's cost correction weighs a uniform replacement; a training under another rule is refused, and a
-    policy from before the setting replaces uniformly."""
+def test_the_policy_guidance_rule_trains_with_its_own_cost_correction():
+    """A policy from before the setting replaces uniformly; under the policy rule the decider draws from π and the
+    program's cost correction weighs the cost as the draw's own weight says."""
     assert LearnerConfig.from_dict({k: v for k, v in LearnerConfig().to_dict().items() if k != "guidance"}
                                    ).guidance == "uniform"
     with pytest.raises(ValueError, match=r"LearnerConfig\.guidance: one of uniform, policy"):
         LearnerConfig(guidance="greedy")
-    with pytest.raises(ValueError, match="runs a trained policy only"):
-        Learner(LearnerConfig(guidance="policy"))
+    learner = Learner(LearnerConfig(guidance="policy"))
+    assert learner.decider.guidance == "policy"

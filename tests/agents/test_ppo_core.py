@@ -81,6 +81,12 @@ def test_weight_formula():
     assert corrected_cost(4.0, g) == pytest.approx(4.0 * 0.65)
     kept = guide(21, probs, allowed, np.random.default_rng(0))
     assert corrected_cost(4.0, kept) == 4.0
+    allowed[20] = True  # a draw from π over {20, 21}: π / q = π(allowed), whichever was drawn
+    for seed in range(5):
+        g = guide(3, probs, allowed, np.random.default_rng(seed), "policy")
+        assert g.replaced and g.rule == "policy" and g.weight == pytest.approx(0.66)
+    kept = guide(21, probs, allowed, np.random.default_rng(0), "policy")
+    assert not kept.replaced and kept.weight == 1.0
 
 
 def test_everything_allowed_consumes_no_randomness():

@@ -15,6 +15,7 @@ def win_state(**changes) -> dict:
         snr=30.4, last_snr=28.0, link_state_estimate=1, last_link_state_estimate=1, movement_angle=30.0,
         goal_reached=False, waypoint_reached=False, option_blocked=False, aoa_clearance=5.0, Pi=WAYPOINT_ANGLES_DEG,
         neural_policy=np.full(36, 1 / 36), fmm_controller=None, angle=20.0, cost=4.0, replaced=False,
+        policy_draw=False,
     )
     state.update(changes)
     return state

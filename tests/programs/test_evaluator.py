@@ -130,6 +130,7 @@ EXPLAINED_STATES = {  # hand-made, so that no radio or map change moves them: on
     "1-NLOS, blocked ahead": dict(link_state_estimate=1, aoa_clearance=0.2),
     "2+-NLOS, the SNR rose": dict(link_state_estimate=2, last_link_state_estimate=2, snr=31.0, last_snr=28.0),
     "2+-NLOS, blocked, replaced": dict(link_state_estimate=2, option_blocked=True, replaced=True, angle=40.0),
+    "replaced by a draw from the policy": dict(link_state_estimate=3, replaced=True, policy_draw=True, angle=30.0),
     "higher order than before": dict(link_state_estimate=3, last_link_state_estimate=2),
     "lasting outage": dict(link_state_estimate=0, last_link_state_estimate=0, snr=-250.0, last_snr=-250.0,
                            path_snr=np.full(5, -250.0)),

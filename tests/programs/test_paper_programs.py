@@ -78,6 +78,28 @@ def test_cost_correction_weight():
     assert unchanged.cost == 5.0
 
 
+def test_cost_correction_of_a_draw_from_the_policy_is_its_mass_on_the_allowed_set():
+    """Drawn from π over the allowed set, Ω′ has q = π(Ω′) / π(allowed), so π / q = π(allowed) whatever the angle:
+    ``P(neural_policy)(snr_prior)``."""
+    probs = np.full(36, 0.01)
+    probs[[19, 20, 21]] = [0.05, 0.3, 0.3]  # angles 20°, 30°, 40°: snr_prior's set in this state
+    for angle in (20.0, 40.0):
+        st = win_state(replaced=True, policy_draw=True, angle=angle, cost=5.0, neural_policy=probs)
+        assert apply_effects(META, ["cost_correction"], st).cost == pytest.approx(0.65 * 5.0)
+    assert apply_effects(META, ["cost_correction"], win_state(replaced=False, policy_draw=True, cost=5.0)
+                         ).cost == 5.0
+
+
+def test_the_policy_mass_on_a_restriction_is_refused_for_a_name_that_is_no_restriction(tmp_path):
+    from piprl.programs.errors import ProgramError
+    from piprl.programs.program import load_program
+
+    f = tmp_path / "p.rlang"
+    f.write_text('Constant half := 0.5\n\nEffect e:\n    Cost cost * P(neural_policy)(halve)\n')
+    with pytest.raises(ProgramError, match=r"p\.rlang:4:.*unknown name 'halve'.*half"):
+        load_program(f)
+
+
 def test_link_state_prior():
     rose = apply_effects(META, ["link_state_prior"], win_state(link_state_estimate=3, last_link_state_estimate=2))
     assert rose.terminate == ("neural_policy",) and rose.reset
