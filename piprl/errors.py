@@ -1,4 +1,4 @@
-"""The one exception type for input a user can fix; the command line prints it as one line, and anything else as a bug.
+"""The one exception type for what a user can fix; the command line prints it as one line, and anything else as a bug.
 
 Every error that a user's option, setting, file, program or name causes is an :class:`InputError`, whose message
 says what is wrong and where (the file and line, the key or the option). ``piprl`` prints such an error alone, on
@@ -23,3 +23,8 @@ class BadValue(InputError, ValueError):
 
 class UnknownName(InputError, KeyError):
     """A map, task, agent or other thing asked for by a name that does not exist."""
+
+
+class WorkerDied(InputError, RuntimeError):
+    """A worker process ended without a result (killed by the operating system, most often for memory): the
+    machine's state, which fewer parallel jobs or less beside them fixes; what finished before it is kept."""

@@ -16,10 +16,11 @@ import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
-from piprl.errors import BadValue
+from piprl.errors import BadValue, WorkerDied
 
 BACKENDS = ("process", "ray")
 _NO_RAY = "--backend ray needs Ray: pip install -e '.[ray]'"
@@ -50,6 +51,15 @@ def one_core() -> None:
 
     torch.set_num_threads(1)
     threadpool_limits(1)
+
+
+def _died() -> str:
+    """What to say when a worker process ended without a result: the pool cannot go on without it."""
+    total, free = memory_gb()
+    now = f" ({free:.1f} of {total:.1f} GB free now)" if free is not None and total is not None else ""
+    return (f"a worker process was killed before it finished, most likely for memory{now}; what finished before "
+            "it is kept (stored results, radio maps in the cache): run the same command again with fewer --jobs, or "
+            "with less running beside it")
 
 
 def _die_with(parent_pid: int) -> None:
@@ -171,7 +181,10 @@ class JobQueue:
                 results = [(self._pending.pop(ref), ray.get(ref)) for ref in done]
             else:
                 done, _ = wait(list(self._pending), timeout=timeout, return_when=FIRST_COMPLETED)
-                results = [(self._pending.pop(f), f.result()) for f in done]
+                try:
+                    results = [(self._pending.pop(f), f.result()) for f in done]
+                except BrokenProcessPool:
+                    raise WorkerDied(_died()) from None
             if not results and on_wait is not None:
                 on_wait()
             yield from results

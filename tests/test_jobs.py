@@ -62,6 +62,20 @@ def test_fresh_processes_run_each_job_in_a_process_of_its_own():
     assert dict(run_jobs(worker_pid, [(0,)], Backend(workers=1), fresh_process=True)) == {0: os.getpid()}
 
 
+def killed_on_three(x: int) -> int:
+    import os
+    import signal
+
+    if x == 3:
+        os.kill(os.getpid(), signal.SIGKILL)  # as the out-of-memory killer ends a process
+    return x
+
+
+def test_a_worker_killed_by_the_system_is_one_line_that_says_what_to_do():
+    with pytest.raises(InputError, match=r"worker process was killed .*for memory .*GB free now.*fewer --jobs"):
+        dict(run_jobs(killed_on_three, [(i,) for i in range(5)], Backend(workers=2)))
+
+
 def test_jobs_queued_while_results_come_in_run_too():
     for workers in (1, 2):
         got = {}
