@@ -68,14 +68,15 @@ def _evaluate(args: argparse.Namespace) -> int:
     config = _settings(args)
     args.mode = config.mode
     args.maps = args.maps or ("all" if args.tasks else "P-U")
-    select_map_tasks(args.maps, load_tasks(args.tasks))  # a --maps naming no task fails before any folder is stamped
+    # a --maps naming no task fails before any folder is stamped
+    tasks = select_map_tasks(args.maps, load_tasks(args.tasks, config.radio))
     out = Path(args.out or f"runs/eval_{args.agent}_{args.mode}_{args.maps.replace(',', '')}")
     settings = evaluation_stamp(args.agent, args.mode, args.checkpoint, config)["settings"]
     backend = Backend(args.backend, args.jobs, args.address)
     oracle = None
     if args.oracle_from:
         from piprl.agents.baselines import OracleAgent
-        from piprl.experiments.evaluate import read_episodes_csv, read_evaluation_stamp, read_store
+        from piprl.experiments.evaluate import read_episodes_csv, read_evaluation_stamp, read_store, task_fingerprints
 
         held = read_evaluation_stamp(Path(args.oracle_from))
         if held.get("agent") != "oracle" or held.get("mode") != args.mode:
@@ -91,7 +92,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         # a committed results folder keeps only episodes.csv; a run folder has the episode store as well
         oracle = read_store(held_dir / "episodes.jsonl") if (held_dir / "episodes.jsonl").exists() \
             else read_episodes_csv(held_dir / "episodes.csv")
-    store = evaluation_folder(out, args.agent, args.mode, args.checkpoint, config)  # refuses another run's folder
+        task_fingerprints(held_dir, held, tasks, oracle)  # the oracle's episodes are of these targets
+    store = evaluation_folder(out, args.agent, args.mode, args.checkpoint, config, tasks)  # refuses another's folder
     episodes = evaluate(args.agent, args.maps, args.repeats, None, args.seed, backend,
                         Path(args.cache_dir) if args.cache_dir else None, args.checkpoint, store=store,
                         oracle=oracle, tasks_file=args.tasks, config=config)

@@ -111,7 +111,7 @@ def _tasks(config: BenchmarkConfig, name: str) -> list:
     from piprl.navigation.tasks import load_tasks, select_map_tasks
 
     task_set, maps = config.sets()[name]
-    return select_map_tasks(maps, load_tasks(task_set))
+    return select_map_tasks(maps, load_tasks(task_set, config.sim_config().radio))
 
 
 def _store(out: Path, name: str, agent: str) -> Path:
@@ -158,7 +158,7 @@ def run_benchmark(config: BenchmarkConfig, out: Path, backend: Backend = Backend
             if deadline is not None and time.monotonic() >= deadline:
                 break
             folder = _store(out, name, agent).parent
-            store = evaluation_folder(folder, agent, config.mode, None, config.sim)
+            store = evaluation_folder(folder, agent, config.mode, None, config.sim, _tasks(config, name))
             oracle = None if agent == "oracle" else _stored(config, out, name, "oracle")
             t0, before = time.perf_counter(), len(_stored(config, out, name, agent))
             episodes = evaluate(agent, maps, config.repeats, config.mode, config.seed, backend, None, None,

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from piprl.errors import BadValue
-from piprl.experiments.evaluate import read_episodes_csv
+from piprl.experiments.evaluate import read_episodes_csv, read_evaluation_stamp
 from piprl.experiments.stats import per_target_means, runs_interval
 from piprl.experiments.summary import CLASSES, npl_by_target
 
@@ -21,6 +21,22 @@ def class_means(folder: str | Path, key: str = "npl") -> dict[str, dict[str, flo
     return {c: per_target_means(t) for c, t in npl_by_target(read_episodes_csv(path), key).items()}
 
 
+def check_same_targets(folders: list[str | Path]) -> None:
+    """Refuse folders that hold episodes of different targets under one task id (evaluated on different task
+    sets), where their ``run.json`` files keep the tasks' fingerprints (:func:`~piprl.experiments.evaluate.
+    task_fingerprints`): pairing them by id would compare different tasks."""
+    seen: dict[str, tuple[str, Path]] = {}
+    for folder in map(Path, folders):
+        tasks = read_evaluation_stamp(folder).get("tasks", {}) if (folder / "run.json").is_file() else {}
+        clash = [t for t, fp in tasks.items() if seen.get(t, (fp,))[0] != fp]
+        if clash:
+            raise BadValue(f"{seen[clash[0]][1]} and {folder} hold episodes of different targets under the ids "
+                           f"{', '.join(clash[:5])}{' …' if len(clash) > 5 else ''}: they were evaluated on "
+                           "different task sets, so their targets cannot be paired")
+        for t, fp in tasks.items():
+            seen.setdefault(t, (fp, folder))
+
+
 def verdict(low: float, high: float) -> str:
     """What an interval of ``agent − reference`` says."""
     return "lower" if high < 0 else "higher" if low > 0 else "not told apart"
@@ -32,6 +48,7 @@ def compare(runs: list[str | Path], reference: list[str | Path], key: str = "npl
     ``agent − reference`` with its interval (:func:`~piprl.experiments.stats.runs_interval`: two-level, runs then
     targets; with one folder a side the paired bootstrap over targets, as ``piprl reproduce`` reports it). A
     class that fewer than two common targets hold is left out."""
+    check_same_targets([*runs, *reference])
     agent = [class_means(f, key) for f in runs]
     refs = [class_means(f, key) for f in reference]
     out: dict = {"runs": [str(f) for f in runs], "reference": [str(f) for f in reference], "key": key, "classes": {}}

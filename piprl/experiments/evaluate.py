@@ -157,15 +157,37 @@ def read_evaluation_stamp(folder: Path) -> dict:
             and all(isinstance(c, str) for c in doc.get("settings", []))):
         raise InputFileError(folder / "run.json", "not the run.json of a piprl evaluation (agent, mode, checkpoint, "
                                                   "settings)")
+    tasks = doc.get("tasks", {})
+    if not (isinstance(tasks, dict) and all(isinstance(k, str) and isinstance(v, str) for k, v in tasks.items())):
+        raise InputFileError(folder / "run.json", "'tasks' must map task ids to their fingerprints")
     held = {"settings": [], **doc}
     return {**held, "settings": stored_changes(folder, held["settings"])}
 
 
+def task_fingerprints(folder: Path, held: dict | None, tasks: list[Task], episodes: list[Episode] = ()
+                      ) -> dict[str, str]:
+    """The fingerprints (:attr:`Task.fingerprint`) of the tasks a folder's episodes ran, by task id: those its
+    ``run.json`` holds (``held``) and ``tasks``'. Refuses a task whose id the folder holds for another task (it
+    ran another task set): by fingerprint, or, for a ``run.json`` from before fingerprints, by the class of its
+    ``episodes``."""
+    known = dict((held or {}).get("tasks", {}))
+    clash = [t.id for t in tasks if known.get(t.id, t.fingerprint) != t.fingerprint]
+    if held is not None and "tasks" not in held:  # its episodes say which class each of their targets had
+        classes = {t.id: t.target.link_state for t in tasks}
+        clash += sorted({e.task for e in episodes if classes.get(e.task, e.link_state) != e.link_state})
+    if clash:
+        raise BadValue(f"{folder} holds episodes of other targets under the ids {', '.join(clash[:5])}"
+                       f"{' …' if len(clash) > 5 else ''}: it was evaluated on another task set; give that set "
+                       "with --tasks, or evaluate into another --out")
+    return {**known, **{t.id: t.fingerprint for t in tasks}}
+
+
 def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path | None,
-                      config: SimConfig | None = None) -> Path:
+                      config: SimConfig | None = None, tasks: list[Task] = ()) -> Path:
     """The episode store of an evaluation folder (``out/episodes.jsonl``), after checking that the folder holds
     episodes of this agent, mode, policy and settings only (``out/run.json``, :func:`evaluation_stamp`;
-    ``out/settings.yaml`` holds every setting)."""
+    ``out/settings.yaml`` holds every setting), and of ``tasks`` where it holds their ids
+    (:func:`task_fingerprints`; ``run.json`` keeps them)."""
     from piprl.experiments.settings import write_settings
 
     if out.exists() and not out.is_dir():  # find out now, not after every episode has run
@@ -176,9 +198,9 @@ def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path |
     if unattributed and not (out / "run.json").exists():
         raise BadValue(f"{out} holds episodes ({', '.join(unattributed)}) but no run.json saying whose and under "
                          "which settings; evaluate into another --out")
-    if (out / "run.json").exists():
-        held = read_evaluation_stamp(out)
-        if held != who:
+    held = read_evaluation_stamp(out) if (out / "run.json").exists() else None
+    if held is not None:
+        if {k: v for k, v in held.items() if k != "tasks"} != who:
             other = f", settings {', '.join(held['settings']) or 'the defaults'}" if held["settings"] != \
                 who["settings"] else ""
             policy = f"policy {held['checkpoint']}" if held.get("checkpoint") else "the shipped policy or none"
@@ -188,7 +210,10 @@ def evaluation_folder(out: Path, agent: str, mode: str, checkpoint: str | Path |
                                               else "without --set and --config")
             raise BadValue(f"{out} holds episodes of {held.get('agent')} ({held.get('mode')} mode, {policy}"
                              f"{other}); evaluate into another --out{same}")
-    read_store(out / "episodes.jsonl")  # a store that cannot be read fails before the folder is stamped again
+    stored = read_store(out / "episodes.jsonl")  # a store that cannot be read fails before the folder is stamped
+    fingerprints = task_fingerprints(out, held, list(tasks), stored)
+    if fingerprints:
+        who["tasks"] = fingerprints
     write_settings(config, out)  # before run.json: a folder with run.json and no settings.yaml is from before both
     (out / "run.json").write_text(json.dumps(who, indent=1) + "\n")  # names now what the old settings.yaml lacked
     return out / "episodes.jsonl"

@@ -404,7 +404,7 @@ class Schedule:
             agent, checkpoint = _evaluated(self.config, self.out, name)
             make_agent(agent, checkpoint)  # a policy that cannot be loaded fails here, not in every worker
             store = evaluation_folder(self.out / "eval" / name, agent, self.config.eval_mode, checkpoint,
-                                      self.config.sim)
+                                      self.config.sim, self.tasks)
             self.locks.enter_context(sole_writer(store))
             self.stores[name] = store
             self.episodes[name] = {(e.task, e.seed): e for e in _stored_episodes(self.config, self.out, name)}

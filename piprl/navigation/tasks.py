@@ -4,6 +4,7 @@ NLOS, 4 higher-order), kept in a task file; reading it and choosing tasks from i
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import re
 from dataclasses import dataclass
@@ -68,6 +69,15 @@ class Task:
     @property
     def id(self) -> str:
         return self.target.id
+
+    @property
+    def fingerprint(self) -> str:
+        """12 hex digits that change with the floor plan's name, the start, the target's place and its class:
+        a run folder keeps them, so episodes of another task under the same id (another task set) are refused."""
+        s, t = self.start, self.target
+        text = (f"{Path(self.scene).name}|{s.x_m:.3f},{s.y_m:.3f},{s.heading_deg:.1f}|{t.x_m:.3f},{t.y_m:.3f}|"
+                f"{t.link_state}")
+        return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
 @dataclass(frozen=True)

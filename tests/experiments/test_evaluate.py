@@ -138,3 +138,51 @@ def test_a_folder_from_before_a_setting_ran_under_its_old_value(tmp_path):
     # a default changed since a folder was written shows too: its settings.yaml holds every setting
     path.write_text(path.read_text().replace("turn_commit_deg: 0.0", "turn_commit_deg: 90.0"))
     assert read_evaluation_stamp(tmp_path)["settings"] == ["planner.turn_commit_deg=90.0"]
+
+
+def test_a_folder_refuses_episodes_of_other_targets_under_the_same_ids(tmp_path):
+    """A run folder keeps each task's fingerprint: continuing it on another task set (the same ids, targets
+    elsewhere) is refused, and so is a folder from before fingerprints whose episodes' classes disagree."""
+    import pytest
+
+    from piprl.experiments.evaluate import append_episodes, evaluation_folder, read_evaluation_stamp
+    from piprl.navigation.tasks import load_tasks
+
+    tasks = load_tasks("quick")["U"].tasks()
+    evaluation_folder(tmp_path / "a", "wan", "fast", None, QUICK, tasks[:4])
+    evaluation_folder(tmp_path / "a", "wan", "fast", None, QUICK, tasks[2:])  # more of the same set: kept
+    assert read_evaluation_stamp(tmp_path / "a")["tasks"] == {t.id: t.fingerprint for t in tasks}
+    moved = dataclasses.replace(tasks[2], target=dataclasses.replace(tasks[2].target, x_m=tasks[2].target.x_m + 0.1))
+    assert moved.id == tasks[2].id and moved.fingerprint != tasks[2].fingerprint
+    with pytest.raises(ValueError, match=r"holds episodes of other targets under the ids U3: it was evaluated on "
+                                         r"another task set"):
+        evaluation_folder(tmp_path / "a", "wan", "fast", None, QUICK, [moved])
+    # a run.json from before fingerprints: its episodes' classes are all it can say
+    legacy = tmp_path / "legacy"
+    evaluation_folder(legacy, "wan", "fast", None, QUICK)
+    append_episodes(legacy / "episodes.jsonl", [Episode("U4", "U", 1, 0, True, 30, 30, 1.0, 1.0)])
+    with pytest.raises(ValueError, match="other targets under the ids U4"):  # U4 is first-order in this set
+        evaluation_folder(legacy, "wan", "fast", None, QUICK, tasks)
+    (legacy / "episodes.jsonl").write_text("")
+    append_episodes(legacy / "episodes.jsonl", [Episode("U1", "U", 1, 0, True, 30, 30, 1.0, 1.0)])
+    evaluation_folder(legacy, "wan", "fast", None, QUICK, tasks)
+    assert read_evaluation_stamp(legacy)["tasks"]["U1"] == tasks[0].fingerprint
+
+
+def test_compare_refuses_folders_of_different_task_sets(tmp_path):
+    import pytest
+
+    from piprl.experiments.compare import compare
+    from piprl.experiments.evaluate import evaluation_folder
+    from piprl.navigation.tasks import load_tasks
+
+    quick = load_tasks("quick")["U"].tasks()
+    elsewhere = [dataclasses.replace(t, target=dataclasses.replace(t.target, y_m=t.target.y_m + 0.1)) for t in quick]
+    for name, tasks in (("a", quick), ("b", quick), ("c", elsewhere)):
+        evaluation_folder(tmp_path / name, "wan", "fast", None, QUICK, tasks)
+        write_reports([Episode(t.id, "U", t.target.link_state, s, True, 30 + s, 30, 1.0 + s / 30, 1.0)
+                       for t in tasks for s in range(2)], tmp_path / name,
+                      {"agent": "wan", "mode": "fast", "repeats": 2, "seeds": [0, 1]})
+    assert compare([tmp_path / "a"], [tmp_path / "b"])["classes"]
+    with pytest.raises(ValueError, match=r"a and .*c hold episodes of different targets under the ids U"):
+        compare([tmp_path / "a"], [tmp_path / "c"])
