@@ -68,7 +68,8 @@ def xy(text: str) -> tuple[float, float]:
 
 TASKS_HELP = ("a task file of your own maps (piprl tasks generate), or a shipped task set by name: paper (A–U, the "
               "default; under --config physical or wan, its targets as that world classes them), physical, wan "
-              "(those) or unseen (the benchmark split)")
+              "(those), quick, wan_generated (A–U as the generator chose them under the wan world) or unseen (the "
+              "benchmark split)")
 
 
 def maps(text: str) -> str:

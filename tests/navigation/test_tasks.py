@@ -1,5 +1,5 @@
-"""The shipped task files: the generator's (made under the quick world) 3/3/4 targets of the right classes per map,
-reachable, far enough; the same targets as each other radio world classes them."""
+"""The shipped task files: the generator's 3/3/4 targets of the right classes per map (made under the default wan
+world and under the quick world), reachable, far enough; the quick world's targets as other radio worlds class them."""
 
 from __future__ import annotations
 
@@ -12,16 +12,18 @@ from piprl.navigation.tasks import load_tasks, select_map_tasks, task_by_id
 from piprl.radio.radiomap import LinkState
 from piprl.world import BUNDLED_MAPS, load_bundled
 
-TASKS = load_tasks("quick")  # as `piprl tasks generate` made them; the other worlds relabel these
+TASKS = load_tasks("quick")  # as `piprl tasks generate` made them under the quick world; relabelled sets keep these
+GENERATED = {"wan_generated": load_tasks("wan_generated"), "quick": TASKS}  # the generator's, each under its world
 
 
 def test_every_map_has_tasks():
-    assert sorted(TASKS) == [e.label for e in BUNDLED_MAPS]
+    for maps in GENERATED.values():
+        assert sorted(maps) == [e.label for e in BUNDLED_MAPS]
 
 
-@pytest.mark.parametrize("label", sorted(TASKS))
-def test_targets_per_class_reachable_and_far(label):
-    m = TASKS[label]
+@pytest.mark.parametrize("name,label", [(n, label) for n, maps in GENERATED.items() for label in sorted(maps)])
+def test_targets_per_class_reachable_and_far(name, label):
+    m = GENERATED[name][label]
     classes = [t.link_state for t in m.targets]
     assert classes == [LinkState.LOS] * 3 + [LinkState.NLOS1] * 3 + [LinkState.NLOS2] * 4
     assert [t.id for t in m.targets] == [f"{label}{i}" for i in range(1, 11)]
@@ -83,31 +85,43 @@ def test_the_unseen_split_ships_a_task_file_of_its_own():
     assert load_tasks("paper") == load_tasks()
 
 
-@pytest.mark.parametrize("world", ["physical", "wan"])
-def test_each_radio_world_ships_the_papers_targets_as_it_classes_them(world):
-    """``--config WORLD`` takes the paper's starts and targets, each target's class read under that world's
-    radio (``piprl tasks relabel``) from the quick world's set, where the generator made them; the default radio
-    (the wan world's) takes the wan set under the name ``paper``."""
+@pytest.mark.parametrize("world,name", [("physical", "physical"), ("wan", "wan")])
+def test_a_relabelled_set_holds_the_quick_worlds_targets_as_another_world_classes_them(world, name):
+    """``piprl tasks relabel`` carried the quick world's starts and targets into another world: the same places,
+    each target's class read under that world's radio, every change recorded."""
     from piprl.experiments.settings import load_settings
-    from piprl.navigation.tasks import check_task_radio, paper_task_set, task_file
-    from piprl.radio.config import RadioConfig
+    from piprl.navigation.tasks import task_file
 
-    radio = load_settings(world)[0].radio
-    paper, physical = load_tasks("quick"), load_tasks(world)
-    doc = read_json(task_file(world))
-    assert doc["radio_config"] == radio.digest() and doc["relabelled"]["from"] == "tasks_quick_v2.json"
+    relabelled, doc = load_tasks(name), read_json(task_file(name))
+    assert doc["radio_config"] == load_settings(world)[0].radio.digest()
+    assert doc["relabelled"]["from"] == "tasks_quick_v2.json"
     assert doc["relabelled"]["from_radio_config"] == read_json(task_file("quick"))["radio_config"]
-    assert list(physical) == list(paper)
+    assert list(relabelled) == list(TASKS)
     changed = {}
-    for label, m in paper.items():
-        p = physical[label]
+    for label, m in TASKS.items():
+        p = relabelled[label]
         assert (p.scene, p.start) == (m.scene, m.start)
         for a, b in zip(m.targets, p.targets, strict=True):
             assert (a.id, a.x_m, a.y_m, a.geodesic_m) == (b.id, b.x_m, b.y_m, b.geodesic_m)
             if a.link_state != b.link_state:
                 changed[a.id] = [a.link_state, b.link_state]
     assert changed == doc["relabelled"]["changed"]
-    assert paper_task_set(radio) == {"wan": "paper"}.get(world, world) and load_tasks(None, radio) == physical
-    assert check_task_radio(None, radio)
-    assert paper_task_set(RadioConfig()) == "paper" and load_tasks(None, RadioConfig()) == load_tasks("wan")
-    assert paper_task_set(load_settings("quick")[0].radio) == "quick"
+
+
+def test_each_radio_world_takes_the_papers_set_made_under_its_radio():
+    """With no task file a command reads the set of the paper's targets made under its radio: the default (wan)
+    world's under the name ``paper``, the physical and quick worlds' by name. The wan world's generated set is
+    made under the default radio too, and is not taken without its name."""
+    from piprl.experiments.settings import load_settings
+    from piprl.navigation.tasks import check_task_radio, paper_task_set, task_file
+    from piprl.radio.config import RadioConfig
+
+    assert load_tasks("paper") == load_tasks("wan") == load_tasks(None, RadioConfig())
+    assert paper_task_set(RadioConfig()) == "paper" and paper_task_set(load_settings("wan")[0].radio) == "paper"
+    assert check_task_radio(None, RadioConfig()) and check_task_radio("wan_generated", RadioConfig())
+    doc = read_json(task_file("wan_generated"))
+    assert doc["radio_config"] == RadioConfig().digest() and "relabelled" not in doc
+    for world in ("physical", "quick"):
+        radio = load_settings(world)[0].radio
+        assert paper_task_set(radio) == world and load_tasks(None, radio) == load_tasks(world)
+        assert check_task_radio(None, radio)
