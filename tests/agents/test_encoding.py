@@ -124,8 +124,8 @@ def test_a_policy_and_a_checkpoint_from_before_encodings_run_as_they_ran(tmp_pat
     trainer = Trainer(stored, run, resume=True)
     trainer.run(progress=False)
     weights = torch.cat([p.detach().flatten() for p in trainer.learner.model.parameters()])
-    # to 1e-5: PyTorch's CPU kernels round differently by processor (an AMD EPYC with AVX-512 gives -1.4731341), and
-    # another encoding or learner would move the sum far more
+    # to 1e-5: PyTorch's CPU kernels round differently by processor (an AMD EPYC with AVX-512 gives -1.4731341,
+    # 9e-7 off); the sum is there to catch a resumed run that trains another network or on other inputs
     assert trainer.episode == 3 and float(weights.double().sum()) == pytest.approx(-1.4731328079, rel=1e-5)
     assert trainer.config.learner.encoding == DEG_SCALED
     new_policy = load_policy(run / "policy.pt")
