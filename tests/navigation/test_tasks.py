@@ -13,7 +13,7 @@ from piprl.radio.radiomap import LinkState
 from piprl.world import BUNDLED_MAPS, load_bundled
 
 TASKS = load_tasks("quick")  # as `piprl tasks generate` made them under the quick world; relabelled sets keep these
-GENERATED = {"wan_generated": load_tasks("wan_generated"), "quick": TASKS}  # the generator's, each under its world
+GENERATED = {"paper": load_tasks("paper"), "quick": TASKS}  # the generator's, each under its world
 
 
 def test_every_map_has_tasks():
@@ -85,7 +85,7 @@ def test_the_unseen_split_ships_a_task_file_of_its_own():
     assert load_tasks("paper") == load_tasks()
 
 
-@pytest.mark.parametrize("world,name", [("physical", "physical"), ("wan", "wan")])
+@pytest.mark.parametrize("world,name", [("physical", "physical"), ("wan", "wan_relabelled")])
 def test_a_relabelled_set_holds_the_quick_worlds_targets_as_another_world_classes_them(world, name):
     """``piprl tasks relabel`` carried the quick world's starts and targets into another world: the same places,
     each target's class read under that world's radio, every change recorded."""
@@ -109,8 +109,8 @@ def test_a_relabelled_set_holds_the_quick_worlds_targets_as_another_world_classe
 
 
 def test_each_radio_world_takes_the_papers_set_made_under_its_radio():
-    """With no task file a command reads the set of the paper's targets made under its radio: the default (wan)
-    world's under the name ``paper``, the physical and quick worlds' by name. The wan world's generated set is
+    """With no task file a command reads the A–U set made under its radio: the default (wan) world's under the name
+    ``paper``, the physical and quick worlds' by name. The wan world's relabelled set (the quick world's targets) is
     made under the default radio too, and is not taken without its name."""
     from piprl.experiments.settings import load_settings
     from piprl.navigation.tasks import check_task_radio, paper_task_set, task_file
@@ -118,9 +118,10 @@ def test_each_radio_world_takes_the_papers_set_made_under_its_radio():
 
     assert load_tasks("paper") == load_tasks("wan") == load_tasks(None, RadioConfig())
     assert paper_task_set(RadioConfig()) == "paper" and paper_task_set(load_settings("wan")[0].radio) == "paper"
-    assert check_task_radio(None, RadioConfig()) and check_task_radio("wan_generated", RadioConfig())
-    doc = read_json(task_file("wan_generated"))
+    assert check_task_radio(None, RadioConfig()) and check_task_radio("wan_relabelled", RadioConfig())
+    doc = read_json(task_file("paper"))
     assert doc["radio_config"] == RadioConfig().digest() and "relabelled" not in doc
+    assert load_tasks("wan_relabelled") != load_tasks("paper")
     for world in ("physical", "quick"):
         radio = load_settings(world)[0].radio
         assert paper_task_set(radio) == world and load_tasks(None, radio) == load_tasks(world)
