@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import math
 import time
 from collections import deque
@@ -163,6 +164,27 @@ def plan_stages(cfg: TrainConfig) -> list[Stage]:
     return stages
 
 
+def task_fingerprints(cfg: TrainConfig) -> dict[str, str]:
+    """The fingerprints (:attr:`~piprl.navigation.tasks.Task.fingerprint`) of the tasks a run trains on, by id."""
+    tasks = select_map_tasks(cfg.tasks, load_tasks(cfg.tasks_file, cfg.sim_config.radio))
+    return {t.id: t.fingerprint for t in tasks}
+
+
+def check_same_tasks(out: Path, held: dict | None, now: dict[str, str], tasks_file: str | None) -> None:
+    """Refuses to resume a run whose checkpoint trained other tasks under the same ids (a task file changed, or the
+    default task set did); a checkpoint from before fingerprints cannot be checked, and says so."""
+    if held is None:
+        logging.getLogger("piprl").warning(
+            "%s: the checkpoint predates task fingerprints, so whether it trained the tasks %s names today cannot "
+            "be checked", out, tasks_file or "the default task set")
+        return
+    changed = [i for i in now if held.get(i) != now[i]] + [i for i in held if i not in now]
+    if changed:
+        raise BadValue(f"{out} trained other tasks under the ids {', '.join(changed[:5])}"
+                       f"{' …' if len(changed) > 5 else ''} than {tasks_file or 'the default task set'} holds "
+                       "now; resume it with the task file it ran (--tasks), or train into another --out")
+
+
 def load_checkpoint(path: Path) -> dict:
     """A training checkpoint: the newest readable of ``checkpoint.pt`` and the copies a crash may leave."""
 
@@ -198,6 +220,7 @@ class Trainer:
                 diff = [k for k in asdict(config) if asdict(config)[k] != asdict(stored)[k]]
                 raise BadValue(f"{self.out} holds a run with a different configuration ({', '.join(diff)}); "
                                  "resume it with the same options, or train into another --out")
+            check_same_tasks(self.out, ck.get("tasks"), task_fingerprints(config), config.tasks_file)
             self.learner = Learner.from_state_dict(ck["learner"])
             self.stage_index, self.episode = int(ck["stage"]), int(ck["episode"])
             self.records = [StageRecord(**r) for r in ck["records"]]
@@ -215,6 +238,7 @@ class Trainer:
             self.stage_index, self.episode, self.records, self.command = 0, 0, [], command
         self.config = config
         self.stages = plan_stages(config)
+        self.task_prints = task_fingerprints(config)
         self._write_settings()
         if resume:  # a crash after the last checkpoint and before training.json may have left it behind
             for name in ("training.json", "policy.json"):
@@ -351,7 +375,8 @@ class Trainer:
         self.out.mkdir(parents=True, exist_ok=True)
         atomic_save({"format": CHECKPOINT_FORMAT, "train_config": self.config.to_dict(),
                       "learner": self.learner.state_dict(), "stage": self.stage_index, "episode": self.episode,
-                      "records": [asdict(r) for r in self.records], "command": self.command},
+                      "records": [asdict(r) for r in self.records], "command": self.command,
+                      "tasks": self.task_prints},
                      self.checkpoint_path)
         self._write_training_json()
 
@@ -371,7 +396,8 @@ class Trainer:
         """``training.json``: what the checkpoint holds, for people and reports."""
         write_text_atomically(self.out / "training.json", json.dumps(
             {"command": self.command, "config": self.config.to_dict(), "stages_done": self.stage_index,
-             "stages": len(self.stages), "records": [asdict(r) for r in self.records]}, indent=1))
+             "stages": len(self.stages), "records": [asdict(r) for r in self.records],
+             "tasks": self.task_prints}, indent=1))
 
     def _write_policy(self) -> None:
         """The policy so far alone, for evaluation, with the command, configuration and progress beside it."""

@@ -108,6 +108,31 @@ def test_nothing_is_overwritten_and_a_different_config_does_not_resume(tmp_path)
         Trainer(TrainConfig(**{**SMALL.__dict__, "max_episodes": 5}), tmp_path, resume=True)
 
 
+def test_a_run_does_not_resume_on_other_tasks_under_the_same_ids(tmp_path, caplog):
+    """A task file that changed under a run (or a default task set that did) is refused by fingerprint."""
+    from piprl.navigation.tasks import task_file
+
+    tasks = tmp_path / "tasks.json"
+    doc = json.loads(task_file("quick").read_text())
+    doc["maps"] = {"U": doc["maps"]["U"]}
+    tasks.write_text(json.dumps(doc))
+    cfg = TrainConfig(**{**SMALL.__dict__, "tasks_file": str(tasks)})
+    Trainer(cfg, tmp_path / "run").run(progress=False, max_episodes=1)
+    held = json.loads((tmp_path / "run" / "training.json").read_text())["tasks"]
+    assert sorted(held) == ["U1", "U7"]
+    Trainer(cfg, tmp_path / "run", resume=True)  # the same tasks: resumes
+    doc["maps"]["U"]["targets"][0]["x_m"] += 0.5  # U1 moves
+    tasks.write_text(json.dumps(doc))
+    with pytest.raises(InputError, match="other tasks under the ids U1 than"):
+        Trainer(cfg, tmp_path / "run", resume=True)
+    ck = torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=True)
+    del ck["tasks"]  # a checkpoint from before fingerprints resumes, with a warning that it cannot be checked
+    torch.save(ck, tmp_path / "run" / "checkpoint.pt")
+    with caplog.at_level("WARNING", logger="piprl"):
+        Trainer(cfg, tmp_path / "run", resume=True)
+    assert "predates task fingerprints" in caplog.text
+
+
 def test_a_corrupt_checkpoint_falls_back_to_the_previous_one(tmp_path):
     Trainer(SMALL, tmp_path).run(progress=False, max_episodes=2)  # saves after episode 1, then 2
     (tmp_path / "checkpoint.pt").write_bytes(b"not a checkpoint")
