@@ -154,6 +154,8 @@ def _reproduce(args: argparse.Namespace) -> int:
         config = dataclasses.replace(config, sim=sim, train=dataclasses.replace(train, learner=learner),
                                      **{"repeats": evaluate["repeats"]} if "repeats" in evaluate else {},
                                      **{"seed": evaluate["seed"]} if "seed" in evaluate else {})
+    if args.tasks:
+        config = dataclasses.replace(config, train=dataclasses.replace(config.train, tasks_file=args.tasks))
     out = Path(args.out or ("runs/reproduce_quick" if args.quick else "runs/reproduce"))
     t0 = time.monotonic()
     res = reproduce(config, out, Backend(args.backend, args.jobs, args.address), args.max_minutes)
@@ -162,7 +164,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     if res["missing"]:
         print("not complete: " + "; ".join(res["missing"]))
         print(f"continue with: piprl reproduce --out {out}" + (" --quick" if args.quick else "")
-              + (f" --seeds {args.seeds}" if args.seeds > 1 else "")
+              + (f" --seeds {args.seeds}" if args.seeds > 1 else "") + (f" --tasks {args.tasks}" if args.tasks else "")
               + (f" {settings_command(args)}" if args.config or args.settings else ""))
     print(f"wrote {out / 'report' / 'report.md'} ({(time.monotonic() - t0) / 60:.1f} min)")
     if args.export:
@@ -292,6 +294,7 @@ def register(groups) -> None:
     r.add_argument("--seeds", type=whole_number(1, 100), default=1,
                    help="training runs of each trained agent (seeds 0, 1, …; default 1): the orderings then resample "
                         "runs as well as targets")
+    r.add_argument("--tasks", help=TASKS_HELP + "; its maps A–O train, P–U are evaluated")
     r.add_argument("--max-minutes", type=minutes, help="stop after this long (resume later)")
     r.add_argument("--jobs", type=jobs, default=None,
                    help="parallel processes, shared by the trainings and the evaluations (an agent's evaluation "

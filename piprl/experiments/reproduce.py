@@ -212,11 +212,11 @@ def _evaluated(config: ReproduceConfig, out: Path, name: str) -> tuple[str, Path
 
 
 def _paper_tasks(config: ReproduceConfig) -> dict:
-    """The paper's maps and targets, as made under the run's radio (a radio world's own classes where it ships a
-    set: :func:`piprl.navigation.tasks.paper_task_set`)."""
+    """The maps and targets the protocol trains and evaluates on: the training's task file, or by default the A–U
+    set made under the run's radio (:func:`piprl.navigation.tasks.paper_task_set`)."""
     from piprl.navigation.tasks import load_tasks
 
-    return load_tasks(None, (config.sim or SimConfig()).radio)
+    return load_tasks(config.train.tasks_file, (config.sim or SimConfig()).radio)
 
 
 def _expected_episodes(config: ReproduceConfig) -> int:
@@ -230,7 +230,8 @@ def train_command(cfg, out: Path) -> str:
     """The ``piprl train`` command that runs exactly this training (what ``piprl reproduce`` runs for a variant)."""
     lc = cfg.learner
     return (f"piprl train --agent {lc.agent}" + (f" --ablate {lc.ablate}" if lc.ablate else "")
-            + f" --maps {cfg.tasks} --max-episodes {cfg.max_episodes} --horizon {cfg.horizon} --rotation-tasks "
+            + f" --maps {cfg.tasks}" + (f" --tasks {cfg.tasks_file}" if cfg.tasks_file else "")
+            + f" --max-episodes {cfg.max_episodes} --horizon {cfg.horizon} --rotation-tasks "
               f"{cfg.rotation_tasks} --rotation-max-episodes {cfg.rotation_max_episodes} --num-envs {cfg.num_envs} "
               f"--seed {lc.seed} --encoding {lc.encoding}"
             + (f" --config {out / 'settings.yaml'}" if cfg.sim is not None else "")
@@ -308,7 +309,7 @@ class Schedule:
 
         self.config, self.out, self.deadline, self.log = config, out, deadline, log
         self.sim = replace(config.sim or SimConfig(), mode=config.eval_mode)
-        check_task_radio(None, self.sim.radio)
+        check_task_radio(config.train.tasks_file, self.sim.radio)
         self.tasks = select_map_tasks(config.eval_maps, _paper_tasks(config))
         self.seeds = list(range(config.seed, config.seed + config.repeats))
         self.expected = len(self.tasks) * len(self.seeds)  # episodes of a complete evaluation
@@ -564,7 +565,9 @@ def write_report(res: dict, folder: Path) -> Path:
              f"{config.seed + config.seeds - 1}, NAME_seedS for the later ones), evaluated on the same episodes; the "
              "orderings resample training runs, then targets.")
     lines = ["# Reproduction of the paper's experiment", "",
-             f"Training: tasks {cfg['train']['tasks']}, at most {cfg['train']['max_episodes']} episodes per task, "
+             f"Training: tasks {cfg['train']['tasks']}"
+             + (f" of {cfg['train']['tasks_file']}" if cfg["train"].get("tasks_file") else "")
+             + f", at most {cfg['train']['max_episodes']} episodes per task, "
              f"horizon {cfg['train']['horizon']}, fast mode, {cfg['train']['num_envs']} episodes side by side, seed "
              f"{cfg['seed']}. "
              f"Evaluation: maps {cfg['eval_maps']}, {cfg['repeats']} repeats per target, {cfg['eval_mode']} mode. "

@@ -73,6 +73,22 @@ def test_a_stopped_reproduction_says_what_is_missing(tmp_path):
     assert res["missing"] and "Not complete yet" in (tmp_path / "report" / "report.md").read_text()
 
 
+def test_a_reproduction_on_another_task_file_trains_and_evaluates_its_tasks(tmp_path, capsys):
+    from piprl.cli import main
+    from piprl.experiments.reproduce import _paper_tasks, train_command
+    from piprl.navigation.tasks import load_tasks
+
+    cfg = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, tasks_file="wan_relabelled"))
+    assert _paper_tasks(cfg) == load_tasks("wan_relabelled") != _paper_tasks(TINY)
+    assert ReproduceConfig.from_dict(cfg.to_dict()) == cfg
+    assert " --tasks wan_relabelled " in train_command(cfg.train_config("piprl"), tmp_path)
+    assert main(["reproduce", "--quick", "--tasks", "wan_relabelled", "--out", str(tmp_path / "run"),
+                 "--max-minutes", "1e-6"]) == 0
+    out = capsys.readouterr().out
+    assert f"continue with: piprl reproduce --out {tmp_path / 'run'} --quick --tasks wan_relabelled" in out
+    assert "tasks A1,A4,A7,A8 of wan_relabelled" in (tmp_path / "run" / "report" / "report.md").read_text()
+
+
 def test_unknown_agents_are_refused():
     with pytest.raises(ValueError, match="unknown agents"):
         ReproduceConfig(variants=("pirl",))
