@@ -41,6 +41,18 @@ def memory_gb() -> tuple[float | None, float | None]:
     return found.get("MemTotal"), found.get("MemAvailable")
 
 
+def own_memory_gb() -> float:
+    """What this process holds in memory now (its resident set, Linux's VmRSS) in GB; 0 where it cannot tell."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1e6  # kB
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0.0
+
+
 def one_core() -> None:
     """Keep this process to one thread: PyTorch's, and the BLAS and OpenMP pools NumPy's linear algebra uses
     (the path estimator's SVD at every wireless reading). A run's jobs already fill the cores, and a second

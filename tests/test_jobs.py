@@ -185,3 +185,17 @@ def test_ray_gives_what_processes_give():
     local = evaluate("wan", "U", 1, "fast", backend=Backend(workers=2), progress=False, config=QUICK)
     on_ray = evaluate("wan", "U", 1, "fast", backend=Backend("ray", workers=2), progress=False, config=QUICK)
     assert untimed(on_ray) == untimed(local)
+
+
+def test_own_memory_counts_what_this_process_holds():
+    """A worker's own memory counts as free to its next trace (``check_memory``): it must grow with what it holds."""
+    import numpy as np
+
+    from piprl.jobs import memory_gb, own_memory_gb
+
+    before = own_memory_gb()
+    held = np.ones(50_000_000)  # 0.4 GB, written, so resident
+    assert own_memory_gb() - before > 0.3
+    total, _ = memory_gb()
+    assert 0 < own_memory_gb() < total
+    del held

@@ -14,7 +14,7 @@ import numpy as np
 
 from piprl.errors import BadValue
 from piprl.files import clip, write_atomically
-from piprl.jobs import memory_gb
+from piprl.jobs import memory_gb, own_memory_gb
 from piprl.radio.config import RadioConfig
 from piprl.radio.radiomap import RadioMap
 from piprl.radio.tracer import TracedPaths, receiver_grid, trace
@@ -219,9 +219,14 @@ def build_radio_map(plan: FloorPlan, tx_xy_m: tuple[float, float], config: Radio
 def check_memory(config: RadioConfig, receivers: int, memory: tuple[float | None, float | None] | None = None
                  ) -> None:
     """Refuse a trace of ``receivers`` that needs more memory than the machine has at all, rather than let the
-    system kill it part way; warn when it needs more than is free now. ``memory`` is ``(total, available)`` in GB
-    (by default this machine's, :func:`~piprl.jobs.memory_gb`)."""
-    total_gb, free_gb = memory_gb() if memory is None else memory
+    system kill it part way; warn when it needs more than is free to it now. ``memory`` is ``(total, available)``
+    in GB; by default this machine's (:func:`~piprl.jobs.memory_gb`), with what this process holds counted as
+    available: a worker's earlier trace left memory it reuses, so only other processes' memory is in the way."""
+    if memory is None:
+        total_gb, free_gb = memory_gb()
+        free_gb = None if free_gb is None else free_gb + own_memory_gb()
+    else:
+        total_gb, free_gb = memory
     need_gb = config.peak_memory_gb(receivers)
     what = f"tracing at {config.samples_per_src:,} rays, {min(receivers, config.receivers_per_call):,} receivers a call"
     if total_gb is not None and need_gb > total_gb:
