@@ -13,7 +13,8 @@ from piprl.radio.radiomap import LinkState
 from piprl.world import BUNDLED_MAPS, load_bundled
 
 TASKS = load_tasks("quick")  # as `piprl tasks generate` made them under the quick world; relabelled sets keep these
-GENERATED = {"paper": load_tasks("paper"), "quick": TASKS}  # the generator's, each under its world
+GENERATED = {"paper": load_tasks("paper"), "quick": TASKS,  # the generator's, each under its world
+             "physical_generated": load_tasks("physical_generated")}
 
 
 def test_every_map_has_tasks():
@@ -122,6 +123,7 @@ def test_each_radio_world_takes_the_papers_set_made_under_its_radio():
     doc = read_json(task_file("paper"))
     assert doc["radio_config"] == RadioConfig().digest() and "relabelled" not in doc
     assert load_tasks("wan_relabelled") != load_tasks("paper")
+    assert read_json(task_file("physical_generated"))["radio_config"] == load_settings("physical")[0].radio.digest()
     for world in ("physical", "quick"):
         radio = load_settings(world)[0].radio
         assert paper_task_set(radio) == world and load_tasks(None, radio) == load_tasks(world)
