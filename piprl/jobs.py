@@ -26,31 +26,30 @@ BACKENDS = ("process", "ray")
 _NO_RAY = "--backend ray needs Ray: pip install -e '.[ray]'"
 
 
+def _proc_kb(path: str, keys: tuple[str, ...]) -> dict[str, float]:
+    """The ``key: N kB`` lines of a Linux /proc file, in GB; those it cannot read are left out."""
+    found: dict[str, float] = {}
+    try:
+        with open(path) as f:
+            for line in f:
+                key, _, rest = line.partition(":")
+                if key in keys:
+                    found[key] = int(rest.split()[0]) / 1e6
+    except (OSError, ValueError, IndexError):
+        pass
+    return found
+
+
 def memory_gb() -> tuple[float | None, float | None]:
     """This machine's memory in GB: ``(total, available to a new process now)`` from Linux's MemTotal and
     MemAvailable; None where it cannot tell."""
-    found: dict[str, float] = {}
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                key, _, rest = line.partition(":")
-                if key in ("MemTotal", "MemAvailable"):
-                    found[key] = int(rest.split()[0]) / 1e6  # kB
-    except (OSError, ValueError, IndexError):
-        pass
+    found = _proc_kb("/proc/meminfo", ("MemTotal", "MemAvailable"))
     return found.get("MemTotal"), found.get("MemAvailable")
 
 
 def own_memory_gb() -> float:
     """What this process holds in memory now (its resident set, Linux's VmRSS) in GB; 0 where it cannot tell."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1]) / 1e6  # kB
-    except (OSError, ValueError, IndexError):
-        pass
-    return 0.0
+    return _proc_kb("/proc/self/status", ("VmRSS",)).get("VmRSS", 0.0)
 
 
 def one_core() -> None:

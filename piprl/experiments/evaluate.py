@@ -22,7 +22,15 @@ from piprl.experiments.protocol import EvaluateConfig, check_seeds  # noqa: F401
 from piprl.jobs import Backend, one_core, run_jobs
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
-from piprl.navigation.tasks import Task, check_task_radio, load_tasks, select_map_tasks, split_task_id
+from piprl.navigation.tasks import (
+    Task,
+    check_task_radio,
+    fingerprint_clashes,
+    id_list,
+    load_tasks,
+    select_map_tasks,
+    split_task_id,
+)
 from piprl.radio.features import AOA, LINK_STATE, MISSING_SNR_DB, PATH_SNR
 
 
@@ -171,14 +179,13 @@ def task_fingerprints(folder: Path, held: dict | None, tasks: list[Task], episod
     ran another task set): by fingerprint, or, for a ``run.json`` from before fingerprints, by the class of its
     ``episodes``."""
     known = dict((held or {}).get("tasks", {}))
-    clash = [t.id for t in tasks if known.get(t.id, t.fingerprint) != t.fingerprint]
+    clash = fingerprint_clashes(known, tasks)
     if held is not None and "tasks" not in held:  # its episodes say which class each of their targets had
         classes = {t.id: t.target.link_state for t in tasks}
         clash += sorted({e.task for e in episodes if classes.get(e.task, e.link_state) != e.link_state})
     if clash:
-        raise BadValue(f"{folder} holds episodes of other targets under the ids {', '.join(clash[:5])}"
-                       f"{' …' if len(clash) > 5 else ''}: it was evaluated on another task set; give that set "
-                       "with --tasks, or evaluate into another --out")
+        raise BadValue(f"{folder} holds episodes of other targets under the ids {id_list(clash)}: it was evaluated "
+                       "on another task set; give that set with --tasks, or evaluate into another --out")
     return {**known, **{t.id: t.fingerprint for t in tasks}}
 
 

@@ -211,7 +211,7 @@ def _evaluated(config: ReproduceConfig, out: Path, name: str) -> tuple[str, Path
     return (VARIANTS[variant][0], out / "train" / name / "policy.pt") if variant else (name, None)
 
 
-def _paper_tasks(config: ReproduceConfig) -> dict:
+def _protocol_tasks(config: ReproduceConfig) -> dict:
     """The maps and targets the protocol trains and evaluates on: the training's task file, or by default the A–U
     set made under the run's radio (:func:`piprl.navigation.tasks.paper_task_set`)."""
     from piprl.navigation.tasks import load_tasks
@@ -223,7 +223,7 @@ def _expected_episodes(config: ReproduceConfig) -> int:
     from piprl.navigation.tasks import select_map_tasks
 
     # maps or task ids, as evaluate reads them
-    return len(select_map_tasks(config.eval_maps, _paper_tasks(config))) * config.repeats
+    return len(select_map_tasks(config.eval_maps, _protocol_tasks(config))) * config.repeats
 
 
 def train_command(cfg, out: Path) -> str:
@@ -288,8 +288,8 @@ def _record_replays(config: ReproduceConfig, out: Path, backend: Backend, deadli
         return
     agent, checkpoint = _evaluated(config, out, name)
     sim = replace(config.sim or SimConfig(), mode=config.eval_mode)
-    record_missing(agent, select_map_tasks(config.eval_maps, _paper_tasks(config)), config.seed, sim, out / "replays",
-                   checkpoint, backend, deadline, progress)
+    record_missing(agent, select_map_tasks(config.eval_maps, _protocol_tasks(config)), config.seed, sim,
+                   out / "replays", checkpoint, backend, deadline, progress)
 
 
 class Schedule:
@@ -310,7 +310,7 @@ class Schedule:
         self.config, self.out, self.deadline, self.log = config, out, deadline, log
         self.sim = replace(config.sim or SimConfig(), mode=config.eval_mode)
         check_task_radio(config.train.tasks_file, self.sim.radio)
-        self.tasks = select_map_tasks(config.eval_maps, _paper_tasks(config))
+        self.tasks = select_map_tasks(config.eval_maps, _protocol_tasks(config))
         self.seeds = list(range(config.seed, config.seed + config.repeats))
         self.expected = len(self.tasks) * len(self.seeds)  # episodes of a complete evaluation
         self.runs = {name: (v, seed) for name, v, seed in config.trained()}
@@ -677,7 +677,7 @@ def write_report(res: dict, folder: Path) -> Path:
         lines.append("")
     pages: list = []
     if res["evaluation"]:
-        more, pages = target_section("Every test target", select_map_tasks(config.eval_maps, _paper_tasks(config)),
+        more, pages = target_section("Every test target", select_map_tasks(config.eval_maps, _protocol_tasks(config)),
                                      res["evaluation"], config.repeats, folder.parent / "replays",
                                      replay_agent(config), config.seed)
         lines += more

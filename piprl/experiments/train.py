@@ -23,7 +23,7 @@ from piprl.experiments.settings import FILE_NAME
 from piprl.files import remove_stale_temporaries, write_text_atomically
 from piprl.navigation.envs import WinOptionEnv
 from piprl.navigation.simulator import Mode, SimConfig
-from piprl.navigation.tasks import load_tasks, select_map_tasks
+from piprl.navigation.tasks import Task, fingerprint_clashes, id_list, load_tasks, select_map_tasks
 
 # the fields a settings file's train and learner sections hold (piprl.experiments.run_config); the rest of a
 # training's configuration comes from its options: the tasks, and a program of one's own (--program)
@@ -164,13 +164,12 @@ def plan_stages(cfg: TrainConfig) -> list[Stage]:
     return stages
 
 
-def task_fingerprints(cfg: TrainConfig) -> dict[str, str]:
-    """The fingerprints (:attr:`~piprl.navigation.tasks.Task.fingerprint`) of the tasks a run trains on, by id."""
-    tasks = select_map_tasks(cfg.tasks, load_tasks(cfg.tasks_file, cfg.sim_config.radio))
-    return {t.id: t.fingerprint for t in tasks}
+def train_tasks(cfg: TrainConfig) -> list[Task]:
+    """The tasks a run trains on, in order (:attr:`TrainConfig.tasks` of its task file)."""
+    return select_map_tasks(cfg.tasks, load_tasks(cfg.tasks_file, cfg.sim_config.radio))
 
 
-def check_same_tasks(out: Path, held: dict | None, now: dict[str, str], tasks_file: str | None) -> None:
+def check_same_tasks(out: Path, held: dict | None, tasks: list[Task], tasks_file: str | None) -> None:
     """Refuses to resume a run whose checkpoint trained other tasks under the same ids (a task file changed, or the
     default task set did); a checkpoint from before fingerprints cannot be checked, and says so."""
     if held is None:
@@ -178,11 +177,11 @@ def check_same_tasks(out: Path, held: dict | None, now: dict[str, str], tasks_fi
             "%s: the checkpoint predates task fingerprints, so whether it trained the tasks %s names today cannot "
             "be checked", out, tasks_file or "the default task set")
         return
-    changed = [i for i in now if held.get(i) != now[i]] + [i for i in held if i not in now]
+    changed = fingerprint_clashes(held, tasks) + sorted(set(held).symmetric_difference(t.id for t in tasks))
     if changed:
-        raise BadValue(f"{out} trained other tasks under the ids {', '.join(changed[:5])}"
-                       f"{' …' if len(changed) > 5 else ''} than {tasks_file or 'the default task set'} holds "
-                       "now; resume it with the task file it ran (--tasks), or train into another --out")
+        raise BadValue(f"{out} trained other tasks under the ids {id_list(changed)} than "
+                       f"{tasks_file or 'the default task set'} holds now; resume it with the task file it ran "
+                       "(--tasks), or train into another --out")
 
 
 def load_checkpoint(path: Path) -> dict:
@@ -213,6 +212,7 @@ class Trainer:
     def __init__(self, config: TrainConfig, out_dir: str | Path, command: str = "", resume: bool = False):
         self.out = Path(out_dir)
         self.checkpoint_path = self.out / "checkpoint.pt"
+        tasks = train_tasks(config)
         if resume:
             ck = load_checkpoint(self.checkpoint_path)
             stored = TrainConfig.from_dict(ck["train_config"])  # load_checkpoint checked that it reads
@@ -220,7 +220,7 @@ class Trainer:
                 diff = [k for k in asdict(config) if asdict(config)[k] != asdict(stored)[k]]
                 raise BadValue(f"{self.out} holds a run with a different configuration ({', '.join(diff)}); "
                                  "resume it with the same options, or train into another --out")
-            check_same_tasks(self.out, ck.get("tasks"), task_fingerprints(config), config.tasks_file)
+            check_same_tasks(self.out, ck.get("tasks"), tasks, config.tasks_file)
             self.learner = Learner.from_state_dict(ck["learner"])
             self.stage_index, self.episode = int(ck["stage"]), int(ck["episode"])
             self.records = [StageRecord(**r) for r in ck["records"]]
@@ -238,7 +238,7 @@ class Trainer:
             self.stage_index, self.episode, self.records, self.command = 0, 0, [], command
         self.config = config
         self.stages = plan_stages(config)
-        self.task_prints = task_fingerprints(config)
+        self.task_prints = {t.id: t.fingerprint for t in tasks}  # the checkpoint keeps them for a resume to check
         self._write_settings()
         if resume:  # a crash after the last checkpoint and before training.json may have left it behind
             for name in ("training.json", "policy.json"):

@@ -84,6 +84,17 @@ class Task:
         return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
+def fingerprint_clashes(held: dict[str, str], tasks: list[Task]) -> list[str]:
+    """The ids of ``tasks`` under which ``held`` (fingerprints by task id, as a run folder keeps them) holds
+    another task."""
+    return [t.id for t in tasks if held.get(t.id, t.fingerprint) != t.fingerprint]
+
+
+def id_list(ids: list[str], at_most: int = 5) -> str:
+    """Task ids for a message: the first ``at_most``, then an ellipsis."""
+    return ", ".join(ids[:at_most]) + (" …" if len(ids) > at_most else "")
+
+
 @dataclass(frozen=True)
 class MapTasks:
     label: str

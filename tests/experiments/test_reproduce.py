@@ -75,11 +75,11 @@ def test_a_stopped_reproduction_says_what_is_missing(tmp_path):
 
 def test_a_reproduction_on_another_task_file_trains_and_evaluates_its_tasks(tmp_path, capsys):
     from piprl.cli import main
-    from piprl.experiments.reproduce import _paper_tasks, train_command
+    from piprl.experiments.reproduce import _protocol_tasks, train_command
     from piprl.navigation.tasks import load_tasks
 
     cfg = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, tasks_file="wan_relabelled"))
-    assert _paper_tasks(cfg) == load_tasks("wan_relabelled") != _paper_tasks(TINY)
+    assert _protocol_tasks(cfg) == load_tasks("wan_relabelled") != _protocol_tasks(TINY)
     assert ReproduceConfig.from_dict(cfg.to_dict()) == cfg
     assert " --tasks wan_relabelled " in train_command(cfg.train_config("piprl"), tmp_path)
     assert main(["reproduce", "--quick", "--tasks", "wan_relabelled", "--out", str(tmp_path / "run"),
