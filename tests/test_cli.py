@@ -63,10 +63,10 @@ def test_tasks_list(capsys):
 
 def test_tasks_list_under_a_radio_world_lists_its_classes(capsys):
     # Q10 is higher-order in the quick world's set, where the generator made it, and first-order as the physical
-    # and the wan world class it (tasks_physical_v2.json, tasks_wan_relabelled_v2.json)
+    # and the wan world class it (tasks_physical_relabelled_v2.json, tasks_wan_relabelled_v2.json)
     assert main(["tasks", "list", "Q", "--config", "quick"]) == 0
     assert capsys.readouterr().out.splitlines()[-1].split()[3] == "2+-NLOS"
-    for world in (["--config", "physical"], ["--tasks", "wan_relabelled"]):
+    for world in (["--tasks", "physical_relabelled", "--config", "physical"], ["--tasks", "wan_relabelled"]):
         assert main(["tasks", "list", "Q", *world]) == 0
         assert capsys.readouterr().out.splitlines()[-1].split()[3] == "1-NLOS"
 

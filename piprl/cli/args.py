@@ -66,11 +66,10 @@ def xy(text: str) -> tuple[float, float]:
     return x, y
 
 
-TASKS_HELP = ("a task file of your own maps (piprl tasks generate), or a shipped task set by name: paper (A–U, the "
-              "default; under --config physical or quick, the targets made for that world), wan (the same as paper), "
-              "physical, quick, wan_relabelled (the quick world's A–U targets as the wan world classes them), "
-              "physical_generated (A–U as the generator chose them under the physical world) or unseen (the "
-              "benchmark split)")
+TASKS_HELP = ("a task file of your own maps (piprl tasks generate), or a shipped task set by name: paper (A–U as the "
+              "generator chose them under the default radio; under --config physical or quick, the set made in that "
+              "world), wan (the same as paper), physical, quick, wan_relabelled and physical_relabelled (the quick "
+              "world's A–U targets as the wan or physical world classes them) or unseen (the benchmark split)")
 
 
 def maps(text: str) -> str:

@@ -20,16 +20,17 @@ from piprl.world.maps import is_bundled, parse_map_range
 from piprl.world.robot import Pose
 
 TASKS_VERSION = 2  # 2: targets confirmed on radio maps whose walls let 28 GHz through
-# the task files that ship, by the name --tasks takes: A–U as the generator chose them under the default radio
-# (``paper``, the wan world's), the paper's starts and targets under each other radio world (their classes relabelled
-# by `piprl tasks relabel` from the quick world's, where they were made; ``wan_relabelled`` is the same under the wan
-# world, the set the wan world ran before it had its own), A–U as the generator chose them under the physical world
-# (``physical_generated``, to become ``physical`` with the protocol run on it), and the unseen benchmark split
+# the task files that ship, by the name --tasks takes: A–U as the generator chose them under each radio world
+# (``paper`` and ``wan`` for the default, ``physical``, ``quick``; ``physical_generated`` is the physical one's name
+# from before it was that world's default, which its runs recorded), the quick world's starts and targets as another
+# world classes them (``wan_relabelled``, ``physical_relabelled``: `piprl tasks relabel`, the sets each world ran
+# before it had its own), and the unseen benchmark split
 TASK_FILE = f"tasks_wan_v{TASKS_VERSION}.json"
-TASK_SETS = {"paper": TASK_FILE, "wan": TASK_FILE, "physical": f"tasks_physical_v{TASKS_VERSION}.json",
+PHYSICAL_FILE = f"tasks_physical_v{TASKS_VERSION}.json"
+TASK_SETS = {"paper": TASK_FILE, "wan": TASK_FILE, "physical": PHYSICAL_FILE, "physical_generated": PHYSICAL_FILE,
              "quick": f"tasks_quick_v{TASKS_VERSION}.json", "unseen": f"tasks_unseen_v{TASKS_VERSION}.json",
              "wan_relabelled": f"tasks_wan_relabelled_v{TASKS_VERSION}.json",
-             "physical_generated": f"tasks_physical_generated_v{TASKS_VERSION}.json"}
+             "physical_relabelled": f"tasks_physical_relabelled_v{TASKS_VERSION}.json"}
 # the A–U sets, each made for its own radio (paper_task_set picks by it)
 PAPER_SETS = ("paper", "physical", "quick")
 _LABEL = re.compile(r"[A-Za-z0-9_-]*[A-Za-z_-]")  # a task id is its map's label and a number

@@ -1,5 +1,6 @@
 """The shipped task files: the generator's 3/3/4 targets of the right classes per map (made under the default wan
-world and under the quick world), reachable, far enough; the quick world's targets as other radio worlds class them."""
+world, the physical world and the quick world), reachable, far enough; the quick world's targets as other radio
+worlds class them."""
 
 from __future__ import annotations
 
@@ -13,8 +14,7 @@ from piprl.radio.radiomap import LinkState
 from piprl.world import BUNDLED_MAPS, load_bundled
 
 TASKS = load_tasks("quick")  # as `piprl tasks generate` made them under the quick world; relabelled sets keep these
-GENERATED = {"paper": load_tasks("paper"), "quick": TASKS,  # the generator's, each under its world
-             "physical_generated": load_tasks("physical_generated")}
+GENERATED = {"paper": load_tasks("paper"), "quick": TASKS, "physical": load_tasks("physical")}  # each under its world
 
 
 def test_every_map_has_tasks():
@@ -86,7 +86,7 @@ def test_the_unseen_split_ships_a_task_file_of_its_own():
     assert load_tasks("paper") == load_tasks()
 
 
-@pytest.mark.parametrize("world,name", [("physical", "physical"), ("wan", "wan_relabelled")])
+@pytest.mark.parametrize("world,name", [("physical", "physical_relabelled"), ("wan", "wan_relabelled")])
 def test_a_relabelled_set_holds_the_quick_worlds_targets_as_another_world_classes_them(world, name):
     """``piprl tasks relabel`` carried the quick world's starts and targets into another world: the same places,
     each target's class read under that world's radio, every change recorded."""
@@ -123,7 +123,7 @@ def test_each_radio_world_takes_the_papers_set_made_under_its_radio():
     doc = read_json(task_file("paper"))
     assert doc["radio_config"] == RadioConfig().digest() and "relabelled" not in doc
     assert load_tasks("wan_relabelled") != load_tasks("paper")
-    assert read_json(task_file("physical_generated"))["radio_config"] == load_settings("physical")[0].radio.digest()
+    assert load_tasks("physical_generated") == load_tasks("physical")  # the name its runs recorded before the switch
     for world in ("physical", "quick"):
         radio = load_settings(world)[0].radio
         assert paper_task_set(radio) == world and load_tasks(None, radio) == load_tasks(world)

@@ -106,6 +106,7 @@ learner:
   turn_world: false
   action_cost_m: 0.0
   waypoint_to_wall: true
+  guidance: uniform
 train:
   max_episodes: 1000
   window: 10
