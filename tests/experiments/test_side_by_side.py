@@ -61,3 +61,21 @@ def test_the_command_and_its_errors(tmp_path, capsys):
         read_reproduction(tmp_path / "bad")
     assert main(["side-by-side", str(tmp_path / "bad"), "--out", str(tmp_path / "o")]) != 0
     assert "not the results" in capsys.readouterr().err
+
+
+def test_only_the_same_tasks_pair_where_the_runs_keep_fingerprints(tmp_path):
+    """Each world's own task set gives its ids to other targets: with the evaluations' fingerprints beside the
+    reports, a target pairs only where both runs ran the same task; without them, by id as before."""
+    physical = _physical_copy(tmp_path, 0.5)
+    stamp = json.loads((SHIPPED / "eval" / "piprl" / "run.json").read_text())
+    moved = sorted(stamp["tasks"])[:10]
+    for t in moved:
+        stamp["tasks"][t] = "0" * 12  # another target under the same id
+    (physical / "eval" / "piprl").mkdir(parents=True)
+    (physical / "eval" / "piprl" / "run.json").write_text(json.dumps(stamp))
+    change = write_side_by_side([SHIPPED, physical], tmp_path / "out").read_text().split("## What the radio")[1]
+    assert "| piprl | 0.50 [0.50, 0.50] (50): higher |" in change
+    assert "| wan | 0.00 [0.00, 0.00] (60): not told apart |" in change  # no fingerprints on that side: by id
+    assert "the same start, target and class" in change
+    report_folder = write_side_by_side([SHIPPED / "report", physical / "report"], tmp_path / "o").read_text()
+    assert "| piprl | 0.50 [0.50, 0.50] (50): higher |" in report_folder
