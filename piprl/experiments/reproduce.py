@@ -575,8 +575,8 @@ def write_report(res: dict, folder: Path) -> Path:
              "Intervals are 95 % bootstrap intervals over targets (tasks, for episode counts). " + seeds, ""]
     runs = [r for r in res.get("log", []) if r.get("left")]  # the starts that had something to run
     if runs:
-        lines += ["Run by: " + "; ".join(f"{r['code']} from {r['started']} ({', '.join(r['left'])} to do)"
-                                         for r in runs) + " (`log.jsonl`).", ""]
+        lines += ["Run by: " + "; ".join(f"{r['code']} from {r['started']} (stages left at that start: "
+                                         f"{', '.join(r['left'])})" for r in runs) + " (`log.jsonl`).", ""]
     if res["missing"]:
         lines += ["**Not complete yet** (run the same command again to continue): " + "; ".join(res["missing"]) + ".",
                   ""]

@@ -39,7 +39,7 @@ def test_tiny_reproduction_runs_resumes_and_reports(tmp_path):
     # the run log says which code ran what; the report names it
     (first,) = [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines()]
     assert first["code"].startswith("piprl ") and "train/piprl" in first["left"] and "eval/oracle" in first["left"]
-    assert f"Run by: {first['code']} from {first['started']}" in report
+    assert f"Run by: {first['code']} from {first['started']} (stages left at that start: train/piprl, " in report
     # a second run finds everything done and changes nothing
     before = (out / "eval" / "wan" / "episodes.jsonl").read_text()
     again = reproduce(TINY, out, progress=False, log=lambda s: None)
