@@ -29,23 +29,57 @@ def _entries(specs: list[str], label: str | None):
     return out
 
 
+def _kept(out: Path, radio, gen) -> tuple[dict, dict[str, str]]:
+    """What an earlier run of ``tasks generate`` saved in ``out`` (its maps by label, and the maps it left out with
+    why), so the same command continues it; a file made with other settings is refused, never overwritten."""
+    from dataclasses import asdict
+
+    from piprl.files import read_json
+    from piprl.navigation.tasks import load_tasks
+
+    if not out.exists():
+        return {}, {}
+    doc = read_json(out)
+    if (not isinstance(doc, dict) or "relabelled" in doc or doc.get("generator") != asdict(gen)
+            or doc.get("radio_config") != radio.digest()):
+        raise BadValue(f"{out} holds tasks made with other generator or radio settings (or relabelled ones), so "
+                       "this run cannot continue it; give another --out, or delete the file to start over")
+    return load_tasks(out), dict(doc.get("dropped") or {})
+
+
 def _tasks_generate(args: argparse.Namespace) -> int:
     from piprl.navigation.task_generator import TaskGenerator, generate_tasks, save_tasks
 
     entries = _entries(args.maps or ["all"], args.label)
-    radio, gen = settings_of(args)[0].radio, TaskGenerator()
-    dropped: dict[str, str] | None = {} if args.keep_going else None
-    maps = generate_tasks(entries, radio, gen, Path(args.cache_dir) if args.cache_dir else None,
-                          processes=args.jobs, start=args.start, dropped=dropped)
+    radio, gen, out = settings_of(args)[0].radio, TaskGenerator(), Path(args.out)
+    done, dropped = _kept(out, radio, gen)
+    todo = [e for e in entries if e.label not in done and e.label not in dropped]
+    if len(todo) < len(entries):
+        print(f"{out}: {len(entries) - len(todo)} of these {len(entries)} maps are done from an earlier run; "
+              f"generating the other {len(todo)} (delete the file to start over)")
+
+    def ordered() -> list:  # as one uninterrupted run would write them: the maps asked for, then the file's others
+        labels = [e.label for e in entries] + [label for label in done if label not in {e.label for e in entries}]
+        return [done[label] for label in labels if label in done]
+
+    def save(label: str, m) -> None:  # after every map, so a stopped run loses only the maps in progress
+        if not isinstance(m, str):
+            done[label] = m
+        if done:
+            save_tasks(ordered(), out, radio, gen, dropped)
+
+    generate_tasks(todo, radio, gen, Path(args.cache_dir) if args.cache_dir else None, processes=args.jobs,
+                   start=args.start, dropped=dropped if args.keep_going else None, on_map=save)
+    maps = ordered()
     if not maps:
-        raise BadValue("no map holds a task set: " + "; ".join(f"{k}: {v}" for k, v in (dropped or {}).items()))
-    save_tasks(maps, args.out, radio, gen, dropped)
+        raise BadValue("no map holds a task set: " + "; ".join(f"{k}: {v}" for k, v in dropped.items()))
+    save_tasks(maps, out, radio, gen, dropped)
     for m in maps:
         print(f"{m.label}: start ({m.start.x_m:.2f}, {m.start.y_m:.2f}) m, {len(m.targets)} targets "
               f"({', '.join(t.id for t in m.targets)})")
-    for label, why in (dropped or {}).items():
+    for label, why in dropped.items():
         print(f"{label}: left out: {why}")
-    print(f"wrote {args.out}; use it with --tasks {args.out} (piprl tasks list, demo, evaluate, train)")
+    print(f"wrote {out}; use it with --tasks {out} (piprl tasks list, demo, evaluate, train)")
     return 0
 
 
@@ -97,7 +131,8 @@ def register(groups) -> None:
     tl.set_defaults(func=_tasks_list)
     tg = tasks.add_parser("generate", help="choose a start and 10 targets per map by ray tracing, into a task file")
     tg.add_argument("maps", nargs="*", help="floor-plan files (.out, .yaml, .json) or bundled maps (A-O, all)")
-    tg.add_argument("--out", required=True, help="task file to write")
+    tg.add_argument("--out", required=True, help="task file to write; saved after every map, and a run stopped "
+                                                 "is continued by the same command (maps already in it are kept)")
     tg.add_argument("--label", help="the maps' label in task ids (one file; default: the file's name)")
     tg.add_argument("--start", type=pose, help="fix the start: X,Y in metres and a heading in degrees")
     tg.add_argument("--jobs", type=jobs, default=2, help="maps generated in parallel")

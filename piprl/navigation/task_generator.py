@@ -14,6 +14,7 @@ import numpy as np
 from scipy import ndimage
 
 from piprl.errors import BadValue
+from piprl.files import write_text_atomically
 from piprl.navigation.simulator import SimConfig, WinSimulator
 from piprl.navigation.tasks import TASKS_VERSION, MapTasks, Target, Task, check_label
 from piprl.radio.cache import load_or_build
@@ -201,7 +202,7 @@ def save_tasks(maps: list[MapTasks], path: str | Path, radio: RadioConfig, gen: 
         **({"dropped": dropped} if dropped else {}),
         **({"relabelled": relabelled} if relabelled is not None else {}),
     }
-    path.write_text(json.dumps(doc, indent=1) + "\n")
+    write_text_atomically(path, json.dumps(doc, indent=1) + "\n")  # a run saves after every map
 
 
 def _generate_one(entry: MapEntry, radio: RadioConfig, gen: TaskGenerator, cache_dir: str | None,
@@ -219,13 +220,15 @@ def _generate_one(entry: MapEntry, radio: RadioConfig, gen: TaskGenerator, cache
 
 def generate_tasks(entries: list[MapEntry], radio: RadioConfig = RadioConfig(), gen: TaskGenerator = TaskGenerator(),
                    cache_dir: Path | None = None, processes: int = 2, start: Pose | None = None,
-                   dropped: dict[str, str] | None = None) -> list[MapTasks]:
+                   dropped: dict[str, str] | None = None,
+                   on_map: Callable[[str, MapTasks | str], None] | None = None) -> list[MapTasks]:
     """Every map's tasks, maps in parallel processes, with a progress bar; in the order of ``entries``.
 
     An entry's ``scene`` is a bundled scene or a floor-plan file; ``start`` fixes the start of every map.
     Each map traces about 11 radio maps (one from the start, one per target, more when a candidate is skipped).
     A map that cannot hold a task set stops the run, unless ``dropped`` is given: it is then left out and
-    ``dropped[label]`` says why.
+    ``dropped[label]`` says why. ``on_map(label, tasks or why)`` is called as each map is done (in the order they
+    finish), so a caller can save what a long run has made so far.
     """
     from tqdm import tqdm
 
@@ -243,6 +246,8 @@ def generate_tasks(entries: list[MapEntry], radio: RadioConfig = RadioConfig(), 
                 dropped[entries[i].label] = m
             else:
                 out[entries[i].label] = m
+            if on_map is not None:
+                on_map(entries[i].label, m)
             bar.update(1)
             bar.set_postfix_str(entries[i].label)
     return [out[e.label] for e in entries if e.label in out]

@@ -272,6 +272,32 @@ def test_a_map_that_holds_no_task_set_is_left_out_and_recorded(tmp_path, capsys)
     assert not (tmp_path / "t.json").exists()
 
 
+def test_a_stopped_generation_is_continued_by_the_same_command(building, tmp_path, capsys):
+    """``--out`` is saved after every map, and the same command run again keeps the maps it holds (no tracing)
+    and makes only the others; a file made under other radio settings is refused and left as it was."""
+    c = np.full((41, 41), CellClass.NAVIGABLE, dtype=np.int8)
+    c[:2], c[-2:], c[:, :2], c[:, -2:] = CellClass.WALL, CellClass.WALL, CellClass.WALL, CellClass.WALL
+    closet = save_ros_map(FloorPlan(c, 0.05, (0.0, 0.0), "closet"), tmp_path / "closet.yaml")
+    out = tmp_path / "tasks.json"
+    save_tasks([MapTasks("offices", str(building / "offices.yaml"), START, TARGETS)], out, QUICK.radio,
+               TaskGenerator())  # what a run stopped after its first map saved
+    argv = ["tasks", "generate", str(building / "offices.yaml"), str(closet), "--keep-going", "--jobs", "1",
+            "--out", str(out)]
+    assert main([*argv, "--config", "quick"]) == 0
+    said = capsys.readouterr().out
+    assert "1 of these 2 maps are done from an earlier run; generating the other 1" in said
+    assert "closet: left out:" in said
+    doc = json.loads(out.read_text())
+    assert list(doc["maps"]) == ["offices"] and list(doc["dropped"]) == ["closet"]
+    assert load_tasks(out)["offices"].targets == TARGETS  # kept as it was, not traced again
+    assert main([*argv, "--config", "quick"]) == 0  # all done: nothing is made again
+    assert "2 of these 2 maps are done" in capsys.readouterr().out and json.loads(out.read_text()) == doc
+    before = out.read_text()
+    assert main(argv) != 0  # the default radio is not the one the file was made under
+    assert "made with other generator or radio settings" in capsys.readouterr().err
+    assert out.read_text() == before
+
+
 def test_relabel_keeps_the_targets_and_reads_their_classes_under_other_radio_settings(building, tmp_path, capsys):
     """A task file carried into other radio settings: same start and targets, classes from each target's own
     radio map under them, and the file says where it came from and what changed."""
