@@ -58,8 +58,10 @@ def _tasks_generate(args: argparse.Namespace) -> int:
         print(f"{out}: {len(entries) - len(todo)} of these {len(entries)} maps are done from an earlier run; "
               f"generating the other {len(todo)} (delete the file to start over)")
 
+    asked = [e.label for e in entries]
+
     def ordered() -> list:  # as one uninterrupted run would write them: the maps asked for, then the file's others
-        labels = [e.label for e in entries] + [label for label in done if label not in {e.label for e in entries}]
+        labels = asked + [label for label in done if label not in asked]
         return [done[label] for label in labels if label in done]
 
     def save(label: str, m) -> None:  # after every map, so a stopped run loses only the maps in progress
