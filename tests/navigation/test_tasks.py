@@ -70,8 +70,10 @@ def test_a_range_of_task_ids_names_one_maps_tasks():
 
 def test_the_unseen_split_ships_a_task_file_of_its_own():
     """``--tasks unseen``: every bundled building of the split has its ten targets (ids label1 … label10, 3 LOS,
-    3 first-order, 4 higher-order NLOS), and every candidate it left out is named with the reason."""
-    from piprl.navigation.tasks import load_tasks, task_by_id, task_file
+    3 first-order, 4 higher-order NLOS), chosen under the default radio, and every candidate it left out is named
+    with the reason."""
+    from piprl.navigation.tasks import check_task_radio, load_tasks, task_by_id, task_file
+    from piprl.radio import RadioConfig
     from piprl.world.maps import UNSEEN_MAPS
 
     maps = load_tasks("unseen")
@@ -83,6 +85,7 @@ def test_the_unseen_split_ships_a_task_file_of_its_own():
     assert len(maps) + len(dropped) == 46  # the 45 Gibson grids beyond the paper's 21, and the Willow wing
     assert not set(dropped) & set(maps) and all(isinstance(v, str) and v for v in dropped.values())
     assert task_by_id("willow7", "unseen").scene == "willow_wing"
+    assert check_task_radio("unseen", RadioConfig())
     assert load_tasks("paper") == load_tasks()
 
 
