@@ -14,20 +14,21 @@ radio:
   rx_height_m: 1.5
   ceiling_height_m: 3.0
   wall_overhang_m: 0.5
-  wall_material: plasterboard
-  furniture_material: wood
-  wall_thickness_m: 0.0125
+  wall_material: wan_drywall
+  furniture_material: wan_drywall
+  wall_thickness_m: 0.2
   furniture_thickness_m: 0.0125
   furniture: true
   floor_and_ceiling: false
   polygon_tolerance_m: 0.05
-  max_depth: 5
+  max_depth: 6
   max_refractions: 10
   diffraction: true
   refraction: true
   crossing_order: second
   wall_core_db_per_m: 0.0
-  samples_per_src: 3000
+  samples_per_src: 25000
+  ray_elevation_deg: 2.0
   seed: 42
   rx_spacing_cells: 3
   rx_offset_cells: [2, 1]
