@@ -218,6 +218,21 @@ def _generate_one(entry: MapEntry, radio: RadioConfig, gen: TaskGenerator, cache
         return str(e)
 
 
+def largest_first(entries: list[MapEntry]) -> list[int]:
+    """The indices of ``entries`` by navigable area, largest first (a floor plan that cannot be read counts as 0: its
+    worker reports why). A map's traces cost about in proportion to its receivers, so starting the largest first
+    keeps a large map started last from running alone at the end (the unseen split's Willow wing, 175 m², took as
+    long as four of its Gibson grids)."""
+    def area_m2(e: MapEntry) -> float:
+        try:
+            return load_scene(e.scene).navigable_area_m2
+        except (BadValue, OSError):
+            return 0.0
+
+    areas = [area_m2(e) for e in entries]
+    return sorted(range(len(entries)), key=lambda k: -areas[k])
+
+
 def generate_tasks(entries: list[MapEntry], radio: RadioConfig = RadioConfig(), gen: TaskGenerator = TaskGenerator(),
                    cache_dir: Path | None = None, processes: int = 2, start: Pose | None = None,
                    dropped: dict[str, str] | None = None,
@@ -228,7 +243,8 @@ def generate_tasks(entries: list[MapEntry], radio: RadioConfig = RadioConfig(), 
     Each map traces about 11 radio maps (one from the start, one per target, more when a candidate is skipped).
     A map that cannot hold a task set stops the run, unless ``dropped`` is given: it is then left out and
     ``dropped[label]`` says why. ``on_map(label, tasks or why)`` is called as each map is done (in the order they
-    finish), so a caller can save what a long run has made so far.
+    finish), so a caller can save what a long run has made so far. With more maps than processes the largest are
+    started first (:func:`largest_first`); what a map gets does not depend on when it runs.
     """
     from tqdm import tqdm
 
@@ -237,11 +253,13 @@ def generate_tasks(entries: list[MapEntry], radio: RadioConfig = RadioConfig(), 
     for e in entries:
         check_label(e.label)
     out: dict[str, MapTasks] = {}
-    jobs = [(e, radio, gen, str(cache_dir) if cache_dir else None, start, dropped is not None) for e in entries]
+    order = largest_first(entries) if len(entries) > processes > 1 else list(range(len(entries)))
+    jobs = [(entries[k], radio, gen, str(cache_dir) if cache_dir else None, start, dropped is not None) for k in order]
     with tqdm(total=len(entries), unit="map", desc="tasks (ray tracing)") as bar:
         # a process per map: what Dr.Jit holds after a map's dozen traces goes with it (a run of 30 maps in one
         # process passed 14 GB; two such workers would not fit in 24 GiB)
-        for i, m in run_jobs(_generate_one, jobs, Backend(workers=processes), fresh_process=True):
+        for j, m in run_jobs(_generate_one, jobs, Backend(workers=processes), fresh_process=True):
+            i = order[j]
             if isinstance(m, str):
                 dropped[entries[i].label] = m
             else:

@@ -272,6 +272,23 @@ def test_a_map_that_holds_no_task_set_is_left_out_and_recorded(tmp_path, capsys)
     assert not (tmp_path / "t.json").exists()
 
 
+def test_the_largest_maps_are_started_first(tmp_path):
+    """With several workers a large map started last would run alone at the end, so the generator starts maps by
+    navigable area, largest first; a file that cannot be read goes last, for its worker to report."""
+    from piprl.navigation.task_generator import largest_first
+    from piprl.world import MapEntry
+
+    def room(name: str, side: int) -> str:
+        c = np.full((side, side), CellClass.NAVIGABLE, dtype=np.int8)
+        c[:2], c[-2:], c[:, :2], c[:, -2:] = CellClass.WALL, CellClass.WALL, CellClass.WALL, CellClass.WALL
+        return str(save_ros_map(FloorPlan(c, 0.05, (0.0, 0.0), name), tmp_path / f"{name}.yaml"))
+
+    (tmp_path / "broken.yaml").write_text("image: nowhere.pgm\n")
+    entries = [MapEntry("small", room("small", 41), "test"), MapEntry("broken", str(tmp_path / "broken.yaml"), "test"),
+               MapEntry("large", room("large", 81), "test"), MapEntry("middle", room("middle", 61), "test")]
+    assert largest_first(entries) == [2, 3, 0, 1]
+
+
 def test_a_stopped_generation_is_continued_by_the_same_command(building, tmp_path, capsys):
     """``--out`` is saved after every map, and the same command run again keeps the maps it holds (no tracing)
     and makes only the others; a file made under other radio settings is refused and left as it was."""
