@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import os
 import stat
-import tempfile
+import uuid
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -164,13 +164,6 @@ def clip(text: str, limit: int = 120) -> str:
     return text if len(text) <= limit else f"{text[:limit]}… ({len(text):,} characters)"
 
 
-def _new_file_mode() -> int:
-    """The mode ``open()`` gives a new file: 0o666 less the process's umask (read by setting it back at once)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
 def write_atomically(path: str | Path, write: Callable[[BinaryIO], None], keep_previous: bool = False) -> None:
     """``write(f)`` into a temporary file beside ``path``, synced, then renamed over it: a crash at any point
     leaves the old file or the new one whole, never a part of one.
@@ -187,10 +180,12 @@ def write_atomically(path: str | Path, write: Callable[[BinaryIO], None], keep_p
         tmp = path.with_name(path.name + ".tmp")
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
     else:
-        fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        tmp = Path(name)
-        # mkstemp's file is the owner's alone (0o600); the file it becomes keeps its mode, or has a new file's
-        os.fchmod(fd, stat.S_IMODE(path.stat().st_mode) if path.exists() else _new_file_mode())
+        tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
+        # 0o666 less the umask, as open() gives a new file (mkstemp's would be the owner's alone); an old file's
+        # mode is kept
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        if path.exists():
+            os.fchmod(fd, stat.S_IMODE(path.stat().st_mode))
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
