@@ -1,0 +1,84 @@
+mode: full
+fast_readings: exact
+success_radius_m: 0.5
+horizon: 1000
+option_steps: 40
+arrive_m: 0.25
+slide: true
+radio:
+  frequency_hz: 28000000000.0
+  bandwidth_hz: 400000000.0
+  tx_power_dbm: 23.0
+  noise_figure_db: 7.0
+  tx_height_m: 1.5
+  rx_height_m: 1.5
+  ceiling_height_m: 3.0
+  wall_overhang_m: 0.5
+  wall_material: wan_drywall
+  furniture_material: wan_drywall
+  wall_thickness_m: 0.2
+  furniture_thickness_m: 0.0125
+  furniture: true
+  floor_and_ceiling: false
+  polygon_tolerance_m: 0.05
+  max_depth: 6
+  max_refractions: 10
+  diffraction: true
+  refraction: true
+  crossing_order: second
+  wall_core_db_per_m: 0.0
+  samples_per_src: 25000
+  ray_elevation_deg: 2.0
+  seed: 42
+  rx_spacing_cells: 3
+  rx_offset_cells: [2, 1]
+  rx_chunk: 1000
+  max_paths: 25
+  outage_snr_db: -10.0
+planner:
+  radius_m: 0.1
+  stg_cells: 5
+  lookahead_cells: 400
+  aim_slack_m: 0.1
+  turn_threshold_deg: 10.0
+  lateral_tolerance_m: 0.05
+  blocked_move_m: 0.2
+  margin_m: 1.0
+  window_growth: 3.0
+  forward_m: 0.25
+  squeeze_m: 0.05
+  squeeze_speed: 0.2
+  berth_m: 0.05
+  unknown_speed: 1.0
+  unknown_free_m: 0.0
+  turn_commit_deg: 45.0
+  replan_on_berth: true
+slam:
+  hit_logodds: 0.85
+  miss_logodds: -0.4
+  clamp_logodds: 6.0
+  calibrated_odometry: true
+  scan_matching: false
+  search_xy_m: 0.075
+  step_xy_m: 0.025
+  search_deg: 3.0
+  step_deg: 0.5
+  sigma_m: 0.05
+  odometry_sigma_m: 0.02
+  odometry_sigma_deg: 1.0
+  min_points: 15
+  min_gain: 0.03
+  obstacle_logodds: 0.0
+  collision_logodds: 2.0
+  known_map: false
+depth:
+  fov_deg: 90.0
+  num_rays: 91
+  max_range_m: 3.2
+  step_fraction: 0.25
+detector:
+  range_m: 6.0
+  fov_deg: 90.0
+  miss_probability: 0.1
+classifier: null
+link_state_bias: 2.0
