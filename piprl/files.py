@@ -177,15 +177,14 @@ def write_atomically(path: str | Path, write: Callable[[BinaryIO], None], keep_p
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     if keep_previous:
-        tmp = path.with_name(path.name + ".tmp")
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        tmp, flags = path.with_name(path.name + ".tmp"), os.O_TRUNC
     else:
-        tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
-        # 0o666 less the umask, as open() gives a new file (mkstemp's would be the owner's alone); an old file's
-        # mode is kept
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        if path.exists():
-            os.fchmod(fd, stat.S_IMODE(path.stat().st_mode))
+        tmp, flags = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp"), os.O_EXCL
+    # 0o666 less the umask, as open() gives a new file (mkstemp's would be the owner's alone); an old file's mode
+    # is kept
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | flags, 0o666)
+    if path.exists():
+        os.fchmod(fd, stat.S_IMODE(path.stat().st_mode))
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
